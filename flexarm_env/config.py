@@ -1,0 +1,1045 @@
+"""Configuration of the two-link flexible arm: frozen dataclasses, YAML loading, validation.
+
+An :class:`ArmConfig` describes one physical case: two links (material and section), hubs and
+payload, gravity, damping, the finite-element discretization and the joint-torque inputs used by
+the paper's open-loop scenarios. Every dataclass validates itself on construction, so an
+``ArmConfig`` built by hand, by :meth:`ArmConfig.replace` or from YAML is always valid. Each
+failure is a single :class:`ConfigError` whose message names the key path and the value, e.g.
+``links[1].E must be > 0, got -2e+11``.
+
+YAML layout (see ``configs/paper_table3.yaml``)::
+
+    name: paper_table3
+    description: ...
+    links:                                   # exactly two
+      - {length: 0.5, E: 7.0e+10, G: 8.08e+10, rho: 7850,
+         section: {A: 1.6e-4, Iy: ..., Iz: ..., J: ..., Ip: ...}}   # explicit section
+      - {length: 0.5, E: ..., G: ..., rho: ..., section: {b: 0.0015, h: 0.0517}}  # rectangle
+    hubs: [{mass: 0.0, inertia: 0.0}, {mass: 0.0, inertia: [0, 0, 0]}]   # optional, default 0
+    payload: {mass: 0.0, inertia: 0.0}                                    # optional, default 0
+    gravity: [0.0, -9.81, 0.0]                                            # required
+    damping: {kelvin_voigt: 0.0}                                          # optional, default 0
+    discretization: {element: space, elements_per_link: 5, axial: false, modes: null}
+    torques: [{kind: square, amplitude: 0.05, period: 0.1}, {kind: zero}]  # optional, default 0
+    initial: {theta: [0.0, 0.0], dtheta: [0.0, 0.0]}                      # optional, default 0
+
+Notes
+-----
+- ``gravity`` has no default: the paper's vertical arm (gravity in the plane of motion) and a
+  horizontal arm (gravity out of plane, or none) are different physical problems, so a config
+  must say which it is.
+- Sections use the project's axis convention: ``b`` is the width along the link's local y (in
+  the plane of joint motion), ``h`` the height along local z, so ``Iz = h b^3 / 12`` governs
+  in-plane bending. Beyond positivity and ``J <= Ip`` no consistency between ``A, Iy, Iz, J, Ip``
+  is enforced: the paper's Table 3 gives ``EIy = EIz`` for a 4 cm x 4 mm strip, and it must load.
+- With ``element: plane`` only in-plane bending (and axial, if enabled) exists; the
+  ``outplane`` and ``torsion`` counts of :class:`ModalReduction` are then ignored.
+- The YAML reader is PyYAML's safe loader with two changes: ``7e10`` and ``7.0e10`` are read as
+  floats (YAML 1.2; plain YAML 1.1 reads them as strings), and duplicate keys are an error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import errno
+import math
+import numbers
+import os
+import re
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any, Literal, Union, overload
+
+import numpy as np
+import yaml
+
+__all__ = [
+    "ArmConfig",
+    "ConfigError",
+    "Damping",
+    "Discretization",
+    "InitialState",
+    "Link",
+    "ModalReduction",
+    "RigidBody",
+    "Section",
+    "TorqueProfile",
+    "config_from_dict",
+    "config_to_dict",
+    "dataclass_from_mapping",
+    "load_config",
+]
+
+_NO_VALUE: Any = object()
+_MAX_SHOWN = 200
+
+
+# --------------------------------------------------------------------------------------------
+# Errors and value formatting
+# --------------------------------------------------------------------------------------------
+
+
+def _fmt(value: Any) -> str:
+    """Short text for a value: floats exact and shortest (``-2e+11``), strings quoted."""
+    if isinstance(value, (bool, np.bool_)):
+        return repr(bool(value))
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        number = float(value)
+        if math.isfinite(number) and number != 0.0 and not 1e-4 <= abs(number) < 1e6:
+            return np.format_float_scientific(number, unique=True, trim="-")
+        return repr(number)
+    if isinstance(value, np.ndarray):
+        return _fmt(value.tolist())
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{_fmt(k)}: {_fmt(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    return repr(value)
+
+
+def _show(value: Any) -> str:
+    """:func:`_fmt` plus the type name for anything that is not a plain number or None."""
+    text = _fmt(value)
+    if len(text) > _MAX_SHOWN:
+        text = text[: _MAX_SHOWN - 3] + "..."
+    plain_number = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    if value is None or plain_number:
+        return text
+    return f"{text} ({type(value).__name__})"
+
+
+def _join(prefix: str, path: str) -> str:
+    """Join key paths: ``links[1]`` + ``E`` -> ``links[1].E``; ``a`` + ``[0]`` -> ``a[0]``."""
+    if not prefix:
+        return path
+    if not path:
+        return prefix
+    if path.startswith("["):
+        return prefix + path
+    return f"{prefix}.{path}"
+
+
+class ConfigError(ValueError):
+    """An invalid configuration; one message naming the key path and the offending value.
+
+    The message reads ``"[source: ]path problem[, got value]"``, for example
+    ``"configs/arm.yaml: links[1].E must be > 0, got -2e+11"``.
+
+    Parameters
+    ----------
+    problem : str
+        What is wrong, phrased to follow the path (``"must be > 0"``). A complete sentence
+        works too when `path` is empty.
+    path : str, optional
+        Key path of the offending entry, e.g. ``"links[1].E"``.
+    value : object, optional
+        The offending value, appended as ``", got <value>"``.
+    source : str, optional
+        Where the configuration came from (a file name), prefixed to the message.
+    subject : str, optional
+        Word used in place of an empty `path` (e.g. a class name for an object-level error).
+
+    Attributes
+    ----------
+    problem, path, value, source, subject
+        As given; ``value`` is absent (an internal sentinel) when none was given.
+    """
+
+    def __init__(
+        self,
+        problem: str,
+        path: str = "",
+        value: Any = _NO_VALUE,
+        source: str | None = None,
+        subject: str | None = None,
+    ) -> None:
+        self.problem = problem
+        self.path = path
+        self.value = value
+        self.source = source
+        self.subject = subject
+        super().__init__(self._compose())
+
+    def _compose(self) -> str:
+        who = self.path or self.subject or ""
+        text = f"{who} {self.problem}" if who else self.problem
+        if self.value is not _NO_VALUE:
+            text += f", got {_show(self.value)}"
+        if self.source:
+            text = f"{self.source}: {text}"
+        return text
+
+    def _copy(self, **changes: Any) -> ConfigError:
+        fields_ = {
+            "problem": self.problem,
+            "path": self.path,
+            "value": self.value,
+            "source": self.source,
+            "subject": self.subject,
+        }
+        fields_.update(changes)
+        return ConfigError(**fields_)
+
+    def at(self, prefix: str) -> ConfigError:
+        """Return a copy whose path is prefixed by `prefix` (the path of the enclosing object)."""
+        if not prefix:
+            return self
+        return self._copy(path=_join(prefix, self.path))
+
+    def from_source(self, source: str | None) -> ConfigError:
+        """Return a copy naming `source` (e.g. the YAML file) at the start of the message."""
+        if not source:
+            return self
+        return self._copy(source=source)
+
+
+# --------------------------------------------------------------------------------------------
+# Generic, type-hint-driven validation
+# --------------------------------------------------------------------------------------------
+
+
+def _positive(**kwargs: Any) -> Any:
+    """A dataclass field whose value (or each entry, for a tuple) must be > 0."""
+    return field(metadata={"gt": 0}, **kwargs)
+
+
+def _non_negative(**kwargs: Any) -> Any:
+    """A dataclass field whose value (or each entry, for a tuple) must be >= 0."""
+    return field(metadata={"ge": 0}, **kwargs)
+
+
+@cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _is_sequence(value: Any) -> bool:
+    if isinstance(value, np.ndarray):
+        return value.ndim == 1
+    return isinstance(value, (list, tuple))
+
+
+def _coerce(value: Any, hint: Any, path: str) -> Any:
+    """Check `value` against the type `hint` and return it normalised.
+
+    Ints are accepted (and converted) for floats, bools never count as numbers, floats must be
+    finite, sequences become tuples, mappings become the hinted dataclass. Raises
+    :class:`ConfigError` with `path`; raises TypeError for a hint it does not support.
+    """
+    if hint is Any:
+        return value
+    origin = typing.get_origin(hint)
+    if origin is Literal:
+        choices = typing.get_args(hint)
+        if isinstance(value, str) and value in choices:
+            return value
+        return _fail(f"must be one of {', '.join(repr(c) for c in choices)}", path, value)
+    if origin in (Union, types.UnionType):
+        args = typing.get_args(hint)
+        others = [a for a in args if a is not type(None)]
+        if value is None and len(others) < len(args):
+            return None
+        if len(others) == 1:
+            return _coerce(value, others[0], path)
+        raise TypeError(f"unsupported type hint {hint!r} for {path!r}")
+    if origin is tuple:
+        return _coerce_tuple(value, typing.get_args(hint), path)
+    if hint is float:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            return _fail("must be a number", path, value)
+        number = float(value)
+        if not math.isfinite(number):
+            return _fail("must be finite", path, value)
+        return number
+    if hint is int:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+            return _fail("must be an integer", path, value)
+        return int(value)
+    if hint is bool:
+        if not isinstance(value, (bool, np.bool_)):
+            return _fail("must be true or false", path, value)
+        return bool(value)
+    if hint is str:
+        if not isinstance(value, str):
+            return _fail("must be a string", path, value)
+        return value
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        if isinstance(value, hint):
+            return value
+        return dataclass_from_mapping(hint, value, path)
+    raise TypeError(f"unsupported type hint {hint!r} for {path!r}")
+
+
+def _coerce_tuple(value: Any, args: tuple[Any, ...], path: str) -> tuple[Any, ...]:
+    variable = len(args) == 2 and args[1] is Ellipsis
+    if not _is_sequence(value):
+        kind = "a list" if variable else f"a list of exactly {len(args)} entries"
+        return _fail(f"must be {kind}", path, value)
+    items = list(value)
+    if not variable and len(items) != len(args):
+        return _fail(
+            f"must be a list of exactly {len(args)} entries (found {len(items)})", path, value
+        )
+    hints = [args[0]] * len(items) if variable else list(args)
+    return tuple(
+        _coerce(v, h, f"{path}[{i}]") for i, (v, h) in enumerate(zip(items, hints, strict=True))
+    )
+
+
+def _fail(problem: str, path: str, value: Any) -> Any:
+    raise ConfigError(problem, path, value)
+
+
+def _check_bounds(value: Any, metadata: Mapping[str, Any], path: str) -> None:
+    """Apply the ``gt`` / ``ge`` bounds of a field's metadata (entrywise for tuples)."""
+    if value is None or not ("gt" in metadata or "ge" in metadata):
+        return
+    if isinstance(value, tuple):
+        for i, item in enumerate(value):
+            _check_bounds(item, metadata, f"{path}[{i}]")
+        return
+    if "gt" in metadata and not value > metadata["gt"]:
+        raise ConfigError(f"must be > {_fmt(metadata['gt'])}", path, value)
+    if "ge" in metadata and not value >= metadata["ge"]:
+        raise ConfigError(f"must be >= {_fmt(metadata['ge'])}", path, value)
+
+
+def _validate_fields(obj: Any) -> None:
+    """Coerce and bound-check every field of the dataclass instance `obj` in place."""
+    hints = _type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        value = _coerce(getattr(obj, f.name), hints[f.name], f.name)
+        _check_bounds(value, f.metadata, f.name)
+        object.__setattr__(obj, f.name, value)
+
+
+class _Validated:
+    """Mixin for the config dataclasses: normalise, type-check and bound-check on construction.
+
+    Subclasses may override ``_normalize`` (runs before the type checks) and ``_check``
+    (cross-field rules, runs after); both raise :class:`ConfigError` with paths relative to the
+    object.
+    """
+
+    def __post_init__(self) -> None:
+        self._normalize()
+        _validate_fields(self)
+        self._check()
+
+    def _normalize(self) -> None:
+        pass
+
+    def _check(self) -> None:
+        pass
+
+
+def _allowed_keys(cls: type) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls) if f.init]
+
+
+def dataclass_from_mapping(cls: type, data: Mapping[str, Any], path: str = "") -> Any:
+    """Build the dataclass `cls` from a mapping, validating it against the type hints.
+
+    Keys must be field names; fields without a default are required. Each value is checked
+    against its field's type hint: ``float`` (ints accepted, bools and strings rejected, finite
+    only), ``int``, ``bool``, ``str``, ``Literal[...]``, ``X | None``, ``tuple[X, Y]`` (exact
+    length) and ``tuple[X, ...]`` (from a list), ``Any``, and nested dataclasses (from nested
+    mappings). Field metadata ``{"gt": a}`` / ``{"ge": a}`` bounds a number (each entry of a
+    tuple). The dataclass's own ``__post_init__`` then runs; a ValueError it raises is reported
+    as a ConfigError at `path`.
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass type. A class may take over its own parsing with a classmethod
+        ``_config_from_mapping(data)`` (as :class:`Section` does for ``b, h``).
+    data : Mapping
+        Raw values, e.g. parsed YAML.
+    path : str
+        Key path of `data` in the whole document (``"links[1]"``); prefixed to error paths.
+
+    Returns
+    -------
+    object
+        The validated `cls` instance.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown or missing key, a wrong type, a non-finite number or a violated bound;
+        the message names the full key path and the value.
+    """
+    if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
+        raise TypeError(f"{cls!r} is not a dataclass type")
+    try:
+        custom = getattr(cls, "_config_from_mapping", None)
+        if custom is not None:
+            return custom(data)
+        return _generic_from_mapping(cls, data)
+    except ConfigError as exc:
+        if path:
+            raise exc.at(path) from None
+        if not exc.path and not exc.subject:
+            raise exc._copy(subject=cls.__name__) from None
+        raise
+
+
+def _generic_from_mapping(cls: type, data: Any) -> Any:
+    if not isinstance(data, Mapping):
+        raise ConfigError("must be a mapping", "", data)
+    allowed = _allowed_keys(cls)
+    for key in data:
+        if not isinstance(key, str) or key not in allowed:
+            raise ConfigError(
+                f"is not a valid key; allowed keys: {', '.join(allowed)}", _fmt_key(key)
+            )
+    hints = _type_hints(cls)
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        if f.name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ConfigError("is required (missing)", f.name)
+            continue
+        if issubclass(cls, _Validated):
+            kwargs[f.name] = data[f.name]  # the class validates itself in __post_init__
+        else:
+            value = _coerce(data[f.name], hints[f.name], f.name)
+            _check_bounds(value, f.metadata, f.name)
+            kwargs[f.name] = value
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except ValueError as exc:
+        raise ConfigError(f"is invalid: {exc}", "") from exc
+
+
+def _fmt_key(key: Any) -> str:
+    return key if isinstance(key, str) else _fmt(key)
+
+
+def _replace_validated(obj: Any, changes: Mapping[str, Any], path: str) -> Any:
+    allowed = _allowed_keys(type(obj))
+    for key in changes:
+        if key not in allowed:
+            raise ConfigError(
+                f"is not a valid key; allowed keys: {', '.join(allowed)}", _join(path, key)
+            )
+    try:
+        return dataclasses.replace(obj, **changes)
+    except ConfigError as exc:
+        raise exc.at(path) from None
+
+
+# --------------------------------------------------------------------------------------------
+# Sections and links
+# --------------------------------------------------------------------------------------------
+
+# sum over odd n of 1/n^5 = (1 - 2^-5) zeta(5)
+_ODD_ZETA5 = (31.0 / 32.0) * 1.0369277551433699263
+
+
+def _rectangle_torsion_constant(b: float, h: float) -> float:
+    """Saint-Venant torsion constant of a solid b x h rectangle (Timoshenko & Goodier series).
+
+    ``J = a c^3/3 (1 - 192 c/(pi^5 a) sum_{n odd} tanh(n pi a/(2c))/n^5)``, a >= c. The sum is
+    evaluated as ``sum 1/n^5 - sum (1 - tanh x_n)/n^5``; the second series decays like
+    ``exp(-n pi a/c)`` and is summed until its terms no longer change the result.
+    """
+    a, c = max(b, h), min(b, h)
+    correction = 0.0
+    n = 1
+    while True:
+        x = n * math.pi * a / (2.0 * c)
+        term = 2.0 / (math.exp(2.0 * x) + 1.0) / n**5 if x < 350.0 else 0.0  # 1 - tanh(x)
+        correction += term
+        if term <= 1e-17 * _ODD_ZETA5:
+            break
+        n += 2
+    series = _ODD_ZETA5 - correction
+    return a * c**3 / 3.0 * (1.0 - 192.0 * c / (math.pi**5 * a) * series)
+
+
+@dataclass(frozen=True)
+class Section(_Validated):
+    """Cross-section properties of a link.
+
+    Attributes
+    ----------
+    area : float
+        A [m^2].
+    Iy : float
+        Second moment about local y [m^4]: out-of-plane bending (w, ``theta_y = -w'``).
+    Iz : float
+        Second moment about local z [m^4]: in-plane bending (v, ``theta_z = v'``).
+    J : float
+        Saint-Venant torsion constant [m^4]; torsional stiffness is ``G J``. Must not exceed Ip.
+    Ip : float
+        Polar second moment [m^4]; torsional inertia per length is ``rho Ip``.
+
+    Notes
+    -----
+    In YAML a section is either explicit, ``{A, Iy, Iz, J, Ip}``, or a solid rectangle,
+    ``{b, h}`` (see :meth:`rectangle`); mixing the two is an error.
+    """
+
+    area: float = _positive()
+    Iy: float = _positive()
+    Iz: float = _positive()
+    J: float = _positive()
+    Ip: float = _positive()
+
+    _EXPLICIT_KEYS: typing.ClassVar[tuple[str, ...]] = ("A", "Iy", "Iz", "J", "Ip")
+    _RECTANGLE_KEYS: typing.ClassVar[tuple[str, ...]] = ("b", "h")
+
+    def _check(self) -> None:
+        if self.J > self.Ip:
+            raise ConfigError(
+                f"must be <= Ip = {_fmt(self.Ip)} (a torsion constant never exceeds the "
+                "polar moment)",
+                "J",
+                self.J,
+            )
+
+    @classmethod
+    def rectangle(cls, b: float, h: float) -> Section:
+        """Solid rectangle: `b` along local y (in plane), `h` along local z (out of plane).
+
+        Parameters
+        ----------
+        b, h : float
+            Width (in plane) and height (out of plane) [m], both > 0.
+
+        Returns
+        -------
+        Section
+            ``A = b h``, ``Iz = h b^3/12``, ``Iy = b h^3/12``, ``Ip = Iy + Iz`` and ``J`` the
+            exact Saint-Venant series (about ``0.1406 a^4`` for a square of side a, and
+            ``a c^3/3 (1 - 0.630 c/a)`` for a thin strip with sides a >> c).
+        """
+        b = _coerce(b, float, "b")
+        _check_bounds(b, {"gt": 0}, "b")
+        h = _coerce(h, float, "h")
+        _check_bounds(h, {"gt": 0}, "h")
+        iy = b * h**3 / 12.0
+        iz = h * b**3 / 12.0
+        return cls(area=b * h, Iy=iy, Iz=iz, J=_rectangle_torsion_constant(b, h), Ip=iy + iz)
+
+    @classmethod
+    def _config_from_mapping(cls, data: Any) -> Section:
+        explicit, rect = cls._EXPLICIT_KEYS, cls._RECTANGLE_KEYS
+        either = "either b, h (rectangle) or A, Iy, Iz, J, Ip (explicit)"
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"must be a mapping with {either}", "", data)
+        for key in data:
+            if key not in explicit and key not in rect:
+                raise ConfigError(f"is not a valid key; allowed keys: {either}", _fmt_key(key))
+        given_rect = [k for k in rect if k in data]
+        given_explicit = [k for k in explicit if k in data]
+        if given_rect and given_explicit:
+            raise ConfigError(
+                f"mixes rectangle keys ({', '.join(given_rect)}) with explicit keys "
+                f"({', '.join(given_explicit)}); give {either}",
+                "",
+                data,
+            )
+        if not given_rect and not given_explicit:
+            raise ConfigError(f"must give {either}", "", data)
+        if given_rect:
+            for key in rect:
+                if key not in data:
+                    raise ConfigError("is required for a rectangle section (b and h)", key)
+            return cls.rectangle(data["b"], data["h"])
+        for key in explicit:
+            if key not in data:
+                raise ConfigError("is required for an explicit section (A, Iy, Iz, J, Ip)", key)
+        try:
+            return cls(area=data["A"], Iy=data["Iy"], Iz=data["Iz"], J=data["J"], Ip=data["Ip"])
+        except ConfigError as exc:
+            if exc.path == "area":
+                raise exc._copy(path="A") from None
+            raise
+
+
+@dataclass(frozen=True)
+class Link(_Validated):
+    """One flexible link: an Euler-Bernoulli beam of uniform material and section.
+
+    Attributes
+    ----------
+    length : float
+        L [m].
+    E : float
+        Young's modulus [Pa].
+    G : float
+        Shear modulus [Pa]. Not checked against E (the paper's Table 3 pairs aluminium's E with
+        steel's G).
+    rho : float
+        Density [kg/m^3].
+    section : Section
+        Cross-section.
+    """
+
+    length: float = _positive()
+    E: float = _positive()
+    G: float = _positive()
+    rho: float = _positive()
+    section: Section
+
+    @property
+    def mass_per_length(self) -> float:
+        """rho A [kg/m]."""
+        return self.rho * self.section.area
+
+    @property
+    def mass(self) -> float:
+        """rho A L [kg]."""
+        return self.mass_per_length * self.length
+
+    @property
+    def EA(self) -> float:
+        """Axial stiffness E A [N]."""
+        return self.E * self.section.area
+
+    @property
+    def EIy(self) -> float:
+        """Out-of-plane bending stiffness E Iy [N m^2]."""
+        return self.E * self.section.Iy
+
+    @property
+    def EIz(self) -> float:
+        """In-plane bending stiffness E Iz [N m^2]."""
+        return self.E * self.section.Iz
+
+    @property
+    def GJ(self) -> float:
+        """Torsional stiffness G J [N m^2]."""
+        return self.G * self.section.J
+
+    @property
+    def rho_Ip(self) -> float:
+        """Torsional (polar) mass moment of inertia per length rho Ip [kg m]."""
+        return self.rho * self.section.Ip
+
+
+# --------------------------------------------------------------------------------------------
+# Rigid bodies, damping, discretization
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RigidBody(_Validated):
+    """A hub or payload: a rigid body at a node of a link.
+
+    Attributes
+    ----------
+    mass : float
+        [kg], >= 0.
+    inertia : tuple of 3 floats
+        Principal moments of inertia [kg m^2], >= 0, about the (x, y, z) axes of the frame of
+        the link it rides on, through its centre of mass. A single number (in YAML or here)
+        means ``(0, 0, value)``: the joint-axis (z) moment only.
+    """
+
+    mass: float = _non_negative(default=0.0)
+    inertia: tuple[float, float, float] = _non_negative(default=(0.0, 0.0, 0.0))
+
+    def _normalize(self) -> None:
+        value = self.inertia
+        if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
+            object.__setattr__(self, "inertia", (0.0, 0.0, value))
+
+
+@dataclass(frozen=True)
+class Damping(_Validated):
+    """Structural damping of the elastic coordinates (all coefficients >= 0).
+
+    The damping matrix acts on the elastic block only:
+    ``D_ff = kelvin_voigt * K_ff + rayleigh_alpha * M_ff + rayleigh_beta * K_ff``.
+    Kelvin-Voigt and the stiffness-proportional Rayleigh term have the same form; both are kept
+    so a config can say which model it follows. Modal damping ratios are
+    ``zeta_i = (kelvin_voigt + rayleigh_beta) omega_i / 2 + rayleigh_alpha / (2 omega_i)``.
+
+    Attributes
+    ----------
+    kelvin_voigt : float
+        eta [s].
+    rayleigh_alpha : float
+        Mass-proportional coefficient [1/s].
+    rayleigh_beta : float
+        Stiffness-proportional coefficient [s].
+    """
+
+    kelvin_voigt: float = _non_negative(default=0.0)
+    rayleigh_alpha: float = _non_negative(default=0.0)
+    rayleigh_beta: float = _non_negative(default=0.0)
+
+
+@dataclass(frozen=True)
+class ModalReduction(_Validated):
+    """Number of clamped-free link modes kept per link, per deformation kind (all >= 0).
+
+    At least one count must be positive. With the plane element ``outplane`` and ``torsion``
+    are ignored; ``axial`` needs ``Discretization.axial``.
+    """
+
+    inplane: int = _non_negative(default=2)
+    outplane: int = _non_negative(default=2)
+    torsion: int = _non_negative(default=1)
+    axial: int = _non_negative(default=0)
+
+    def _check(self) -> None:
+        counts = dataclasses.asdict(self)
+        if not any(counts.values()):
+            raise ConfigError(
+                "must keep at least one mode (all counts are 0)",
+                "",
+                counts,
+                subject=type(self).__name__,
+            )
+
+
+@dataclass(frozen=True)
+class Discretization(_Validated):
+    """Finite-element mesh of each link and optional modal reduction.
+
+    Attributes
+    ----------
+    element : {"plane", "space"}
+        ``"plane"``: plane-frame element, in-plane bending (and axial) only.
+        ``"space"``: space-frame element, in- and out-of-plane bending and torsion (and axial).
+    elements_per_link : int
+        Elements along each link, >= 1.
+    axial : bool
+        Whether axial DOFs are kept (off by default: the links are near-inextensible and
+        axial modes are stiff).
+    modes : ModalReduction or None
+        Modes kept per link; None for the full FE model. Each count is at most the free DOFs of
+        that kind on a clamped link (2 per element for bending, 1 for torsion and axial).
+    """
+
+    element: Literal["plane", "space"] = "space"
+    elements_per_link: int = field(default=5, metadata={"ge": 1})
+    axial: bool = False
+    modes: ModalReduction | None = None
+
+    def _check(self) -> None:
+        modes = self.modes
+        if modes is None:
+            return
+        if modes.axial > 0 and not self.axial:
+            raise ConfigError(
+                "must be 0 when axial DOFs are off (axial: false)", "modes.axial", modes.axial
+            )
+        n = self.elements_per_link
+        limits = {"inplane": 2 * n, "axial": n}
+        if self.element == "space":
+            limits.update(outplane=2 * n, torsion=n)
+        for kind, limit in limits.items():
+            count = getattr(modes, kind)
+            if count > limit:
+                raise ConfigError(
+                    f"must be <= {limit}, the free {kind} DOFs of a link with "
+                    f"elements_per_link = {n}",
+                    f"modes.{kind}",
+                    count,
+                )
+
+
+# --------------------------------------------------------------------------------------------
+# Inputs and initial state
+# --------------------------------------------------------------------------------------------
+
+# Square-wave switching instants snap to the later half-period when within this many
+# half-periods, so sample times such as k * 0.01 s hit the intended half exactly.
+_SWITCH_SNAP = 1e-9
+
+
+@dataclass(frozen=True)
+class TorqueProfile(_Validated):
+    """Open-loop joint torque tau(t) [N m]; zero before `start`.
+
+    Kinds (``s = t - start``):
+
+    - ``"zero"``: 0 (takes no amplitude, period or duration).
+    - ``"step"``: `amplitude` for ``s >= 0``.
+    - ``"square"``: ``+amplitude`` for the first half of each `period` (required, > 0),
+      ``-amplitude`` for the second half.
+    - ``"half_sine"``: ``amplitude * sin(pi s / duration)`` on ``0 <= s < duration``
+      (`duration` required, > 0), 0 after.
+
+    For ``"step"`` and ``"square"`` an optional `duration` ends the signal at
+    ``start + duration``. `period` applies to ``"square"`` only.
+    """
+
+    kind: Literal["zero", "step", "square", "half_sine"] = "zero"
+    amplitude: float = 0.0
+    start: float = 0.0
+    period: float | None = _positive(default=None)
+    duration: float | None = _positive(default=None)
+
+    def _check(self) -> None:
+        kind = self.kind
+        if kind == "zero":
+            for name in ("amplitude", "duration"):
+                value = getattr(self, name)
+                if value:
+                    raise ConfigError("must be unset (or 0) for kind 'zero'", name, value)
+        if kind != "square" and self.period is not None:
+            raise ConfigError(f"applies to kind 'square' only, not {kind!r}", "period", self.period)
+        if kind == "square" and self.period is None:
+            raise ConfigError("is required (> 0) for kind 'square'", "period", None)
+        if kind == "half_sine" and self.duration is None:
+            raise ConfigError("is required (> 0) for kind 'half_sine'", "duration", None)
+
+    @overload
+    def __call__(self, t: float) -> float: ...
+
+    @overload
+    def __call__(self, t: np.ndarray) -> np.ndarray: ...
+
+    def __call__(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Torque at time(s) `t` [s]: a float for a scalar, an array of t's shape otherwise."""
+        times = np.asarray(t, dtype=float)
+        s = times - self.start
+        active = s >= 0.0
+        if self.duration is not None:
+            active &= s < self.duration
+        a = self.amplitude
+        if self.kind == "step":
+            value = np.full_like(s, a)
+        elif self.kind == "square":
+            half_periods = np.floor(s / (0.5 * self.period) + _SWITCH_SNAP)
+            value = np.where(np.mod(half_periods, 2.0) == 0.0, a, -a)
+        elif self.kind == "half_sine":
+            value = a * np.sin(np.pi * s / self.duration)
+        else:
+            value = np.zeros_like(s)
+        out = np.where(active, value, 0.0)
+        out = np.where(np.isnan(times), np.nan, out)
+        if isinstance(t, np.ndarray):
+            return out
+        if out.ndim == 0:
+            return float(out)
+        return out
+
+
+@dataclass(frozen=True)
+class InitialState(_Validated):
+    """Initial joint angles [rad] and rates [rad/s]; the links start undeformed and at rest
+    relative to their frames."""
+
+    theta: tuple[float, float] = (0.0, 0.0)
+    dtheta: tuple[float, float] = (0.0, 0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# The arm
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class ArmConfig(_Validated):
+    """One physical case of the two-link flexible arm (keyword-only construction).
+
+    Attributes
+    ----------
+    name, description : str
+        Identification (defaults ``"arm"`` and ``""``).
+    links : tuple of 2 Link
+        Link 1 (from the ground joint) and link 2. Required.
+    hubs : tuple of 2 RigidBody
+        ``hubs[0]`` at joint 1, riding on link 1; ``hubs[1]`` at joint 2 (the elbow motor),
+        riding on link 2. Default: massless.
+    payload : RigidBody
+        At link 2's tip. Default: massless.
+    gravity : tuple of 3 floats
+        Gravitational acceleration in the global frame [m/s^2]. Required, no default: the
+        paper's vertical arm is ``(0, -9.81, 0)``; a horizontal arm is ``(0, 0, 0)`` or
+        ``(0, 0, -9.81)``.
+    damping : Damping
+        Default: undamped.
+    discretization : Discretization
+        Default: 5 space-frame elements a link, no axial DOFs, full FE model.
+    torques : tuple of 2 TorqueProfile
+        Open-loop joint torques for scenarios. Default: zero.
+    initial : InitialState
+        Default: both joints at 0 rad, at rest.
+    """
+
+    name: str = "arm"
+    description: str = ""
+    links: tuple[Link, Link]
+    hubs: tuple[RigidBody, RigidBody] = (RigidBody(), RigidBody())
+    payload: RigidBody = RigidBody()
+    gravity: tuple[float, float, float]
+    damping: Damping = Damping()
+    discretization: Discretization = Discretization()
+    torques: tuple[TorqueProfile, TorqueProfile] = (TorqueProfile(), TorqueProfile())
+    initial: InitialState = InitialState()
+
+    def replace(self, **changes: Any) -> ArmConfig:
+        """Return a validated copy with fields replaced (values may be raw, e.g. mappings).
+
+        Raises
+        ------
+        ConfigError
+            For an unknown field name or an invalid value.
+        """
+        return _replace_validated(self, changes, "")
+
+    def with_discretization(self, **changes: Any) -> ArmConfig:
+        """Return a copy with discretization fields replaced.
+
+        Examples
+        --------
+        >>> cfg.with_discretization(elements_per_link=10, element="plane")  # doctest: +SKIP
+        """
+        discretization = _replace_validated(self.discretization, changes, "discretization")
+        return dataclasses.replace(self, discretization=discretization)
+
+
+# --------------------------------------------------------------------------------------------
+# Dictionaries and YAML
+# --------------------------------------------------------------------------------------------
+
+
+def config_from_dict(data: Mapping[str, Any], source: str | None = None) -> ArmConfig:
+    """Build and validate an :class:`ArmConfig` from a mapping (e.g. parsed YAML).
+
+    Parameters
+    ----------
+    data : Mapping
+        The YAML layout described in this module's docstring.
+    source : str, optional
+        Origin of `data` (a file name), named at the start of error messages.
+
+    Returns
+    -------
+    ArmConfig
+
+    Raises
+    ------
+    ConfigError
+        For any invalid entry; the message names the key path and the value.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(
+            "must be a mapping of top-level keys", "", data, source, subject="the configuration"
+        )
+    try:
+        return dataclass_from_mapping(ArmConfig, data, "")
+    except ConfigError as exc:
+        raise exc.from_source(source) from None
+
+
+def _to_plain(obj: Any) -> Any:
+    if isinstance(obj, Section):
+        return {"A": obj.area, "Iy": obj.Iy, "Iz": obj.Iz, "J": obj.J, "Ip": obj.Ip}
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (tuple, list)):
+        return [_to_plain(v) for v in obj]
+    return obj
+
+
+def config_to_dict(cfg: ArmConfig) -> dict[str, Any]:
+    """Plain, YAML/JSON-serialisable dict of a config; ``config_from_dict`` inverts it.
+
+    Sections are written in explicit form (``A, Iy, Iz, J, Ip``) and inertias as 3-lists, so
+    the round trip reproduces `cfg` exactly. Works for any config dataclass of this module.
+
+    Parameters
+    ----------
+    cfg : ArmConfig
+
+    Returns
+    -------
+    dict
+        Nested dicts, lists, floats, ints, bools, strings and None.
+    """
+    return _to_plain(cfg)
+
+
+class _ConfigLoader(yaml.SafeLoader):
+    """SafeLoader reading ``7e10`` and ``7.0e10`` as floats and rejecting duplicate keys."""
+
+
+_ConfigLoader.yaml_implicit_resolvers = {
+    key: list(resolvers) for key, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_ConfigLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def _construct_unique_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict:
+    loader.flatten_mapping(node)
+    mapping: dict[Any, Any] = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            duplicate = key in mapping
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                "while constructing a mapping",
+                node.start_mark,
+                f"found an unhashable key {key!r}",
+                key_node.start_mark,
+            ) from None
+        if duplicate:
+            raise yaml.constructor.ConstructorError(
+                "while constructing a mapping",
+                node.start_mark,
+                f"found duplicate key {key!r}",
+                key_node.start_mark,
+            )
+        mapping[key] = loader.construct_object(value_node, deep=True)
+    return mapping
+
+
+_ConfigLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping
+)
+
+
+def load_config(path: str | os.PathLike[str]) -> ArmConfig:
+    """Read and validate an :class:`ArmConfig` from a YAML file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The YAML file.
+
+    Returns
+    -------
+    ArmConfig
+
+    Raises
+    ------
+    FileNotFoundError
+        If `path` does not exist (the exception names it).
+    ConfigError
+        If the file is not valid YAML (the message names the file and position), has a
+        duplicate key, or describes an invalid configuration (file, key path and value).
+    """
+    name = os.fspath(path)
+    try:
+        with open(name, encoding="utf-8") as stream:
+            text = stream.read()
+    except FileNotFoundError:
+        raise FileNotFoundError(errno.ENOENT, "configuration file not found", name) from None
+    try:
+        data = yaml.load(text, Loader=_ConfigLoader)  # a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"is not valid YAML: {exc}", "", source=None, subject=name) from None
+    return config_from_dict(data, source=name)
