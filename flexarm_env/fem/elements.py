@@ -98,13 +98,17 @@ def bending_stiffness(EI: float, L: float) -> NDArray[np.float64]:
     [6L, 2L^2, -6L, 4L^2]]`` (Przemieniecki eq. 5.116; the paper's eq. 8c).
     """
     l2 = L * L
-    return EI / L**3 * np.array(
-        [
-            [12.0, 6 * L, -12.0, 6 * L],
-            [6 * L, 4 * l2, -6 * L, 2 * l2],
-            [-12.0, -6 * L, 12.0, -6 * L],
-            [6 * L, 2 * l2, -6 * L, 4 * l2],
-        ]
+    return (
+        EI
+        / L**3
+        * np.array(
+            [
+                [12.0, 6 * L, -12.0, 6 * L],
+                [6 * L, 4 * l2, -6 * L, 2 * l2],
+                [-12.0, -6 * L, 12.0, -6 * L],
+                [6 * L, 2 * l2, -6 * L, 4 * l2],
+            ]
+        )
     )
 
 
@@ -115,13 +119,18 @@ def bending_mass(rhoA: float, L: float) -> NDArray[np.float64]:
     [-13L, -3L^2, -22L, 4L^2]]`` (Przemieniecki eq. 11.43; the paper's eq. 8e).
     """
     l2 = L * L
-    return rhoA * L / 420.0 * np.array(
-        [
-            [156.0, 22 * L, 54.0, -13 * L],
-            [22 * L, 4 * l2, 13 * L, -3 * l2],
-            [54.0, 13 * L, 156.0, -22 * L],
-            [-13 * L, -3 * l2, -22 * L, 4 * l2],
-        ]
+    return (
+        rhoA
+        * L
+        / 420.0
+        * np.array(
+            [
+                [156.0, 22 * L, 54.0, -13 * L],
+                [22 * L, 4 * l2, 13 * L, -3 * l2],
+                [54.0, 13 * L, 156.0, -22 * L],
+                [-13 * L, -3 * l2, -22 * L, 4 * l2],
+            ]
+        )
     )
 
 
@@ -275,11 +284,19 @@ def hermite(xi: ArrayLike, L: float, derivative: int = 0) -> NDArray[np.float64]
     s = np.atleast_1d(np.asarray(xi, dtype=float))
     one, zero = np.ones_like(s), np.zeros_like(s)
     if derivative == 0:
-        cols = [1 - 3 * s**2 + 2 * s**3, L * (s - 2 * s**2 + s**3), 3 * s**2 - 2 * s**3,
-                L * (s**3 - s**2)]
+        cols = [
+            1 - 3 * s**2 + 2 * s**3,
+            L * (s - 2 * s**2 + s**3),
+            3 * s**2 - 2 * s**3,
+            L * (s**3 - s**2),
+        ]
     elif derivative == 1:
-        cols = [(-6 * s + 6 * s**2) / L, 1 - 4 * s + 3 * s**2, (6 * s - 6 * s**2) / L,
-                3 * s**2 - 2 * s]
+        cols = [
+            (-6 * s + 6 * s**2) / L,
+            1 - 4 * s + 3 * s**2,
+            (6 * s - 6 * s**2) / L,
+            3 * s**2 - 2 * s,
+        ]
     elif derivative == 2:
         cols = [(-6 + 12 * s) / L**2, (-4 + 6 * s) / L, (6 - 12 * s) / L**2, (6 * s - 2) / L]
     elif derivative == 3:
@@ -298,9 +315,7 @@ def _linear(xi: NDArray[np.float64], L: float, derivative: int) -> NDArray[np.fl
     return np.zeros(xi.shape + (2,))
 
 
-def shape_matrix(
-    element: str, xi: ArrayLike, L: float, derivative: int = 0
-) -> NDArray[np.float64]:
+def shape_matrix(element: str, xi: ArrayLike, L: float, derivative: int = 0) -> NDArray[np.float64]:
     """Interpolation ``N`` (npts, 4, ndof_e): rows ``(u, v, w, phi)`` at ``xi`` from element DOFs.
 
     ``u`` and ``phi = theta_x`` are linear; ``v`` is Hermite in ``(v, theta_z)``; ``w`` is
