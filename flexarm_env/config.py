@@ -643,9 +643,9 @@ class RigidBody(_Validated):
     mass : float
         [kg], >= 0.
     inertia : tuple of 3 floats
-        Principal moments of inertia [kg m^2], >= 0, about the (x, y, z) axes of the frame of
-        the link it rides on, through its centre of mass. A single number (in YAML or here)
-        means ``(0, 0, value)``: the joint-axis (z) moment only.
+        Principal moments of inertia [kg m^2], >= 0, about axes through its centre of mass
+        (the node it sits on) parallel to the local (x, y, z) axes of the link it rides on.
+        A single number (in YAML or here) means ``(0, 0, value)``: the joint-axis (z) moment.
     """
 
     mass: float = _non_negative(default=0.0)
