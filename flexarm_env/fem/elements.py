@@ -18,10 +18,10 @@ Global matrices are ``T.T @ k @ T`` with ``T`` from :func:`transformation_matrix
 
 References
 ----------
-.. [1] J. S. Przemieniecki, *Theory of Matrix Structural Analysis*, McGraw-Hill, 1968,
-   secs. 5.6 (space-frame stiffness) and 11.7 (consistent mass).
-.. [2] W. McGuire, R. H. Gallagher, R. D. Ziemian, *Matrix Structural Analysis*, 2nd ed., 2000,
-   eq. 4.34 (12x12 stiffness) and ch. 5 (direction cosines).
+.. [1] J. S. Przemieniecki, *Theory of Matrix Structural Analysis*, McGraw-Hill, 1968:
+   beam and space-frame stiffness (ch. 5) and consistent mass (ch. 11).
+.. [2] W. McGuire, R. H. Gallagher, R. D. Ziemian, *Matrix Structural Analysis*, 2nd ed., 2000:
+   the 12x12 space-frame stiffness and its direction-cosine transformation.
 .. [3] The paper, eqs. 8c-8m (restated in ``paper/NOTES.md``).
 """
 
@@ -95,7 +95,7 @@ def bending_stiffness(EI: float, L: float) -> NDArray[np.float64]:
     """Hermite-cubic bending stiffness for DOFs ``(v1, v1', v2, v2')``.
 
     ``EI/L**3 * [[12, 6L, -12, 6L], [6L, 4L^2, -6L, 2L^2], [-12, -6L, 12, -6L],
-    [6L, 2L^2, -6L, 4L^2]]`` (Przemieniecki eq. 5.116; the paper's eq. 8c).
+    [6L, 2L^2, -6L, 4L^2]]`` ([1]; the paper's eq. 8c).
     """
     l2 = L * L
     return (
@@ -116,7 +116,7 @@ def bending_mass(rhoA: float, L: float) -> NDArray[np.float64]:
     """Consistent bending mass for DOFs ``(v1, v1', v2, v2')``.
 
     ``rho*A*L/420 * [[156, 22L, 54, -13L], [22L, 4L^2, 13L, -3L^2], [54, 13L, 156, -22L],
-    [-13L, -3L^2, -22L, 4L^2]]`` (Przemieniecki eq. 11.43; the paper's eq. 8e).
+    [-13L, -3L^2, -22L, 4L^2]]`` ([1]; the paper's eq. 8e).
     """
     l2 = L * L
     return (
@@ -165,7 +165,7 @@ def plane_frame_mass(rho: float, A: float, L: float) -> NDArray[np.float64]:
 def space_frame_stiffness(
     E: float, G: float, A: float, Iy: float, Iz: float, J: float, L: float
 ) -> NDArray[np.float64]:
-    """Local 12x12 stiffness of a space-frame element (McGuire eq. 4.34; the paper's eq. 8c/8d).
+    """Local 12x12 stiffness of a space-frame element ([2]; the paper's eq. 8c/8d).
 
     Axial ``EA/L`` on ``(u1, u2)``, torsion ``GJ/L`` on ``(tx1, tx2)``, in-plane bending
     ``E*Iz`` on ``(v1, tz1, v2, tz2)`` and out-of-plane bending ``E*Iy`` on
@@ -181,7 +181,7 @@ def space_frame_stiffness(
 
 
 def space_frame_mass(rho: float, A: float, Ip: float, L: float) -> NDArray[np.float64]:
-    """Local 12x12 consistent mass of a space-frame element (Przemieniecki eq. 11.43).
+    """Local 12x12 consistent mass of a space-frame element ([1]; the paper's eq. 8e/8f).
 
     Axial ``rho*A*L/6 [[2, 1], [1, 2]]``, torsion ``rho*Ip*L/6 [[2, 1], [1, 2]]`` (``Ip`` the
     polar second moment of the section), and :func:`bending_mass` in both bending planes (with

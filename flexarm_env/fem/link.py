@@ -133,7 +133,7 @@ class LinkMesh:
         return b[:, :, self.retained]
 
     def gauss_points(self, per_element: int = 4) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Gauss-Legendre points ``x`` and weights ``w`` on the link (``per_element`` a element).
+        """Gauss-Legendre points ``x`` and weights ``w`` on the link, ``per_element`` an element.
 
         ``sum(w * f(x))`` integrates polynomials of degree ``2*per_element - 1`` on each
         element exactly; 4 points integrate products of two cubics and a cubic load.
@@ -196,8 +196,8 @@ def mesh_link(
     element
         ``"space"`` (u, v, w, theta_x, theta_y, theta_z a node) or ``"plane"`` (u, v, theta_z).
     axial
-        Keep the axial DOFs ``u``; without them the link is inextensible (``u = 0`` since
-        the root does not translate).
+        Keep the axial DOFs ``u``; without them the link is inextensible in its own frame
+        (``u = 0`` at every node).
     root
         ``"clamped"`` (the floating frame attached at the joint hub), ``"pinned"`` (root
         rotation about local z free) or ``"free"`` (no constraint).
