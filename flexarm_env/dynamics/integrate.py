@@ -1,0 +1,224 @@
+"""Time integration of the coupled model.
+
+Two paths:
+
+* :func:`simulate` — the reference path through :func:`scipy.integrate.solve_ivp`: ``RK45``
+  (the paper's ode45 counterpart) for the reduced model, ``Radau``/``BDF`` for the stiff full FE
+  model (with the exact complex-step Jacobian), tolerances configurable. The state is augmented
+  with the input work and the damping dissipation, so the energy balance
+  ``E(t) - E(0) - W_in(t) + W_damp(t)`` is available for any run.
+* :func:`rk4_step` — a fixed-step classical Runge-Kutta scheme that advances a batch of arms by one
+  control period with the torque held constant (zero-order hold), in ``substeps`` equal steps;
+  :func:`stable_substeps` sizes them from the model's highest frequency. The environments use it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexarm_env.dynamics.model import FlexArmModel
+
+TorqueFunction = Callable[[float], np.ndarray]
+
+#: Default ``omega_max * h`` of the fixed-step scheme (RK4 is stable up to 2.83; at 0.5 its
+#: per-step amplitude error on the fastest mode is ~1e-5 and its phase error ~1e-5 rad).
+DEFAULT_OMEGA_H = 0.5
+
+
+def config_torques(model: FlexArmModel) -> TorqueFunction:
+    """The config's joint torque profiles as a function ``t -> (tau1, tau2)``."""
+    profiles = model.config.torques
+
+    def torque(t: float) -> np.ndarray:
+        return np.array([float(profiles[0](t)), float(profiles[1](t))])
+
+    return torque
+
+
+def initial_state(model: FlexArmModel) -> np.ndarray:
+    """The config's initial joint angles and rates with the links undeformed and at rest."""
+    x0 = np.zeros(model.nx)
+    init = model.config.initial
+    x0[0:2] = init.theta
+    x0[model.nq: model.nq + 2] = init.dtheta
+    return x0
+
+
+@dataclass
+class Trajectory:
+    """A simulated run: samples ``t (T,)``, ``states (T, nx)``, ``torques (T, 2)`` and the work
+    integrals ``work_input``, ``work_damping`` (T,) [J]."""
+
+    t: np.ndarray
+    states: np.ndarray
+    torques: np.ndarray
+    work_input: np.ndarray
+    work_damping: np.ndarray
+    method: str
+    wall_time: float
+    nfev: int
+    success: bool = True
+    message: str = ""
+    settings: dict = field(default_factory=dict)
+
+    def energy_balance_error(self, model: FlexArmModel) -> np.ndarray:
+        """``E(t) - E(0) - W_in(t) + W_damp(t)`` for every sample [J]."""
+        total = model.energies(self.states).total
+        return total - total[0] - self.work_input + self.work_damping
+
+
+def max_frequency(model: FlexArmModel, state: np.ndarray | None = None) -> float:
+    """Highest natural angular frequency [rad/s] of the model linearised at ``state`` (rest by
+    default)."""
+    x = np.zeros(model.nx) if state is None else np.asarray(state, dtype=float)
+    A, _ = model.linearize(x, np.zeros(2))
+    return float(np.max(np.abs(np.linalg.eigvals(A).imag)))
+
+
+def stable_substeps(model: FlexArmModel, dt: float, omega_h: float = DEFAULT_OMEGA_H) -> int:
+    """Number of RK4 substeps of a period ``dt`` so that ``omega_max * h <= omega_h``."""
+    return max(1, math.ceil(dt * max_frequency(model) / omega_h))
+
+
+def rk4_step(model: FlexArmModel, state: np.ndarray, torque: np.ndarray, dt: float,
+             substeps: int = 1) -> np.ndarray:
+    """Advance ``state`` (nx,) or (B, nx) by ``dt`` with the torque held constant."""
+    h = dt / substeps
+    x = np.asarray(state, dtype=float)
+    for _ in range(substeps):
+        k1 = model.rhs(x, torque)
+        k2 = model.rhs(x + 0.5 * h * k1, torque)
+        k3 = model.rhs(x + 0.5 * h * k2, torque)
+        k4 = model.rhs(x + h * k3, torque)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = None,
+             torque: TorqueFunction | None = None, method: str = "RK45", rtol: float = 1e-8,
+             atol: float = 1e-10, max_step: float = np.inf, dt_out: float = 1e-3,
+             substeps: int | None = None, progress: bool = False) -> Trajectory:
+    """Integrate the model for ``duration`` seconds and sample it every ``dt_out``.
+
+    Parameters
+    ----------
+    method : "RK45", "DOP853", "Radau", "BDF", "LSODA" (:func:`scipy.integrate.solve_ivp`) or
+        "rk4" (the fixed-step scheme, one sample interval ``dt_out`` split in ``substeps``,
+        default :func:`stable_substeps`; the torque is sampled at each RK stage).
+    torque : ``t -> (tau1, tau2)``; the config's profiles by default.
+    progress : show a progress bar (tqdm) on stderr.
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    torque = torque or config_torques(model)
+    x0 = initial_state(model) if x0 is None else np.asarray(x0, dtype=float)
+    n_out = int(round(duration / dt_out)) + 1
+    t_eval = np.linspace(0.0, dt_out * (n_out - 1), n_out)
+    nq = model.nq
+    bar = _progress_bar(duration, progress)
+    start = time.perf_counter()
+
+    def aug_rhs(t: float, y: np.ndarray) -> np.ndarray:
+        x = y[:-2]
+        tau = torque(t)
+        dx = model.rhs(x, tau)
+        return np.concatenate([dx, [tau @ x[nq: nq + 2], model.damping_power(x)]])
+
+    y0 = np.concatenate([x0, [0.0, 0.0]])
+    if method == "rk4":
+        steps = substeps or stable_substeps(model, dt_out)
+        h = dt_out / steps
+        ys = np.empty((n_out, y0.size))
+        ys[0] = y = y0
+        nfev = 0
+        for i in range(1, n_out):
+            t = t_eval[i - 1]
+            for j in range(steps):
+                tj = t + j * h
+                k1 = aug_rhs(tj, y)
+                k2 = aug_rhs(tj + 0.5 * h, y + 0.5 * h * k1)
+                k3 = aug_rhs(tj + 0.5 * h, y + 0.5 * h * k2)
+                k4 = aug_rhs(tj + h, y + h * k3)
+                y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            nfev += 4 * steps
+            ys[i] = y
+            if not np.all(np.isfinite(y)):
+                raise FloatingPointError(
+                    f"the fixed-step solution diverged at t = {t_eval[i]:.4g} s; "
+                    "use more substeps")
+            if bar is not None:
+                bar.update(dt_out)
+        success, message = True, "fixed step"
+        settings = {"substeps": steps}
+    else:
+        from scipy.integrate import solve_ivp
+
+        def fun(t, y):
+            if bar is not None and t > bar.n:
+                bar.update(t - bar.n)
+            return aug_rhs(t, y)
+
+        kwargs = {}
+        if method in ("Radau", "BDF", "LSODA"):
+            kwargs["jac"] = lambda t, y: _aug_jacobian(model, y, torque(t))
+        sol = solve_ivp(fun, (0.0, t_eval[-1]), y0, method=method, t_eval=t_eval, rtol=rtol,
+                        atol=atol, max_step=max_step, **kwargs)
+        ys = sol.y.T
+        nfev, success, message = int(sol.nfev), bool(sol.success), str(sol.message)
+        settings = {"rtol": rtol, "atol": atol, "max_step": max_step}
+        if not success:
+            raise FloatingPointError(f"{method} failed at t = {sol.t[-1]:.4g} s: {message}")
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - start
+    torques = np.array([torque(t) for t in t_eval[: len(ys)]])
+    return Trajectory(t=t_eval[: len(ys)], states=ys[:, :-2], torques=torques,
+                      work_input=ys[:, -2], work_damping=ys[:, -1], method=method,
+                      wall_time=wall, nfev=nfev, success=success, message=message,
+                      settings=settings)
+
+
+def _aug_jacobian(model: FlexArmModel, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Jacobian of the work-augmented right-hand side (exact, complex step)."""
+    x = y[:-2]
+    nq, nx = model.nq, model.nx
+    A, _ = model.linearize(x, tau)
+    jac = np.zeros((nx + 2, nx + 2))
+    jac[:nx, :nx] = A
+    jac[nx, nq: nq + 2] = tau
+    jac[nx + 1, nq:nx] = 2.0 * (model.D @ x[nq:])
+    return jac
+
+
+def _progress_bar(total: float, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="s sim", bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s "
+                "[{elapsed}<{remaining}]", leave=False)
+
+
+class FixedStepper:
+    """Advances batches of arms by one control period ``dt`` (torque held constant).
+
+    The environments' physics path: ``substeps`` RK4 steps a period, sized by
+    :func:`stable_substeps` unless given. ``step`` takes ``states (B, nx)`` and
+    ``torques (B, 2)`` and returns the new states (a new array; the input is not modified).
+    """
+
+    def __init__(self, model: FlexArmModel, dt: float, substeps: int | None = None,
+                 omega_h: float = DEFAULT_OMEGA_H):
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.model = model
+        self.dt = float(dt)
+        self.substeps = int(substeps) if substeps else stable_substeps(model, dt, omega_h)
+
+    def step(self, states: np.ndarray, torques: np.ndarray) -> np.ndarray:
+        return rk4_step(self.model, states, torques, self.dt, self.substeps)

@@ -1,0 +1,91 @@
+"""Kinematics of the flexible arm: points on the links, tip B, the rigid-arm tip, OB (paper eq. 16)
+and each link's tip deflections and twist in its own frame.
+
+All functions take a batch of generalised coordinates ``q (B, nq)`` (a single ``(nq,)`` vector
+also works and gives unbatched results).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexarm_env.dynamics.model import FlexArmModel
+
+
+def _batch(q: np.ndarray) -> tuple[np.ndarray, bool]:
+    q = np.asarray(q, dtype=float)
+    return np.atleast_2d(q), q.ndim == 1
+
+
+def link_points(model: FlexArmModel, q: np.ndarray, link: int, x: np.ndarray) -> np.ndarray:
+    """World positions of the points at axial coordinates ``x`` of link ``link`` (0 or 1).
+
+    Returns ``(B, len(x), 3)`` (or ``(len(x), 3)`` for one configuration). Uses the full FE
+    shape functions, mapped through the modal basis when the model is reduced.
+    """
+    qb, single = _batch(q)
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    R1, R2, A, _ = model.frames(qb)
+    elastic = qb[:, (model.layout.link1, model.layout.link2)[link]]
+    shapes = model.meshes[link].shape(x)[:, :3, :]  # (P, 3, n_full)
+    basis = model.bases[link]
+    if basis is not None:
+        shapes = shapes @ basis
+    local = np.einsum("pak,Bk->Bpa", shapes, elastic)
+    local[..., 0] += x
+    R, origin = (R1, 0.0) if link == 0 else (R2, A[:, None, :])
+    pts = np.einsum("Bab,Bpb->Bpa", R, local) + origin
+    return pts[0] if single else pts
+
+
+def tip_position(model: FlexArmModel, q: np.ndarray) -> np.ndarray:
+    """Tip B of the flexible arm (link 2's deformed tip) in world axes."""
+    qb, single = _batch(q)
+    _, R2, A, _ = model.frames(qb)
+    b2 = model.bodies[1]
+    local = qb[:, model.layout.link2] @ b2.tip_displacement.T
+    local[:, 0] += b2.length
+    tip = A + np.einsum("Bab,Bb->Ba", R2, local)
+    return tip[0] if single else tip
+
+
+def rigid_tip_position(model: FlexArmModel, theta: np.ndarray) -> np.ndarray:
+    """Tip of the rigid arm with the same joint angles ``theta (B, 2)``."""
+    th = np.atleast_2d(np.asarray(theta, dtype=float))
+    L1, L2 = (link.length for link in model.config.links)
+    a1, a12 = th[:, 0], th[:, 0] + th[:, 1]
+    tip = np.stack([L1 * np.cos(a1) + L2 * np.cos(a12), L1 * np.sin(a1) + L2 * np.sin(a12),
+                    np.zeros_like(a1)], axis=-1)
+    return tip[0] if np.ndim(theta) == 1 else tip
+
+
+@dataclass(frozen=True)
+class TipDeflections:
+    """Tip deflections of each link in its own hub frame [m] and tip twists [rad], shape (B,)."""
+
+    inplane: tuple[np.ndarray, np.ndarray]
+    outplane: tuple[np.ndarray, np.ndarray]
+    twist: tuple[np.ndarray, np.ndarray]
+
+
+def tip_deflections(model: FlexArmModel, q: np.ndarray) -> TipDeflections:
+    """In-plane (local y) and out-of-plane (local z) tip displacement and tip twist per link."""
+    qb, single = _batch(q)
+    lay = model.layout
+    inplane, outplane, twist = [], [], []
+    for body, sl in zip(model.bodies, (lay.link1, lay.link2), strict=True):
+        disp = qb[:, sl] @ body.tip_displacement.T
+        rot = qb[:, sl] @ body.tip_rotation.T
+        for out, val in ((inplane, disp[:, 1]), (outplane, disp[:, 2]), (twist, rot[:, 0])):
+            out.append(val[0] if single else val)
+    return TipDeflections(tuple(inplane), tuple(outplane), tuple(twist))
+
+
+def ob_lengths(model: FlexArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``|OB|`` of the flexible arm and of the rigid arm at the same joint angles (eq. 16)."""
+    qb, single = _batch(q)
+    flex = np.linalg.norm(tip_position(model, qb), axis=-1)
+    rigid = np.linalg.norm(rigid_tip_position(model, qb[:, :2]), axis=-1)
+    return (flex[0], rigid[0]) if single else (flex, rigid)

@@ -1,0 +1,478 @@
+"""Coupled rigid-flexible Lagrangian model of the two-link flexible arm (paper eq. 7a, in full).
+
+Generalised coordinates ``q = [theta1, theta2, q1, q2]``: the joint angles and the elastic
+coordinates of link 1 and link 2 (clamped FE nodal values, or modal amplitudes). Each link is
+clamped to its joint hub (a floating frame of reference). Link 1's frame is ``Rz(theta1)`` at the
+origin. Link 2's frame sits on link 1's deformed tip: its origin is link 1's tip point and its
+orientation is ``Rz(theta1) Rt(psi) Rz(theta2)``, with ``psi`` link 1's tip rotation
+(twist, theta_y, theta_z) and ``Rt = Rz(psi_z) Ry(psi_y) Rx(psi_x)`` (paper eq. 2: slope about Z,
+then twist about X1). That is how link 1's twist lifts link 2 out of the plane.
+
+The kinetic energy is that of :mod:`flexarm_env.dynamics.body` summed over both links; the
+equations of motion are Kane's equations with each link's frame velocities as quasi-velocities,
+
+    M(q) qdd = sum_b J_b^T (f_grav,b - M_b kappa_b - h_vp,b) + [tau1, tau2, 0...] - K q - D qd,
+
+with ``nu_b = J_b(q) qd`` the link's ``(V, Omega, u)`` and ``kappa_b = dJ_b/dt qd``. This is
+exactly Lagrange's equation for ``T = 1/2 qd^T M(q) qd`` and ``V = 1/2 q^T K q + V_grav``: no
+coupling term is scaled or dropped, and with no damping or input ``T + V`` is conserved.
+Every routine is vectorised over a leading batch axis and accepts complex input, so
+:meth:`FlexArmModel.linearize` differentiates by complex step (exact to round-off).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexarm_env.config import ArmConfig
+from flexarm_env.dynamics.body import BodyInvariants, LumpedBody, body_terms, cross
+from flexarm_env.fem.link import mesh_link
+from flexarm_env.fem.modal import LABELS, solve_modes
+
+_E3 = np.array([0.0, 0.0, 1.0])
+
+#: Kinds of elastic deformation, in the order used for modal reduction.
+DEFORMATION_KINDS = ("inplane", "outplane", "torsion", "axial")
+
+
+def _rotation(a: np.ndarray, i: int, j: int, k: int) -> np.ndarray:
+    """Rotations by angles ``a (B,)`` about axis ``k``; ``(i, j, k)`` a cyclic permutation."""
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(a.shape + (3, 3), dtype=c.dtype)
+    R[..., k, k] = 1.0
+    R[..., i, i] = c
+    R[..., j, j] = c
+    R[..., i, j] = -s
+    R[..., j, i] = s
+    return R
+
+
+def rot_x(a: np.ndarray) -> np.ndarray:
+    """Rotation matrices about x for a batch of angles ``(B,) -> (B, 3, 3)``."""
+    return _rotation(a, 1, 2, 0)
+
+
+def rot_y(a: np.ndarray) -> np.ndarray:
+    """Rotation matrices about y for a batch of angles ``(B,) -> (B, 3, 3)``."""
+    return _rotation(a, 2, 0, 1)
+
+
+def rot_z(a: np.ndarray) -> np.ndarray:
+    """Rotation matrices about z for a batch of angles ``(B,) -> (B, 3, 3)``."""
+    return _rotation(a, 0, 1, 2)
+
+
+def _mv(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Batched matrix-vector product ``(B, m, n) @ (B, n) -> (B, m)``."""
+    return np.einsum("Bij,Bj->Bi", M, v)
+
+
+def _mtv(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Batched transposed product ``M^T v``."""
+    return np.einsum("Bji,Bj->Bi", M, v)
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Index layout of the generalised coordinates and of the state ``[q, qd]``.
+
+    ``q = [theta1, theta2, q1 (n1), q2 (n2)]``; the state is ``x = [q, qd]`` of length ``2 nq``.
+    """
+
+    n1: int
+    n2: int
+
+    @property
+    def nq(self) -> int:
+        return 2 + self.n1 + self.n2
+
+    @property
+    def nx(self) -> int:
+        return 2 * self.nq
+
+    @property
+    def theta(self) -> slice:
+        return slice(0, 2)
+
+    @property
+    def link1(self) -> slice:
+        return slice(2, 2 + self.n1)
+
+    @property
+    def link2(self) -> slice:
+        return slice(2 + self.n1, self.nq)
+
+    @property
+    def elastic(self) -> slice:
+        return slice(2, self.nq)
+
+    def split(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qd)`` views of a state (any leading batch shape)."""
+        return state[..., : self.nq], state[..., self.nq:]
+
+
+@dataclass(frozen=True)
+class Energies:
+    """Energies of a state (arrays over the batch) [J]."""
+
+    kinetic: np.ndarray
+    elastic: np.ndarray
+    gravity: np.ndarray
+
+    @property
+    def potential(self) -> np.ndarray:
+        return self.elastic + self.gravity
+
+    @property
+    def total(self) -> np.ndarray:
+        return self.kinetic + self.elastic + self.gravity
+
+
+def modal_basis(K: np.ndarray, M: np.ndarray, dof_kinds: tuple[str, ...],
+                counts: dict[str, int]) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    """The lowest ``counts[kind]`` modes of each deformation kind of one clamped link.
+
+    Returns the basis (n, k) with mass-normalised columns sorted by frequency, their kinds and
+    their frequencies [Hz]. Raises ``ValueError`` if the mesh has fewer modes of a kind.
+    """
+    result = solve_modes(K, M, dof_kinds=dof_kinds)
+    freqs, shapes = result.frequencies_hz, result.shapes
+    kind_of_label = {label: kind for kind, label in LABELS.items()}
+    labels = [kind_of_label.get(label, label) for label in result.labels]
+    chosen = []
+    for kind in DEFORMATION_KINDS:
+        want = int(counts.get(kind, 0))
+        if want == 0:
+            continue
+        idx = [j for j, lab in enumerate(labels) if lab == kind][:want]
+        if len(idx) < want:
+            raise ValueError(f"the mesh has only {len(idx)} {kind} modes, {want} requested")
+        chosen.extend(idx)
+    chosen.sort()
+    return shapes[:, chosen], tuple(labels[j] for j in chosen), np.asarray(freqs)[chosen]
+
+
+class FlexArmModel:
+    """The coupled dynamics of one arm configuration, built once from an :class:`ArmConfig`.
+
+    Parameters
+    ----------
+    cfg : ArmConfig
+        Links, hubs, payload, gravity, damping and discretisation.
+    elements_per_link, element, axial : optional
+        Override the config's discretisation.
+    modes : "config", None or dict
+        Modal reduction: ``"config"`` uses ``cfg.discretization.modes`` (None there means the
+        full FE model), ``None`` forces the full model, a dict ``{"inplane": 2, ...}`` sets the
+        modes kept per link and kind.
+
+    Notes
+    -----
+    Damping acts on the elastic coordinates only: ``D_i = (eta + beta) K_i + alpha M_uu,i`` for
+    each link (Kelvin-Voigt ``eta``, Rayleigh ``alpha``, ``beta``); joint friction is not
+    modelled. The mode basis of link 1 is computed with everything outboard of it (hub 2,
+    link 2, payload, straight) lumped rigidly at its tip, which makes a few modes represent the
+    coupled arm far better than free-tip modes would.
+    """
+
+    def __init__(self, cfg: ArmConfig, *, elements_per_link: int | None = None,
+                 element: str | None = None, axial: bool | None = None,
+                 modes: str | dict | None = "config"):
+        disc = cfg.discretization
+        self.config = cfg
+        self.element = element or disc.element
+        self.elements_per_link = int(elements_per_link or disc.elements_per_link)
+        self.axial = disc.axial if axial is None else bool(axial)
+        if modes == "config":
+            modes = None if disc.modes is None else {
+                kind: getattr(disc.modes, kind) for kind in DEFORMATION_KINDS}
+        self.modes = None if modes is None else dict(modes)
+        if self.element == "plane" and self.modes is not None:
+            self.modes = {k: (v if k in ("inplane", "axial") else 0)
+                          for k, v in self.modes.items()}
+        if self.modes is not None and not self.axial:
+            self.modes["axial"] = 0
+        self.gravity = np.asarray(cfg.gravity, dtype=float)
+
+        meshes = [mesh_link(link, self.elements_per_link, self.element, self.axial)
+                  for link in cfg.links]
+        self.meshes = tuple(meshes)
+        zero = [np.zeros((3, m.stiffness.shape[0])) for m in meshes]
+        hub1, hub2 = cfg.hubs
+        lumped1 = (LumpedBody(hub1.mass, tuple(hub1.inertia), np.zeros(3), zero[0], zero[0]),)
+        lumped2 = (
+            LumpedBody(hub2.mass, tuple(hub2.inertia), np.zeros(3), zero[1], zero[1]),
+            LumpedBody(cfg.payload.mass, tuple(cfg.payload.inertia),
+                       np.array([cfg.links[1].length, 0.0, 0.0]),
+                       meshes[1].tip_displacement_map, meshes[1].tip_rotation_map),
+        )
+        full = [BodyInvariants.from_mesh(m, link.mass_per_length, link.rho_Ip, lumped)
+                for m, link, lumped in zip(meshes, cfg.links, (lumped1, lumped2), strict=True)]
+        self.full_bodies = tuple(full)
+        if self.modes is None:
+            self.bodies = self.full_bodies
+            self.mode_frequencies_hz = (None, None)
+            self.mode_kinds = (tuple(full[0].dof_kinds), tuple(full[1].dof_kinds))
+            self.bases = (None, None)
+        else:
+            (self.bodies, self.mode_kinds, self.mode_frequencies_hz,
+             self.bases) = self._reduce(full)
+        self.layout = StateLayout(self.bodies[0].n, self.bodies[1].n)
+
+        lay = self.layout
+        self.K = np.zeros((lay.nq, lay.nq))
+        self.D = np.zeros((lay.nq, lay.nq))
+        d = cfg.damping
+        for body, sl in zip(self.bodies, (lay.link1, lay.link2), strict=True):
+            self.K[sl, sl] = body.K
+            stiffness_prop = d.kelvin_voigt + d.rayleigh_beta
+            self.D[sl, sl] = stiffness_prop * body.K + d.rayleigh_alpha * body.M_uu
+        self._a0 = np.array([cfg.links[0].length, 0.0, 0.0])
+
+    # ------------------------------------------------------------------ construction
+    def _reduce(self, full):
+        """Project both links onto their lowest clamped modes of each kind."""
+        # Everything outboard of link 1 (straight, theta2 = 0) as a rigid 6x6 inertia at its tip.
+        z2 = np.zeros((1, full[1].n))
+        M_b2, _, _, _ = body_terms(full[1], z2, z2, np.zeros((1, 3)), np.zeros((1, 3)),
+                                   np.zeros((1, 3)))
+        tip_map = np.vstack([full[0].tip_displacement, full[0].tip_rotation])
+        loaded_M1 = full[0].M_uu + tip_map.T @ M_b2[0, :6, :6] @ tip_map
+        bodies, kinds, freqs, bases = [], [], [], []
+        for body, M in zip(full, (loaded_M1, full[1].M_uu), strict=True):
+            basis, labels, f = modal_basis(body.K, M, body.dof_kinds, self.modes)
+            bodies.append(body.project(basis, labels))
+            kinds.append(labels)
+            freqs.append(f)
+            bases.append(basis)
+        return tuple(bodies), tuple(kinds), tuple(freqs), tuple(bases)
+
+    @property
+    def nq(self) -> int:
+        return self.layout.nq
+
+    @property
+    def nx(self) -> int:
+        return self.layout.nx
+
+    # ------------------------------------------------------------------ kinematics
+    def frames(self, q: np.ndarray):
+        """Link frames for a batch of coordinates ``q (B, nq)``.
+
+        Returns ``(R1, R2, A, Q)``: the world orientations of both link frames (B, 3, 3), the
+        position of link 2's origin (link 1's deformed tip) in world axes (B, 3), and link 2's
+        orientation relative to link 1 (B, 3, 3).
+        """
+        lay, b1 = self.layout, self.bodies[0]
+        q1 = q[:, lay.link1]
+        psi = q1 @ b1.tip_rotation.T
+        Rt = rot_z(psi[:, 2]) @ rot_y(psi[:, 1]) @ rot_x(psi[:, 0])
+        Q = Rt @ rot_z(q[:, 1])
+        R1 = rot_z(q[:, 0])
+        a = self._a0 + q1 @ b1.tip_displacement.T
+        return R1, R1 @ Q, _mv(R1, a), Q
+
+    def _chain(self, q: np.ndarray, qd: np.ndarray):
+        """Quasi-velocities, their Jacobians and velocity-product rates for both links."""
+        lay = self.layout
+        b1 = self.bodies[0]
+        batch = q.shape[0]
+        dtype = np.result_type(q, qd)
+        q1, qd1 = q[:, lay.link1], qd[:, lay.link1]
+        th2, dth1, dth2 = q[:, 1], qd[:, 0], qd[:, 1]
+        R1 = rot_z(q[:, 0])
+
+        # Link 1: V = 0, Omega = dtheta1 e3, u = qd1.
+        J1 = np.zeros((batch, 6 + lay.n1, lay.nq), dtype=dtype)
+        J1[:, 5, 0] = 1.0
+        J1[:, 6:, lay.link1] = np.eye(lay.n1)
+        Om1 = np.zeros((batch, 3), dtype=dtype)
+        Om1[:, 2] = dth1
+        V1 = np.zeros((batch, 3), dtype=dtype)
+
+        # Link 2: frame on link 1's deformed tip.
+        Ta, Tpsi = b1.tip_displacement, b1.tip_rotation
+        a = self._a0 + q1 @ Ta.T
+        ad = qd1 @ Ta.T
+        psi = q1 @ Tpsi.T
+        psid = qd1 @ Tpsi.T
+        cx, sx = np.cos(psi[:, 0]), np.sin(psi[:, 0])
+        cy, sy = np.cos(psi[:, 1]), np.sin(psi[:, 1])
+        zeros, ones = np.zeros_like(cx), np.ones_like(cx)
+        # Body angular velocity of Rz Ry Rx: omega_t = E(psi) psid, and dE/dt psid.
+        E = np.stack([np.stack([ones, zeros, -sy], -1), np.stack([zeros, cx, sx * cy], -1),
+                      np.stack([zeros, -sx, cx * cy], -1)], -2)
+        dE_dx = np.stack([np.stack([zeros, zeros, zeros], -1),
+                          np.stack([zeros, -sx, cx * cy], -1),
+                          np.stack([zeros, -cx, -sx * cy], -1)], -2)
+        dE_dy = np.stack([np.stack([zeros, zeros, -cy], -1),
+                          np.stack([zeros, zeros, -sx * sy], -1),
+                          np.stack([zeros, zeros, -cx * sy], -1)], -2)
+        omega_t = _mv(E, psid)
+        kappa_t = _mv(dE_dx, psid) * psid[:, 0:1] + _mv(dE_dy, psid) * psid[:, 1:2]
+        Rt = rot_z(psi[:, 2]) @ rot_y(psi[:, 1]) @ rot_x(psi[:, 0])
+        Rz2 = rot_z(th2)
+        Q = Rt @ Rz2
+        Qt = Q.transpose(0, 2, 1)
+        Rz2t = Rz2.transpose(0, 2, 1)
+
+        v_A1 = cross(Om1, a) + ad
+        V2 = _mv(Qt, v_A1)
+        omega_t2 = _mv(Rz2t, omega_t)
+        omega_Q = omega_t2.copy()
+        omega_Q[:, 2] += dth2
+        Qt_e3 = Q[:, 2, :]
+        Om2 = Qt_e3 * dth1[:, None] + omega_Q
+        kappa_V = -cross(omega_Q, V2) + _mv(Qt, cross(Om1, ad))
+        e3_dth2 = np.zeros((batch, 3), dtype=dtype)
+        e3_dth2[:, 2] = dth2
+        kappa_O = (-cross(omega_Q, Qt_e3 * dth1[:, None]) - cross(e3_dth2, omega_t2)
+                   + _mv(Rz2t, kappa_t))
+
+        J2 = np.zeros((batch, 6 + lay.n2, lay.nq), dtype=dtype)
+        e3_x_a = np.zeros_like(a)
+        e3_x_a[:, 0] = -a[:, 1]
+        e3_x_a[:, 1] = a[:, 0]
+        J2[:, 0:3, 0] = _mv(Qt, e3_x_a)
+        J2[:, 0:3, lay.link1] = Qt @ Ta
+        J2[:, 3:6, 0] = Qt_e3
+        J2[:, 5, 1] = 1.0
+        J2[:, 3:6, lay.link1] = Rz2t @ E @ Tpsi
+        J2[:, 6:, lay.link2] = np.eye(lay.n2)
+        kappa2 = np.zeros((batch, 6 + lay.n2), dtype=dtype)
+        kappa2[:, 0:3] = kappa_V
+        kappa2[:, 3:6] = kappa_O
+
+        g1 = np.einsum("Bji,j->Bi", R1, self.gravity)
+        g2 = _mtv(Q, g1)
+        return ((J1, V1, Om1, qd1, g1, None), (J2, V2, Om2, qd[:, lay.link2], g2, kappa2), a)
+
+    # ------------------------------------------------------------------ dynamics
+    def terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mass matrix ``M (B, nq, nq)`` and generalised force without joint torques ``f (B, nq)``
+        (gravity, velocity products, stiffness and damping), so that ``M qdd = f + tau``."""
+        M, f, _ = self._terms(q, qd)
+        return M, f
+
+    def _terms(self, q, qd):
+        """``(M, f, V_grav)`` for a batch; see :meth:`terms`."""
+        lay = self.layout
+        body_states, body_states2, a = self._chain(q, qd)
+        dtype = np.result_type(q, qd)
+        batch = q.shape[0]
+        M = np.zeros((batch, lay.nq, lay.nq), dtype=dtype)
+        f = -(q @ self.K.T) - (qd @ self.D.T)
+        v_grav = np.zeros(batch, dtype=dtype)
+        sl = (lay.link1, lay.link2)
+        for i, (J, V, Om, u, g_b, kappa) in enumerate((body_states, body_states2)):
+            body = self.bodies[i]
+            M_b, h_vp, f_grav, s = body_terms(body, q[:, sl[i]], u, V, Om, g_b)
+            rhs_b = f_grav - h_vp
+            if kappa is not None:
+                rhs_b = rhs_b - _mv(M_b, kappa)
+            M = M + J.transpose(0, 2, 1) @ M_b @ J
+            f = f + _mtv(J, rhs_b)
+            v_grav = v_grav - np.einsum("Ba,Ba->B", g_b, s)
+            if i == 1:
+                v_grav = v_grav - body.mass * np.einsum("Ba,Ba->B", body_states[4], a)
+        return M, f, v_grav
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``M(q)``: (nq, nq) for one configuration, (B, nq, nq) for a batch."""
+        q2 = np.atleast_2d(q)
+        M, _, _ = self._terms(q2, np.zeros_like(q2))
+        return M[0] if np.ndim(q) == 1 else M
+
+    def accelerations(self, q: np.ndarray, qd: np.ndarray, torque: np.ndarray,
+                      locked_joints: bool = False) -> np.ndarray:
+        """``qdd`` for a batch ``q, qd (B, nq)``, ``torque (B, 2)``.
+
+        With ``locked_joints`` both joint angles are held (``theta_dd = 0``; the torque is
+        ignored, the joints supply whatever reaction that takes).
+        """
+        M, f, _ = self._terms(q, qd)
+        if locked_joints:
+            e = self.layout.elastic
+            qdd = np.zeros_like(f)
+            qdd[:, e] = np.linalg.solve(M[:, e, e], f[:, e][..., None])[..., 0]
+            return qdd
+        f = f.copy()
+        f[:, :2] = f[:, :2] + torque
+        return np.linalg.solve(M, f[..., None])[..., 0]
+
+    def rhs(self, state: np.ndarray, torque: np.ndarray, locked_joints: bool = False
+            ) -> np.ndarray:
+        """State derivative ``[qd, qdd]`` for one state (nx,) or a batch (B, nx)."""
+        x = np.atleast_2d(state)
+        tau = np.broadcast_to(np.asarray(torque), (x.shape[0], 2))
+        q, qd = self.layout.split(x)
+        qdd = self.accelerations(q, qd, tau, locked_joints)
+        out = np.concatenate([qd, qdd], axis=1)
+        return out[0] if np.ndim(state) == 1 else out
+
+    # ------------------------------------------------------------------ energy
+    def energies(self, state: np.ndarray) -> Energies:
+        """Kinetic, elastic and gravitational energy of a state or a batch of states."""
+        x = np.atleast_2d(state)
+        q, qd = self.layout.split(x)
+        M, _, v_grav = self._terms(q, qd)
+        kinetic = 0.5 * np.einsum("Bi,Bij,Bj->B", qd, M, qd)
+        elastic = 0.5 * np.einsum("Bi,ij,Bj->B", q, self.K, q)
+        out = Energies(kinetic, elastic, v_grav)
+        if np.ndim(state) == 1:
+            return Energies(float(kinetic[0]), float(elastic[0]), float(v_grav[0]))
+        return out
+
+    def input_power(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        """Power of the joint torques ``tau . theta_dot`` [W]."""
+        qd = self.layout.split(np.asarray(state))[1]
+        return np.sum(np.asarray(torque) * qd[..., :2], axis=-1)
+
+    def damping_power(self, state: np.ndarray) -> np.ndarray:
+        """Power dissipated by structural damping ``qd^T D qd`` [W]."""
+        qd = self.layout.split(np.asarray(state))[1]
+        return np.einsum("...i,ij,...j->...", qd, self.D, qd)
+
+    # ------------------------------------------------------------------ linearisation
+    def linearize(self, state: np.ndarray, torque: np.ndarray, *, method: str = "complex",
+                  locked_joints: bool = False, eps: float | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """Jacobians ``A = d rhs / d state`` (nx, nx) and ``B = d rhs / d torque`` (nx, 2).
+
+        ``method="complex"`` differentiates by complex step (exact to round-off, one batched
+        evaluation); ``"central"`` by central differences with step ``eps`` (default
+        ``1e-6`` relative). With ``locked_joints`` the joint rows and columns are dropped:
+        ``A`` is then over the elastic state ``[q_e, qd_e]`` and ``B`` is empty.
+        """
+        x0 = np.asarray(state, dtype=float)
+        tau0 = np.asarray(torque, dtype=float)
+        nx = x0.size
+        lay = self.layout
+        n_in = 0 if locked_joints else 2
+        dirs = np.eye(nx + n_in)
+        if method == "complex":
+            h = 1e-30 if eps is None else eps
+            X = x0 + 1j * h * dirs[:, :nx]
+            T = tau0 + 1j * h * dirs[:, nx:] if n_in else np.broadcast_to(tau0, (nx, 2))
+            F = self.rhs(X, T, locked_joints)
+            Jac = (F.imag / h).T
+        elif method == "central":
+            h = 1e-6 if eps is None else eps
+            scale = np.maximum(1.0, np.abs(np.concatenate([x0, tau0[:n_in]])))
+            steps = h * scale
+            X = x0 + steps[:, None] * dirs[:, :nx]
+            T = (tau0 + steps[:, None] * dirs[:, nx:]) if n_in else np.broadcast_to(tau0, (nx, 2))
+            Fp = self.rhs(X, T, locked_joints)
+            X = x0 - steps[:, None] * dirs[:, :nx]
+            T = (tau0 - steps[:, None] * dirs[:, nx:]) if n_in else T
+            Fm = self.rhs(X, T, locked_joints)
+            Jac = ((Fp - Fm) / (2 * steps[:, None])).T
+        else:
+            raise ValueError(f"method must be 'complex' or 'central', got {method!r}")
+        A, B = Jac[:, :nx], Jac[:, nx:]
+        if locked_joints:
+            keep = np.r_[np.arange(2, lay.nq), lay.nq + np.arange(2, lay.nq)]
+            return A[np.ix_(keep, keep)], B[keep]
+        return A, B
