@@ -412,6 +412,39 @@ class FlexArmModel:
         out = np.concatenate([qd, qdd], axis=1)
         return out[0] if np.ndim(state) == 1 else out
 
+    def static_equilibrium(self, theta: np.ndarray, tol: float = 1e-12, max_iter: int = 20
+                           ) -> np.ndarray:
+        """Coordinates ``q`` at rest under gravity with the joints held at ``theta``.
+
+        ``theta`` is (2,) or (B, 2); returns (nq,) or (B, nq). Newton's method on the elastic
+        force balance ``f_e(q, 0) = 0`` (geometrically nonlinear: the full model, not its
+        linearisation), with the exact complex-step Jacobian.
+        """
+        th = np.atleast_2d(np.asarray(theta, dtype=float))
+        lay = self.layout
+        e = lay.elastic
+        ne = lay.nq - 2
+        q = np.zeros((th.shape[0], lay.nq))
+        q[:, :2] = th
+        h = 1e-30
+        for _ in range(max_iter):
+            Qc = np.repeat(q.astype(complex), ne + 1, axis=0)
+            Qc = Qc.reshape(th.shape[0], ne + 1, lay.nq)
+            Qc[:, 1:, e] += 1j * h * np.eye(ne)
+            Qc = Qc.reshape(-1, lay.nq)
+            _, f, _ = self._terms(Qc, np.zeros_like(Qc))
+            f = f[:, e].reshape(th.shape[0], ne + 1, ne)
+            residual = f[:, 0].real
+            jac = (f[:, 1:].imag / h).transpose(0, 2, 1)
+            dq = np.linalg.solve(jac, -residual[..., None])[..., 0]
+            q[:, e] += dq
+            scale = np.maximum(1.0, np.abs(q[:, e]).max(axis=1))
+            if np.all(np.abs(dq).max(axis=1) <= tol * scale):
+                break
+        else:
+            raise RuntimeError("static equilibrium did not converge")
+        return q[0] if np.ndim(theta) == 1 else q
+
     # ------------------------------------------------------------------ energy
     def energies(self, state: np.ndarray) -> Energies:
         """Kinetic, elastic and gravitational energy of a state or a batch of states."""
