@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.model import FlexArmModel
 
 TorqueFunction = Callable[[float], np.ndarray]
@@ -123,10 +124,12 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
     bar = _progress_bar(duration, progress)
     start = time.perf_counter()
 
+    rhs = _single_rhs(model)
+
     def aug_rhs(t: float, y: np.ndarray) -> np.ndarray:
         x = y[:-2]
         tau = torque(t)
-        dx = model.rhs(x, tau)
+        dx = rhs(x, tau)
         return np.concatenate([dx, [tau @ x[nq: nq + 2], model.damping_power(x)]])
 
     y0 = np.concatenate([x0, [0.0, 0.0]])
@@ -183,6 +186,20 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
                       settings=settings)
 
 
+def _single_rhs(model: FlexArmModel) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``(x, tau) -> xdot`` for one state: the compiled kernel when available, else numpy."""
+    if not kernel.available():
+        return model.rhs
+    params = kernel.pack(model)
+
+    def rhs(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        X = np.ascontiguousarray(x, dtype=float).reshape(1, -1)
+        T = np.ascontiguousarray(tau, dtype=float).reshape(1, 2)
+        return kernel.rhs_batch(X, T, params)[0]
+
+    return rhs
+
+
 def _aug_jacobian(model: FlexArmModel, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """Jacobian of the work-augmented right-hand side (exact, complex step)."""
     x = y[:-2]
@@ -219,6 +236,12 @@ class FixedStepper:
         self.model = model
         self.dt = float(dt)
         self.substeps = int(substeps) if substeps else stable_substeps(model, dt, omega_h)
+        self._params = kernel.pack(model) if kernel.available() else None
 
     def step(self, states: np.ndarray, torques: np.ndarray) -> np.ndarray:
-        return rk4_step(self.model, states, torques, self.dt, self.substeps)
+        """New states ``(B, nx)`` one period later (compiled kernel when available)."""
+        if self._params is None:
+            return rk4_step(self.model, states, torques, self.dt, self.substeps)
+        X = np.ascontiguousarray(states, dtype=float)
+        T = np.ascontiguousarray(np.broadcast_to(torques, (X.shape[0], 2)), dtype=float)
+        return kernel.rk4_period(X, T, self.dt, self.substeps, self._params)
