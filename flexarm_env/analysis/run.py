@@ -299,21 +299,29 @@ class Scenario:
 def run_scenario(cfg: ArmConfig, duration: float, *, elements: int | None = None,
                  modes: str = "config", method: str | None = None, rtol: float = 1e-8,
                  atol: float = 1e-10, dt_out: float = 1e-3, progress: bool = False,
-                 model: FlexArmModel | None = None, source: str | None = None) -> Scenario:
+                 model: FlexArmModel | None = None, source: str | None = None,
+                 start: str = "config") -> Scenario:
     """Simulate the config's torque profiles from its initial state for ``duration`` seconds.
 
     ``method`` defaults to :func:`default_method`. A prebuilt ``model`` (of ``cfg``) skips
-    :func:`build_model`.
+    :func:`build_model`. ``start="equilibrium"`` starts from the static equilibrium under
+    gravity at the initial joint angles (joints held) instead of the undeformed arm, so that a
+    run shows the motion rather than the arm settling under its own weight.
     """
     if model is None:
         model, cfg = build_model(cfg, elements=elements, modes=modes)
     method = method or default_method(model)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    traj = simulate(model, duration, method=method, rtol=rtol, atol=atol, dt_out=dt_out,
-                    progress=progress)
+    if start not in ("config", "equilibrium"):
+        raise ValueError(f"start must be 'config' or 'equilibrium', got {start!r}")
+    x0 = initial_state(model)
+    if start == "equilibrium":
+        x0[: model.nq] = model.static_equilibrium(x0[:2])
+    traj = simulate(model, duration, x0=x0, method=method, rtol=rtol, atol=atol,
+                    dt_out=dt_out, progress=progress)
     table = output_table(model, traj)
-    modal = modal_frequencies(model)
+    modal = modal_frequencies(model, x0)
     settings = {
         "config": source,
         "name": cfg.name,
@@ -327,6 +335,7 @@ def run_scenario(cfg: ArmConfig, duration: float, *, elements: int | None = None
         "axial": model.axial,
         "modes": model.modes,
         "nq": model.nq,
+        "start": start,
         "integrator": {k: _plain(v) for k, v in traj.settings.items()},
     }
     return Scenario(cfg, model, traj, table, modal, settings)

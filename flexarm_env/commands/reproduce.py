@@ -1,0 +1,304 @@
+"""``flexarm reproduce``: regenerate the paper's tables and figures from ``configs/``.
+
+Writes ``report.json`` (the key numbers), ``table4.md`` and one PNG an item into ``--out``;
+``docs/paper_reproduction.md`` discusses them beside the paper's numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+DESCRIPTION = """\
+Regenerate the paper's tables and figures (Table 4, Table 5 / Fig. 19-21, Fig. 3-5, Fig. 7-13
+with the paper's decoupled load model beside the coupled one, Fig. 14-15, Fig. 16-18) from the
+configs in configs/, into DIR: report.json with the key numbers, table4.md and PNG figures.
+--quick shortens every run (under a minute) for tests; the figures are then previews.
+"""
+
+#: Paper values (NOTES.md).
+PAPER_TABLE4_2FE = (1.6, 2.1, 5.7, 7.1, 27.5, 35.3, 56, 71, 1019, 1497, 1646.5, 42294)
+PAPER_TABLE4_10FE = (2.05, 2.07, 6.99, 7.00, 19.9, 20.5, 39.6, 42.6, 60.46, 67.3, 98.6, 112.9,
+                     132.07, 153.79, 175.52, 184.78, 245.2, 248.3, 302.87, 336.13, 391.53,
+                     425.97, 449.47, 462.91, 508.78, 587.4, 592.88, 651.24, 705.69, 779.52)
+FAILURE_TIMES_S = (0.018, 0.336, 0.207)
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+#: Durations [s] and meshes of the runs: full and --quick.
+PLAN = {
+    False: {"t5": 4.5, "t5_el": 4, "t2": 1.0, "t2_el": 2, "vel": 1.0, "t3_el": 5, "path": 1.0},
+    True: {"t5": 1.2, "t5_el": 2, "t2": 0.4, "t2_el": 1, "vel": 0.1, "t3_el": 2, "path": 0.15},
+}
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``reproduce`` subcommand to the ``flexarm`` parser."""
+    parser = subparsers.add_parser(
+        "reproduce", help="regenerate the paper's tables and figures",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", metavar="DIR", default="runs/reproduce",
+                        help="output directory (default: runs/reproduce)")
+    parser.add_argument("--quick", action="store_true", help="short runs (under a minute)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into an existing non-empty DIR")
+    parser.add_argument("--configs", metavar="DIR", default=str(CONFIG_DIR),
+                        help="folder with the paper_table*.yaml configs")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.set_defaults(func=run)
+    return parser
+
+
+def _save(fig, path: Path, files: list[str]) -> None:
+    fig.savefig(path, dpi=90)
+    files.append(path.name)
+
+
+def table4(configs: Path) -> dict[str, Any]:
+    """Table 4: the Table 3 arm, joints locked, theta2 = 0, axial on (docs/table4.md)."""
+    from flexarm_env.config import load_config
+    from flexarm_env.fem.modal import arm_modes
+
+    cfg = load_config(configs / "paper_table3.yaml")
+    out: dict[str, Any] = {"joints": "locked", "theta2": 0.0, "axial": True}
+    for n, count in ((1, 12), (5, 31), (20, 31)):
+        res = arm_modes(cfg, "locked", 0.0, elements_per_link=n, count=count, axial=True)
+        out[f"{n}_per_link"] = {"hz": [float(f) for f in res.frequencies_hz],
+                                "labels": list(res.labels)}
+    out["paper_2fe"] = list(PAPER_TABLE4_2FE)
+    out["paper_10fe"] = list(PAPER_TABLE4_10FE)
+    return out
+
+
+def _table4_md(t4: dict[str, Any]) -> str:
+    short = {"inplane bending": "in", "outplane bending": "out", "torsion": "tor",
+             "axial": "ax", "rigid": "rigid"}
+    lines = ["# Table 4 regenerated (Table 3 arm, joints locked, theta2 = 0, axial DOFs on)", "",
+             "See docs/table4.md for why the paper's columns differ.", "",
+             "| # | paper 2 FEs | ours 1/link | kind | paper 10 FEs | ours 5/link | kind "
+             "| ours 20/link | kind |", "|---:|---:|---:|:--|---:|---:|:--|---:|:--|"]
+    a, b, c = t4["1_per_link"], t4["5_per_link"], t4["20_per_link"]
+    for i in range(31):
+        def cell(col, paper=None, i=i):
+            f = f"{col['hz'][i]:.2f}" if i < len(col["hz"]) else ""
+            k = short.get(col["labels"][i], "") if i < len(col["labels"]) else ""
+            return f, k
+        p2 = f"{PAPER_TABLE4_2FE[i]:g}" if i < 12 else ""
+        p10 = f"{PAPER_TABLE4_10FE[i]:g}" if i < 30 else ""
+        f1, k1 = cell(a)
+        f5, k5 = cell(b)
+        f20, k20 = cell(c)
+        lines.append(f"| {i + 1} | {p2} | {f1} | {k1} | {p10} | {f5} | {k5} | {f20} | {k20} |")
+    return "\n".join(lines) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of items
+    import numpy as np
+
+    from flexarm_env.analysis import plots
+    from flexarm_env.analysis.fft import amplitude_spectrum, find_peaks, match_peaks
+    from flexarm_env.analysis.run import (
+        check_out_dir,
+        energy_balance,
+        modal_frequencies,
+        run_scenario,
+    )
+    from flexarm_env.cli import UsageError
+    from flexarm_env.config import load_config
+    from flexarm_env.dynamics import kinematics as kin
+    from flexarm_env.dynamics.decoupled import DecoupledModel
+    from flexarm_env.fem.modal import arm_modes
+
+    try:
+        out = check_out_dir(args.out, args.force)
+    except FileExistsError as exc:
+        raise UsageError(str(exc)) from None
+    configs = Path(args.configs)
+    cfgs = {k: load_config(configs / f"paper_{k}.yaml") for k in ("table2", "table3", "table5")}
+    plan = PLAN[bool(args.quick)]
+    out.mkdir(parents=True, exist_ok=True)
+    report: dict[str, Any] = {"quick": bool(args.quick), "plan": plan}
+    files: list[str] = []
+    start = time.perf_counter()
+
+    def say(msg: str) -> None:
+        if not args.quiet:
+            print(f"[{time.perf_counter() - start:6.1f} s] {msg}", flush=True)
+
+    # ---------------------------------------------------------------- Table 4
+    say("Table 4")
+    t4 = table4(configs)
+    report["table4"] = t4
+    (out / "table4.md").write_text(_table4_md(t4))
+    files.append("table4.md")
+
+    # ---------------------------------------------------------------- Table 5 / Fig. 19-21
+    say("Table 5 / Fig. 19-21")
+    c5 = cfgs["table5"]
+    locked = arm_modes(c5, "locked", 0.0, count=2)
+    sc5 = run_scenario(c5, plan["t5"], elements=plan["t5_el"], modes="reduced")
+    tab = sc5.table
+    t = tab["t"]
+    q5 = sc5.trajectory.states[:, : sc5.model.nq]
+    tip_a = kin.link_points(sc5.model, q5, 0, np.array([c5.links[0].length]))[:, 0, :]
+    after = t > 1.0 + 1e-9
+    vib_y = (tab["tipB_y"] - tab["tipB_rigid_y"])[after]
+    f, amp = amplitude_spectrum(vib_y, float(t[1] - t[0]), detrend="linear", window="hann")
+    ring = find_peaks(f, amp, count=1)
+    modal5 = modal_frequencies(sc5.model, sc5.trajectory.states[np.flatnonzero(after)[0]])
+    report["table5"] = {
+        "locked_lowest_hz": [float(v) for v in locked.frequencies_hz],
+        "paper_hz": [2.0, 12.0], "cantilever_2m_hz": [1.98, 12.4],
+        "free_joint_modes_hz": [float(v) for v in modal5[:4]],
+        "ringing_after_torque_hz": ring[0].frequency if ring else None,
+        "ringing_resolution_hz": float(f[1]) if len(f) > 1 else None,
+        "theta_final": [float(tab["theta1"][-1]), float(tab["theta2"][-1])],
+        "peak_tipB_minus_rigid_y_m": float(np.abs(tab["tipB_y"] - tab["tipB_rigid_y"]).max()),
+        "energy_balance": energy_balance(tab),
+        "wall_time_s": sc5.trajectory.wall_time,
+    }
+    _save(plots.plot_joint_angles(t, tab["theta1"], tab["theta2"],
+                                  title="Table 5 (Fig. 19)"), out / "fig19_joint_angles.png",
+          files)
+    fig = plots.plot_deflections(
+        t, {"link 1 tip (A), global Y": tip_a[:, 1] - c5.links[0].length * np.sin(tab["theta1"]),
+            "link 2 tip (B), global Y": tab["tipB_y"] - tab["tipB_rigid_y"]},
+        title="Table 5 (Fig. 20-21): flexible minus rigid position")
+    fig.axes[0].set_title("Table 5 (Fig. 20-21): tip displacement along global Y, "
+                          "flexible minus rigid arm")
+    _save(fig, out / "fig20_21_tip_y.png", files)
+
+    # ---------------------------------------------------------------- Fig. 3-5
+    say("Fig. 3-5 (Table 2, full coupling, gravity)")
+    sc2 = run_scenario(cfgs["table2"], plan["t2"], elements=plan["t2_el"], modes="full",
+                       method="Radau")
+    tab2 = sc2.table
+    report["fig3_5"] = {
+        "duration_s": plan["t2"], "paper_failure_times_s": list(FAILURE_TIMES_S),
+        "completed": bool(np.isclose(tab2["t"][-1], plan["t2"])),
+        "energy_balance": energy_balance(tab2), "wall_time_s": sc2.trajectory.wall_time,
+        "nfev": sc2.trajectory.nfev,
+        "peak_defl_m": [float(np.abs(tab2["defl1_inplane"]).max()),
+                        float(np.abs(tab2["defl2_inplane"]).max())],
+    }
+    fig = plots.plot_deflections(tab2["t"], {"link 1": tab2["defl1_inplane"],
+                                             "link 2": tab2["defl2_inplane"]},
+                                 title="Table 2, full coupling and gravity (Fig. 3-5)")
+    for tf in FAILURE_TIMES_S:
+        fig.axes[0].axvline(tf, color="k", ls=":", lw=0.8)
+    fig.axes[0].text(FAILURE_TIMES_S[1], fig.axes[0].get_ylim()[1], " paper's runs stop",
+                     va="top", fontsize="small")
+    _save(fig, out / "fig3_5_deflections.png", files)
+    _save(plots.plot_energy(tab2["t"], tab2["energy_kinetic"], tab2["energy_potential"],
+                            tab2["work_input"], tab2["work_damping"],
+                            title="Table 2 (Fig. 3-5)"), out / "fig3_5_energy.png", files)
+
+    # ---------------------------------------------------------------- Fig. 7-13
+    say("Fig. 7-13 (tip velocities, coupled vs decoupled, no gravity)")
+    vel: dict[str, Any] = {}
+    for key, label, el_n, modes in (("table2", "bending only (Table 2)", plan["t2_el"], "full"),
+                                    ("table3", "bending-torsion (Table 3)", plan["t3_el"],
+                                     "reduced")):
+        cfg = cfgs[key].replace(gravity=(0.0, 0.0, 0.0))
+        sc = run_scenario(cfg, plan["vel"], elements=el_n, modes=modes)
+        dec = DecoupledModel(sc.config).simulate(plan["vel"])
+        dcol = dec.columns()
+        tb = sc.table
+        fig = plots._figure(6 if key == "table3" else 1, height=2.2)[0]
+        names = (["tipB_vy"] if key == "table2" else
+                 ["tipB_wz", "tipB_vx", "tipB_wy", "tipB_vy", "tipB_wx", "tipB_vz"])
+        for ax, name in zip(fig.axes, names, strict=True):
+            ax.plot(tb["t"], tb[name], label="coupled (this model)")
+            ax.plot(dcol["t"], dcol[name], "--", label="decoupled load model (paper)")
+            unit = "rad/s" if "_w" in name else "m/s"
+            ax.set(xlabel="t [s]", ylabel=f"{name} [{unit}]")
+            ax.grid(alpha=0.3)
+        fig.axes[0].legend(fontsize="small")
+        fig.axes[0].set_title(f"tip B velocity, {label}, no gravity (Fig. 7-13)")
+        fname = "fig7_tip_velocity.png" if key == "table2" else "fig8_13_tip_velocities.png"
+        _save(fig, out / fname, files)
+        vel[key] = {
+            "coupled_peak": {n: float(np.abs(tb[n]).max()) for n in names},
+            "decoupled_peak": {n: float(np.abs(dcol[n]).max()) for n in names},
+            "coupled_wall_s": sc.trajectory.wall_time, "decoupled_wall_s": dec.wall_time,
+        }
+    report["fig7_13"] = vel
+
+    # ---------------------------------------------------------------- Fig. 14-18
+    say("Fig. 14-18 (OB, 3-D path, spectra)")
+    c3 = cfgs["table3"]
+    cases = {
+        "bending only (plane element)": c3.with_discretization(element="plane"),
+        "bending-torsion, gravity in plane (paper)": c3,
+        "bending-torsion, horizontal arm, gravity -Z, from static sag": c3.replace(
+            gravity=(0.0, 0.0, -9.81)),
+    }
+    runs = {}
+    for label, cfg in cases.items():
+        runs[label] = run_scenario(cfg, plan["path"], elements=plan["t3_el"], modes="reduced",
+                                   start="equilibrium" if "-Z" in label else "config")
+    fig = plots._figure(2)[0]
+    ax0, ax1 = fig.axes
+    paths = {}
+    ob = {}
+    for label, sc in runs.items():
+        tb = sc.table
+        ax0.plot(tb["t"], tb["ob_flex"], label=label)
+        ax1.plot(tb["t"], 1e3 * tb["ob_error"], label=label)
+        paths[label] = tb.stack("tipB_x", "tipB_y", "tipB_z")
+        ob[label] = {"ob_min_m": float(tb["ob_flex"].min()),
+                     "ob_error_peak_m": float(np.abs(tb["ob_error"]).max()),
+                     "tip_z_peak_m": float(np.abs(tb["tipB_z"]).max()),
+                     "tip_z_range_m": float(np.ptp(tb["tipB_z"])),
+                     "twist1_peak_rad": float(np.abs(tb["twist1"]).max()),
+                     "twist1_range_rad": float(np.ptp(tb["twist1"])),
+                     "energy_balance": energy_balance(tb)}
+    first = next(iter(runs.values())).table
+    ax0.plot(first["t"], first["ob_rigid"], "k:", label="rigid arm")
+    ax0.set(xlabel="t [s]", ylabel="|OB| [m]", title="|OB|, Table 3 arm (Fig. 14)")
+    ax1.set(xlabel="t [s]", ylabel="flexible - rigid [mm]", title="|OB| error")
+    ax0.legend(fontsize="small")
+    for ax in fig.axes:
+        ax.grid(alpha=0.3)
+    _save(fig, out / "fig14_ob.png", files)
+    _save(plots.plot_tip_path(paths, title="Table 3 arm (Fig. 15)"), out / "fig15_tip_path.png",
+          files)
+    report["fig14_15"] = ob
+
+    spectra = {}
+    for label in ("bending-torsion, gravity in plane (paper)",
+                  "bending-torsion, horizontal arm, gravity -Z, from static sag"):
+        sc = runs[label]
+        tb = sc.table
+        vib = tb.stack("tipB_x", "tipB_y", "tipB_z") - tb.stack(
+            "tipB_rigid_x", "tipB_rigid_y", "tipB_rigid_z")
+        dt = float(tb["t"][1] - tb["t"][0])
+        entry = {"modal_hz": [float(v) for v in sc.modal_hz[:12]]}
+        for window, n in (("100 samples", 100), ("full run", len(tb))):
+            seg = vib[:n]
+            picks = {}
+            for i, axis in enumerate("XYZ"):
+                f, a = amplitude_spectrum(seg[:, i], dt, detrend="linear", window="hann")
+                peaks = match_peaks(find_peaks(f, a, count=3, min_relative=0.1), sc.modal_hz)
+                picks[axis] = [{"hz": p.frequency, "amplitude_m": p.amplitude,
+                                "nearest_mode_hz": p.mode_hz} for p in peaks]
+            entry[window] = picks
+        spectra[label] = entry
+        tag = "inplane_gravity" if "plane (paper)" in label else "horizontal"
+        for window, n in (("100", 100), ("full", len(tb))):
+            fig = plots.plot_spectrum(
+                {f"tip B {a} vibration": vib[:n, i] for i, a in enumerate("XYZ")}, dt,
+                sc.modal_hz, title=f"{label}, {n} samples (Fig. 16-18)",
+                modal_label="modal frequencies (linearised, joints free)")
+            _save(fig, out / f"fig16_18_fft_{tag}_{window}.png", files)
+    report["fig16_18"] = spectra
+    report["files"] = files
+    report["wall_time_s"] = time.perf_counter() - start
+    with open(out / "report.json", "w", encoding="utf-8") as stream:
+        json.dump(report, stream, indent=1, default=float)
+        stream.write("\n")
+    say(f"wrote {len(files) + 1} files to {out}")
+    return 0
