@@ -476,7 +476,8 @@ class FlexArmModel:
 
         ``method="complex"`` differentiates by complex step (exact to round-off, one batched
         evaluation); ``"central"`` by central differences with step ``eps`` (default
-        ``1e-6`` relative). With ``locked_joints`` the joint rows and columns are dropped:
+        ``1e-6`` relative) in the state and a unit step in the torque (exact: the right-hand
+        side is affine in it). With ``locked_joints`` the joint rows and columns are dropped:
         ``A`` is then over the elastic state ``[q_e, qd_e]`` and ``B`` is empty.
         """
         x0 = np.asarray(state, dtype=float)
@@ -494,7 +495,9 @@ class FlexArmModel:
         elif method == "central":
             h = 1e-6 if eps is None else eps
             scale = np.maximum(1.0, np.abs(np.concatenate([x0, tau0[:n_in]])))
-            steps = h * scale
+            # The right-hand side is affine in the torque: a unit step there is exact and
+            # avoids round-off on the large elastic accelerations.
+            steps = np.concatenate([h * scale[:nx], scale[nx:]])
             X = x0 + steps[:, None] * dirs[:, :nx]
             T = (tau0 + steps[:, None] * dirs[:, nx:]) if n_in else np.broadcast_to(tau0, (nx, 2))
             Fp = self.rhs(X, T, locked_joints)

@@ -1,0 +1,382 @@
+"""Physics checks of the coupled rigid-flexible model against independent references.
+
+References: the FE modal analysis (flexarm_env.fem), the closed-form rigid two-link arm of
+uniform rods, Euler-Bernoulli cantilever statics, and energy conservation / balance.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from flexarm_env.config import config_from_dict, config_to_dict, load_config
+from flexarm_env.dynamics import kernel
+from flexarm_env.dynamics.integrate import FixedStepper, simulate
+from flexarm_env.dynamics.kinematics import (
+    ob_lengths,
+    rigid_tip_position,
+    tip_deflections,
+    tip_position,
+)
+from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.fem.modal import arm_modes
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+HUBS = [{"mass": 0.5, "inertia": 0.05}, {"mass": 1.0, "inertia": [1e-3, 2e-3, 0.02]}]
+PAYLOAD = {"mass": 0.5, "inertia": [1e-3, 2e-3, 0.01]}
+
+
+def arm(name: str, **changes) -> object:
+    """A paper config with some top-level keys replaced."""
+    data = config_to_dict(load_config(CONFIGS / f"{name}.yaml"))
+    data.update(changes)
+    return config_from_dict(data)
+
+
+def random_state(model: FlexArmModel, rng: np.random.Generator, batch: int = 1,
+                 elastic: float = 1e-3, rate: float = 1e-2) -> np.ndarray:
+    x = np.zeros((batch, model.nx))
+    nq = model.nq
+    x[:, :2] = rng.uniform(-np.pi, np.pi, (batch, 2))
+    x[:, nq:nq + 2] = rng.normal(0.0, 2.0, (batch, 2))
+    x[:, 2:nq] = rng.normal(0.0, elastic, (batch, nq - 2))
+    x[:, nq + 2:] = rng.normal(0.0, rate, (batch, nq - 2))
+    return x
+
+
+@pytest.fixture(scope="module")
+def space_arm():
+    cfg = arm("paper_table3_consistent", hubs=HUBS, payload=PAYLOAD, gravity=[0.0, -9.81, -9.81],
+              damping={"kelvin_voigt": 1e-3, "rayleigh_alpha": 0.1})
+    return FlexArmModel(cfg, elements_per_link=3, modes=None)
+
+
+# ----------------------------------------------------------------------------- mass matrix
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), scale=st.floats(1e-6, 2e-2))
+def test_mass_matrix_symmetric_positive_definite(space_arm, seed, scale):
+    rng = np.random.default_rng(seed)
+    q = random_state(space_arm, rng, elastic=scale)[0, : space_arm.nq]
+    M = space_arm.mass_matrix(q)
+    np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-14 * np.abs(M).max())
+    assert np.linalg.eigvalsh(M).min() > 0.0
+
+
+def test_kernel_matches_numpy_reference(space_arm):
+    """The compiled kernel and the numpy model are two writings of the same equations."""
+    if not kernel.available():
+        pytest.skip("numba not available")
+    rng = np.random.default_rng(3)
+    for model in (space_arm,
+                  FlexArmModel(space_arm.config, elements_per_link=3,
+                               modes={"inplane": 2, "outplane": 1, "torsion": 1}),
+                  FlexArmModel(arm("paper_table5", hubs=HUBS, payload=PAYLOAD,
+                                   gravity=[0.0, -9.81, 0.0]), modes=None)):
+        X = random_state(model, rng, batch=6)
+        T = rng.normal(size=(6, 2))
+        ref = model.rhs(X, T)
+        got = kernel.rhs_batch(X, T, kernel.pack(model))
+        # Round-off of two different summation orders: 1e-12 of the largest entry.
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def test_linearize_complex_step_agrees_with_central_differences(space_arm):
+    rng = np.random.default_rng(4)
+    x = random_state(space_arm, rng)[0]
+    tau = np.array([0.1, -0.05])
+    A, B = space_arm.linearize(x, tau)
+    A_fd, B_fd = space_arm.linearize(x, tau, method="central", eps=1e-6)
+    # Central differences carry O(eps^2) truncation and O(1e-16/eps) round-off: ~1e-8 relative.
+    np.testing.assert_allclose(A_fd, A, rtol=0, atol=1e-6 * np.abs(A).max())
+    np.testing.assert_allclose(B_fd, B, rtol=0, atol=1e-6 * np.abs(B).max())
+    # B is exactly the torque columns of M^-1.
+    M = space_arm.mass_matrix(x[: space_arm.nq])
+    np.testing.assert_allclose(B[space_arm.nq:], np.linalg.inv(M)[:, :2], rtol=1e-9,
+                               atol=1e-12 * np.abs(B).max())
+
+
+# ----------------------------------------------------------------------------- vs FE modes
+@pytest.mark.parametrize("name", ["paper_table5", "paper_table3_consistent"])
+@pytest.mark.parametrize("theta2", [0.0, 0.7])
+def test_locked_linearisation_reproduces_fe_modal_frequencies(name, theta2):
+    """Both joints held, about rest: the coupled model's frequencies are the FE modes.
+
+    The floating-frame model and the assembled FE frame span the same displacement field (rigid
+    motions are in the Hermite space), so they agree to round-off; 1e-8 leaves margin for the
+    eigen-solvers (the issue asks for 0.1%).
+    """
+    cfg = arm(name, hubs=HUBS, payload=PAYLOAD, gravity=[0.0, 0.0, 0.0])
+    model = FlexArmModel(cfg, elements_per_link=3, modes=None)
+    x = np.zeros(model.nx)
+    x[1] = theta2
+    A, _ = model.linearize(x, np.zeros(2), locked_joints=True)
+    freqs = np.sort(np.abs(np.linalg.eigvals(A).imag))[::2] / (2 * np.pi)
+    fe = np.sort(arm_modes(cfg, joints="locked", theta2=theta2, elements_per_link=3)
+                 .frequencies_hz)
+    count = min(8, fe.size)
+    np.testing.assert_allclose(freqs[:count], fe[:count], rtol=1e-8)
+
+
+# ----------------------------------------------------------------------------- energy
+def _energy_drift(model, x0, duration):
+    traj = simulate(model, duration, x0=x0, torque=lambda t: np.zeros(2), method="DOP853",
+                    rtol=1e-11, atol=1e-13, dt_out=5e-3)
+    energies = model.energies(traj.states)
+    total = energies.total
+    return np.abs(total - total[0]).max() / energies.kinetic.max()
+
+
+@pytest.mark.parametrize("element", ["plane", "space"])
+def test_energy_conserved_undamped_unforced_with_gravity(element):
+    """T + V is a constant of the full coupled motion (10 s, deformed and moving start).
+
+    Drift measured relative to the peak kinetic energy; 1e-6 is the issue's bound, the
+    integrator's tolerance (1e-11) sets the floor.
+    """
+    cfg = arm("paper_table3_consistent", hubs=HUBS, payload=PAYLOAD,
+              gravity=[0.0, -9.81, -9.81])
+    modes = ({"inplane": 2} if element == "plane"
+             else {"inplane": 2, "outplane": 1, "torsion": 1})
+    model = FlexArmModel(cfg, element=element, elements_per_link=4, modes=modes)
+    x0 = random_state(model, np.random.default_rng(7), elastic=5e-4, rate=5e-3)[0]
+    x0[:2] = [0.3, 1.2]
+    assert _energy_drift(model, x0, 10.0) < 1e-6
+
+
+def test_energy_balance_with_torques_and_damping(space_arm):
+    """E(t) - E(0) - W_in + W_damp = 0 with square-wave torques and structural damping."""
+    cfg = arm("paper_table3_consistent", hubs=HUBS, payload=PAYLOAD,
+              gravity=[0.0, -9.81, -9.81],
+              damping={"kelvin_voigt": 2e-3, "rayleigh_alpha": 0.5})
+    model = FlexArmModel(cfg, elements_per_link=4,
+                         modes={"inplane": 2, "outplane": 1, "torsion": 1})
+    traj = simulate(model, 2.0, method="DOP853", rtol=1e-10, atol=1e-12)
+    err = traj.energy_balance_error(model)
+    e = model.energies(traj.states)
+    peak = np.max(e.kinetic + e.elastic + np.abs(e.gravity - e.gravity[0]))
+    assert traj.work_damping[-1] > 1e-3 * peak  # damping did real work
+    assert np.abs(err).max() < 1e-5 * peak
+
+
+# ----------------------------------------------------------------------------- rigid limit
+def rigid_two_link(cfg, duration: float) -> np.ndarray:
+    """Closed-form rigid two-link arm of uniform rods with hubs, payload and in-plane gravity.
+
+    Independent of the package: T = 1/2 a w1^2 + b L1 cos(t2) w1 (w1 + w2) + 1/2 c (w1 + w2)^2.
+    """
+    L1, L2 = (link.length for link in cfg.links)
+    m1, m2 = (link.mass for link in cfg.links)
+    hub1, hub2 = cfg.hubs
+    pay = cfg.payload
+    gx, gy = cfg.gravity[0], cfg.gravity[1]
+    M2 = hub2.mass + m2 + pay.mass
+    a = hub1.inertia[2] + m1 * L1**2 / 3 + M2 * L1**2
+    b = m2 * L2 / 2 + pay.mass * L2
+    c = hub2.inertia[2] + m2 * L2**2 / 3 + pay.mass * L2**2 + pay.inertia[2]
+
+    def f(t, y):
+        t1, t2, w1, w2 = y
+        c2, s2 = np.cos(t2), np.sin(t2)
+        M = np.array([[a + c + 2 * b * L1 * c2, c + b * L1 * c2], [c + b * L1 * c2, c]])
+        h = np.array([-b * L1 * s2 * (2 * w1 * w2 + w2**2), b * L1 * s2 * w1**2])
+        # Potential V = -g . S with S = d1 e(t1) + b e(t1 + t2) the first mass moment:
+        # generalised gravity force Q = g . dS/dtheta.
+        d1 = (m1 / 2 + M2) * L1
+        s1, c1, s12, c12 = np.sin(t1), np.cos(t1), np.sin(t1 + t2), np.cos(t1 + t2)
+        Q = np.array([gx * (-d1 * s1 - b * s12) + gy * (d1 * c1 + b * c12),
+                      -gx * b * s12 + gy * b * c12])
+        tau = np.array([cfg.torques[0](t), cfg.torques[1](t)])
+        return np.r_[w1, w2, np.linalg.solve(M, tau - h + Q)]
+
+    t = np.linspace(0.0, duration, int(round(duration / 1e-3)) + 1)
+    y0 = [*cfg.initial.theta, *cfg.initial.dtheta]
+    sol = solve_ivp(f, (0.0, duration), y0, t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12)
+    return sol.y.T
+
+
+@pytest.fixture(scope="module")
+def gravity_arm():
+    return arm("paper_table5", hubs=HUBS, payload=PAYLOAD, gravity=[1.5, -9.81, 0.0])
+
+
+def test_frozen_elastic_coordinates_give_the_rigid_arm(gravity_arm):
+    model = FlexArmModel(gravity_arm, modes={"inplane": 0})
+    assert model.layout.n1 == model.layout.n2 == 0
+    traj = simulate(model, 2.0, method="DOP853", rtol=1e-11, atol=1e-12)
+    ref = rigid_two_link(gravity_arm, 2.0)
+    # Both solved to 1e-11 tolerance: agreement to ~1e-9 rad shows the rigid part is exact.
+    assert np.abs(traj.states[:, :2] - ref[:, :2]).max() < 1e-8
+
+
+@pytest.mark.slow
+def test_very_stiff_links_approach_the_rigid_arm(gravity_arm):
+    """E and G scaled up 1e4: joint trajectories within 1e-3 rad of the rigid arm over 2 s."""
+    data = config_to_dict(gravity_arm)
+    for link in data["links"]:
+        link["E"] *= 1e4
+        link["G"] *= 1e4
+    model = FlexArmModel(config_from_dict(data), modes={"inplane": 1})
+    traj = simulate(model, 2.0, method="DOP853", rtol=1e-9, atol=1e-11)
+    err = np.abs(traj.states[:, :2] - rigid_two_link(gravity_arm, 2.0)[:, :2]).max()
+    assert err < 1e-3
+    # ... while the flexible arm itself departs from it by far more.
+    flexible = simulate(FlexArmModel(gravity_arm, modes={"inplane": 1}), 2.0)
+    assert np.abs(flexible.states[:, :2] - rigid_two_link(gravity_arm, 2.0)[:, :2]).max() > 1e-3
+
+
+# ----------------------------------------------------------------------------- statics
+def test_static_sag_matches_the_analytic_cantilever():
+    """Straight Table 5 arm (a uniform 2 m cantilever), joints held, gravity across it.
+
+    Weak gravity keeps the tip deflection at 5e-4 of the length, so the geometric nonlinearity
+    (relative O((delta/L)^2)) is below 1e-6 and the FE solution of a uniform load is nodally
+    exact: expect q L^4 / 8 EI to 1e-5.
+    """
+    g = 0.0981
+    cfg = arm("paper_table5", gravity=[0.0, -g, 0.0])
+    model = FlexArmModel(cfg, elements_per_link=4, modes=None)
+    q = model.static_equilibrium(np.array([0.0, 0.0]))
+    link = cfg.links[0]
+    w = link.mass_per_length * g
+    expected = -w * 2.0**4 / (8 * link.EIz)
+    assert tip_position(model, q)[1] == pytest.approx(expected, rel=1e-5)
+    assert np.abs(model.accelerations(q[None], np.zeros((1, model.nq)), np.zeros((1, 2)),
+                                      locked_joints=True)).max() < 1e-9
+
+
+# ----------------------------------------------------------------------------- torsion, plane
+def test_bending_only_model_stays_planar():
+    cfg = arm("paper_table3_consistent", gravity=[0.0, -9.81, -9.81], hubs=HUBS,
+              payload=PAYLOAD)
+    model = FlexArmModel(cfg, element="plane", elements_per_link=2, modes={"inplane": 2})
+    traj = simulate(model, 0.5, dt_out=5e-3)
+    q = traj.states[:, : model.nq]
+    assert np.all(tip_position(model, q)[:, 2] == 0.0)
+    defl = tip_deflections(model, q)
+    assert np.all(defl.twist[0] == 0.0) and np.all(defl.outplane[1] == 0.0)
+
+
+def test_out_of_plane_weight_twists_link_one_and_lifts_tip_out_of_plane():
+    """Horizontal arm, gravity along -Z, elbow at 90 deg: link 2's weight twists link 1."""
+    cfg = arm("paper_table3_consistent", gravity=[0.0, 0.0, -9.81], hubs=HUBS,
+              payload={"mass": 0.05, "inertia": 0.0},
+              initial={"theta": [0.0, np.pi / 2], "dtheta": [0.0, 0.0]},
+              torques=[{"kind": "zero"}, {"kind": "zero"}])
+    model = FlexArmModel(cfg, elements_per_link=3,
+                         modes={"inplane": 1, "outplane": 1, "torsion": 1})
+    q = model.static_equilibrium(np.array([0.0, np.pi / 2]))
+    defl = tip_deflections(model, q)
+    L2 = cfg.links[1].length
+    # Twist of link 1 is link 2's weight moment over its torsional stiffness, the tip drops by
+    # the twist times L2 plus the bending sag: check the sign and size of each effect.
+    assert abs(defl.twist[0]) > 1e-3
+    tip = tip_position(model, q)
+    assert tip[2] < -abs(defl.twist[0]) * L2 * 0.5
+    flex, rigid = ob_lengths(model, q)
+    assert abs(flex - rigid) > 1e-6
+    # Dynamic: released from undeformed, the twist rings up and the tip leaves the plane.
+    traj = simulate(model, 0.3, dt_out=2e-3)
+    tips = tip_position(model, traj.states[:, : model.nq])
+    assert np.abs(tips[:, 2]).max() > 1e-3
+
+
+def test_straight_arm_with_in_plane_loads_shows_no_twist():
+    cfg = arm("paper_table3_consistent", gravity=[0.0, -9.81, 0.0], hubs=HUBS,
+              payload={"mass": 0.05, "inertia": 0.0})
+    model = FlexArmModel(cfg, elements_per_link=3,
+                         modes={"inplane": 2, "outplane": 1, "torsion": 1})
+    traj = simulate(model, 0.5, dt_out=5e-3)
+    defl = tip_deflections(model, traj.states[:, : model.nq])
+    assert np.abs(defl.inplane[0]).max() > 1e-5  # it does bend
+    for twist in defl.twist:
+        assert np.abs(twist).max() < 1e-12
+    assert np.abs(tip_position(model, traj.states[:, : model.nq])[:, 2]).max() < 1e-12
+
+
+def test_rigid_tip_is_the_joint_angle_kinematics():
+    cfg = arm("paper_table5")
+    model = FlexArmModel(cfg, modes={"inplane": 1})
+    theta = np.array([[0.3, -1.1]])
+    expected = [np.cos(0.3) + np.cos(0.3 - 1.1), np.sin(0.3) + np.sin(0.3 - 1.1), 0.0]
+    np.testing.assert_allclose(rigid_tip_position(model, theta)[0], expected, atol=1e-15)
+    q = np.zeros((1, model.nq))
+    q[:, :2] = theta
+    np.testing.assert_allclose(tip_position(model, q), rigid_tip_position(model, theta),
+                               atol=1e-15)
+
+
+# ----------------------------------------------------------------------------- paper cases
+@pytest.mark.parametrize("name, method", [("paper_table2", "DOP853"),
+                                          ("paper_table5", "DOP853"),
+                                          ("paper_table3", "Radau")])
+@pytest.mark.slow
+def test_paper_cases_run_five_seconds_with_full_coupling(name, method):
+    """The paper's solver stopped at 0.018 s; the consistent model runs on, energy balanced."""
+    cfg = load_config(CONFIGS / f"{name}.yaml")
+    model = FlexArmModel(cfg)
+    traj = simulate(model, 5.0, method=method, rtol=1e-7, atol=1e-10, dt_out=2e-3)
+    assert traj.t[-1] == pytest.approx(5.0)
+    assert np.all(np.isfinite(traj.states))
+    err = traj.energy_balance_error(model)
+    e = model.energies(traj.states)
+    peak = np.max(e.kinetic + e.elastic + np.abs(e.gravity - e.gravity[0]))
+    assert np.abs(err).max() < 1e-4 * peak
+
+
+# ----------------------------------------------------------------------------- reduction
+@pytest.mark.slow
+def test_modal_reduction_tracks_the_full_model_on_table5():
+    """Default modes (2 in-plane a link): tip deflections within 1% of their peak over 5 s."""
+    cfg = load_config(CONFIGS / "paper_table5.yaml")
+    full = FlexArmModel(cfg, modes=None)
+    reduced = FlexArmModel(cfg, modes={"inplane": 2, "outplane": 2, "torsion": 1})
+    out = []
+    for model in (full, reduced):
+        traj = simulate(model, 5.0, method="DOP853", rtol=1e-9, atol=1e-11, dt_out=2e-3)
+        defl = tip_deflections(model, traj.states[:, : model.nq])
+        out.append(np.stack([defl.inplane[0], defl.inplane[1]]))
+    for k in range(2):
+        peak = np.abs(out[0][k]).max()
+        assert np.abs(out[1][k] - out[0][k]).max() < 0.01 * peak
+
+
+# ----------------------------------------------------------------------------- fixed step
+def test_fixed_step_rk4_matches_the_reference_path():
+    """The env's path: RK4, 10 ms periods, torque held, vs DOP853 at 1e-12.
+
+    Measured on this arm (fastest mode 81 Hz, 11 default substeps): 2.7e-5 rad and 3e-5 of the
+    peak deflection over 1 s; asserted with 4x margin. Halving the step cuts the error about
+    tenfold (asymptotically 16 for a 4th-order scheme).
+    """
+    cfg = arm("paper_table3_consistent", hubs=HUBS, payload=PAYLOAD,
+              gravity=[0.0, 0.0, -9.81])
+    model = FlexArmModel(cfg, elements_per_link=4,
+                         modes={"inplane": 2, "outplane": 1, "torsion": 1})
+    tau = np.array([[0.05, -0.02]])
+    x0 = np.zeros((1, model.nx))
+    x0[0, 1] = 0.5
+    ref = simulate(model, 1.0, x0=x0[0], torque=lambda t: tau[0], method="DOP853",
+                   rtol=1e-12, atol=1e-14, dt_out=0.01)
+    defl_ref = tip_deflections(model, ref.states[:, : model.nq]).inplane[0]
+
+    def errors(substeps):
+        stepper = FixedStepper(model, 0.01, substeps=substeps)
+        x, states = x0, [x0[0]]
+        for _ in range(100):
+            x = stepper.step(x, tau)
+            states.append(x[0])
+        states = np.array(states)
+        defl = tip_deflections(model, states[:, : model.nq]).inplane[0]
+        return (np.abs(states[:, :2] - ref.states[:, :2]).max(),
+                np.abs(defl - defl_ref).max() / np.abs(defl_ref).max())
+
+    default = FixedStepper(model, 0.01).substeps
+    angle_err, defl_err = errors(default)
+    assert angle_err < 1e-4 and defl_err < 1.2e-4
+    finer = errors(2 * default)
+    assert finer[0] < angle_err / 6 and finer[1] < defl_err / 6
