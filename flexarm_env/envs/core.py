@@ -1,0 +1,590 @@
+"""Array logic shared by the single and the batched FlexArm environments.
+
+Everything here works on batches (a leading axis over arms): the single environment
+(:mod:`flexarm_env.envs.flexarm`) calls it with one arm, the batched one
+(:mod:`flexarm_env.envs.vector`) with all of them, so both run exactly the same code for the
+task sampling, the physics step, the observation, the reward, termination and ``info``.
+
+The physics is the model's: :class:`~flexarm_env.dynamics.model.FlexArmModel` built once per
+arm configuration (and cached, so many environments of one arm share it),
+:class:`~flexarm_env.dynamics.integrate.FixedStepper` to advance it and
+:mod:`flexarm_env.dynamics.kinematics` for tip positions and deflections. Nothing here derives
+dynamics; it only reads the model's outputs.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from flexarm_env.config import ArmConfig
+from flexarm_env.dynamics.integrate import FixedStepper, stable_substeps
+from flexarm_env.dynamics.kinematics import rigid_tip_position, tip_deflections, tip_position
+from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.envs.settings import EnvSettings
+
+__all__ = [
+    "DEFLECTION_LABELS",
+    "OBSERVATION_LABELS",
+    "RESET_OPTIONS",
+    "FlexArmCore",
+    "auto_substeps",
+    "Measurements",
+    "QuasiStaticShape",
+    "default_torque_limits",
+    "wrap_angle",
+]
+
+#: Order of the six tip quantities used throughout (deflections [m] and twists [rad]).
+DEFLECTION_LABELS = (
+    "inplane_1", "inplane_2", "outplane_1", "outplane_2", "twist_1", "twist_2",
+)
+
+#: One name per observation entry, in order (the class docstring's table follows it).
+OBSERVATION_LABELS = (
+    "cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2",
+    "theta1_dot", "theta2_dot",
+    *DEFLECTION_LABELS,
+    *(f"{name}_rate" for name in DEFLECTION_LABELS),
+    "ob_error", "tip_offset_x", "tip_offset_y", "tip_offset_z",
+    "target_error_x", "target_error_y", "target_error_z",
+    "theta1_error", "theta2_error",
+)
+
+#: Keys accepted in ``reset(options=...)``.
+RESET_OPTIONS = ("theta_low", "theta_high", "start_theta", "target_theta",
+                 "deflection_amplitude")
+
+#: Bound of every scaled observation entry (the entries are clipped to it).
+OBS_CLIP = 10.0
+
+#: ``omega_max h`` the automatic substep count keeps to (RK4 is stable up to 2.83).
+SUBSTEP_OMEGA_H = 1.8
+
+#: Elbow angles of the quasi-static table (1 degree apart over a full turn).
+_STATIC_POINTS = 361
+
+#: Time step of the central difference giving the tip velocity [s].
+_TIP_VELOCITY_STEP = 1e-5
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles wrapped to ``[-pi, pi)``."""
+    return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
+
+
+def default_torque_limits(model: FlexArmModel, move_time: float = 1.0,
+                          angle: float = 0.5 * np.pi) -> np.ndarray:
+    """Joint torque limits [N m] for a bang-bang move of `angle` [rad] in `move_time` [s].
+
+    The acceleration of such a move is ``alpha = 4 angle / move_time**2``. With the arm stretched
+    out and undeformed (the largest inertia about joint 1), joint 1 needs ``M11 alpha``; joint 2
+    needs the larger of ``M22 alpha`` (moving link 2 alone) and ``|M12| alpha`` (holding link 2
+    straight while joint 1 accelerates). ``M`` is the model's mass matrix at ``q = 0``.
+    """
+    M = model.mass_matrix(np.zeros(model.nq))
+    alpha = 4.0 * angle / move_time**2
+    return np.array([M[0, 0] * alpha, max(M[1, 1], abs(M[0, 1])) * alpha])
+
+
+def _deflection_matrix(model: FlexArmModel) -> np.ndarray:
+    """``C (6, nq)`` with ``C q`` the six tip quantities of :data:`DEFLECTION_LABELS`.
+
+    Tip deflections and twists are linear in the elastic coordinates, so ``C qd`` are their
+    rates.
+    """
+    d = tip_deflections(model, np.eye(model.nq))
+    return np.array([*d.inplane, *d.outplane, *d.twist])
+
+
+class QuasiStaticShape:
+    """The arm's elastic shape at rest under gravity with the joints held, tabulated.
+
+    With gravity along the joint axis (z) or none, the shape depends on the elbow angle only and
+    is tabulated exactly (:meth:`FlexArmModel.static_equilibrium`, geometrically nonlinear) on a
+    1 degree grid over a full turn and interpolated linearly (relative error ~1e-5 for the
+    default arm). An in-plane gravity component also depends on ``theta1``; its response is
+    superposed linearly from two more tables (responses to gravity along link 1's local x and
+    y), which is exact to first order in the deformation.
+
+    Parameters
+    ----------
+    model : FlexArmModel
+    points : int
+        Grid points over ``[-pi, pi]``.
+    """
+
+    def __init__(self, model: FlexArmModel, points: int = _STATIC_POINTS):
+        self.model = model
+        self.points = int(points)
+        self._grid = np.linspace(-np.pi, np.pi, self.points)
+        self._step = self._grid[1] - self._grid[0]
+        g = np.asarray(model.gravity, dtype=float)
+        g_xy = math.hypot(g[0], g[1])
+        self._psi0 = math.atan2(g[1], g[0])
+        tables = []
+        if g_xy == 0.0:
+            tables.append(self._table(model) if g[2] != 0.0 else None)
+        else:
+            cfg = model.config
+            for gravity in ((0.0, 0.0, g[2]), (g_xy, 0.0, 0.0), (0.0, g_xy, 0.0)):
+                if not any(gravity):
+                    tables.append(None)
+                    continue
+                variant = FlexArmModel(cfg.replace(gravity=gravity),
+                                       elements_per_link=model.elements_per_link,
+                                       element=model.element, axial=model.axial,
+                                       modes=model.modes)
+                tables.append(self._table(variant))
+        ne = model.nq - 2
+        stacked = np.stack([np.zeros((self.points, ne)) if t is None else t for t in tables])
+        C = _deflection_matrix(model)[:, 2:]
+        self._superposed = g_xy != 0.0
+        # (points, k * n): the k tables side by side, so one row lookup serves all of them.
+        self._tables = np.concatenate(list(stacked), axis=1)
+        self._deflection_tables = np.concatenate(list(stacked @ C.T), axis=1)
+
+    def _table(self, model: FlexArmModel) -> np.ndarray:
+        theta = np.zeros((self.points, 2))
+        theta[:, 1] = self._grid
+        return model.static_equilibrium(theta)[:, 2:]
+
+    def _interpolate(self, tables: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        u = (wrap_angle(theta[:, 1]) + np.pi) / self._step
+        i = np.clip(u.astype(np.intp), 0, self.points - 2)
+        w = (u - i)[:, None]
+        lower = tables[i]
+        values = lower + w * (tables[i + 1] - lower)  # (B, k * n)
+        if not self._superposed:
+            return values
+        n = values.shape[1] // 3
+        psi = self._psi0 - theta[:, 0]
+        return (values[:, :n] + np.cos(psi)[:, None] * values[:, n:2 * n]
+                + np.sin(psi)[:, None] * values[:, 2 * n:])
+
+    def elastic(self, theta: np.ndarray) -> np.ndarray:
+        """Elastic coordinates ``(B, nq - 2)`` at rest for joint angles ``theta (B, 2)``."""
+        return self._interpolate(self._tables, np.atleast_2d(theta))
+
+    def deflections(self, theta: np.ndarray) -> np.ndarray:
+        """The six tip quantities ``(B, 6)`` of the quasi-static shape
+        (:data:`DEFLECTION_LABELS` order)."""
+        return self._interpolate(self._deflection_tables, np.atleast_2d(theta))
+
+    def coordinates(self, theta: np.ndarray) -> np.ndarray:
+        """Generalised coordinates ``q (B, nq)`` at rest for ``theta (B, 2)``."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        return np.concatenate([theta, self.elastic(theta)], axis=1)
+
+
+def _max_frequency(model: FlexArmModel, static: QuasiStaticShape) -> float:
+    """Highest natural angular frequency [rad/s] of the model linearised at rest (free joints)
+    over elbow angles in ``[0, pi]``."""
+    omega = 0.0
+    for th2 in np.linspace(0.0, np.pi, 9):
+        x = np.zeros(model.nx)
+        x[: model.nq] = static.coordinates(np.array([[0.0, th2]]))[0]
+        A, _ = model.linearize(x, np.zeros(2))
+        omega = max(omega, float(np.max(np.abs(np.linalg.eigvals(A).imag))))
+    return omega
+
+
+def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) -> int:
+    """RK4 substeps a control period: accurate at rest stretched out and stable everywhere.
+
+    The larger of :func:`~flexarm_env.dynamics.integrate.stable_substeps` (``omega h <= 0.5``
+    for the fastest mode at ``q = 0``: phase and amplitude errors ~1e-5 a step) and the count
+    keeping ``omega_max h <= 1.8`` (:data:`SUBSTEP_OMEGA_H`, inside RK4's stability limit 2.83)
+    for `omega_max`, the fastest mode over elbow angles (:func:`_max_frequency`). A reduced
+    model can have a stiff mode at some elbow angles that the straight arm lacks (the default
+    arm's reaches 689 Hz at ``theta2 = 90`` deg); the second rule keeps it stable.
+    """
+    return max(stable_substeps(model, control_period),
+               math.ceil(control_period * omega_max / SUBSTEP_OMEGA_H))
+
+
+@dataclass(frozen=True, eq=False)
+class _Physics:
+    """The objects built once per (arm, control period, substeps) and shared."""
+
+    model: FlexArmModel
+    stepper: FixedStepper
+    static: QuasiStaticShape
+    omega_max: float
+
+
+@functools.lru_cache(maxsize=16)
+def _physics(arm: ArmConfig, control_period: float, substeps: int | None) -> _Physics:
+    model = FlexArmModel(arm)
+    static = QuasiStaticShape(model)
+    omega = _max_frequency(model, static)
+    if substeps is None:
+        substeps = auto_substeps(model, control_period, omega)
+    stepper = FixedStepper(model, control_period, substeps=substeps)
+    return _Physics(model, stepper, static, omega)
+
+
+@dataclass(frozen=True, eq=False)
+class Measurements:
+    """What the observation, reward, termination and ``info`` are computed from (arrays over B).
+
+    Attributes
+    ----------
+    state : (B, nx)
+    theta, theta_dot : (B, 2) joint angles [rad] (unwrapped) and rates [rad/s]
+    deflection, deflection_rate : (B, 6) tip quantities of :data:`DEFLECTION_LABELS` and rates
+    static_deflection : (B, 6) the same for the quasi-static shape at the current angles
+    tip, tip_velocity : (B, 3) flexible tip B [m] and its velocity [m/s]
+    rigid_tip : (B, 3) tip of the rigid arm at the same joint angles [m]
+    target_theta : (B, 2); target_tip : (B, 3)
+    ob, ob_rigid : (B,) ``|OB|`` of the flexible and the rigid arm [m]
+    """
+
+    state: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    deflection: np.ndarray
+    deflection_rate: np.ndarray
+    static_deflection: np.ndarray
+    tip: np.ndarray
+    tip_velocity: np.ndarray
+    rigid_tip: np.ndarray
+    target_theta: np.ndarray
+    target_tip: np.ndarray
+    ob: np.ndarray
+    ob_rigid: np.ndarray
+
+    @property
+    def tip_error(self) -> np.ndarray:
+        """Distance from tip B to the target [m], (B,)."""
+        return np.linalg.norm(self.target_tip - self.tip, axis=1)
+
+
+class FlexArmCore:
+    """Batched task, observation, reward and termination logic for one arm and its settings.
+
+    Parameters
+    ----------
+    arm : ArmConfig
+        The arm (its ``torques`` and ``initial`` entries, used by open-loop scenarios, are
+        ignored here).
+    settings : EnvSettings
+
+    Attributes
+    ----------
+    model : FlexArmModel
+        Shared between environments of the same arm; never modified.
+    stepper : FixedStepper
+        Advances a batch by one control period.
+    static : QuasiStaticShape
+    torque_limits : ndarray (2,)
+        [N m].
+    observation_space, action_space : gymnasium.spaces.Box
+        Of one arm.
+    """
+
+    def __init__(self, arm: ArmConfig, settings: EnvSettings):
+        self.arm = arm
+        self.settings = settings
+        physics = _physics(arm, float(settings.control_period), settings.substeps)
+        self.model = physics.model
+        self.stepper = physics.stepper
+        self.static = physics.static
+        self.omega_max = physics.omega_max
+        self.layout = self.model.layout
+        self.dt = float(settings.control_period)
+        if settings.torque_limits is None:
+            self.torque_limits = default_torque_limits(self.model)
+        else:
+            self.torque_limits = np.array(settings.torque_limits, dtype=float)
+        self.link_lengths = np.array([link.length for link in arm.links])
+
+        nq, nx = self.layout.nq, self.layout.nx
+        C = _deflection_matrix(self.model)
+        self._C_state = np.zeros((12, nx))
+        self._C_state[:6, :nq] = C
+        self._C_state[6:, nq:] = C
+        self._C_elastic = C[:, 2:]
+        self._K_elastic = self.model.K[2:, 2:]
+
+        sc = settings.observation_scales
+        scale = np.ones(len(OBSERVATION_LABELS))
+        scale[4:6] = sc.joint_rate
+        scale[6:12] = [sc.inplane, sc.inplane, sc.outplane, sc.outplane, sc.twist, sc.twist]
+        scale[12:18] = [sc.inplane_rate, sc.inplane_rate, sc.outplane_rate, sc.outplane_rate,
+                        sc.twist_rate, sc.twist_rate]
+        scale[18:22] = sc.tip_offset
+        scale[22:25] = sc.target
+        scale[25:27] = np.pi
+        self.observation_scale = scale
+        self._inv_scale = 1.0 / scale
+        self._deflection_inv_scale = 1.0 / scale[6:12]
+        self._rate_inv_scale = 1.0 / scale[12:18]
+        high = np.full(len(OBSERVATION_LABELS), OBS_CLIP)
+        high[:4] = 1.0
+        high[25:27] = 1.0
+        self._obs_low, self._obs_high = -high, high
+        self.observation_space = spaces.Box(-high.astype(np.float32), high.astype(np.float32),
+                                            dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self._limits = np.concatenate([settings.max_deflection * self.link_lengths,
+                                       settings.max_deflection * self.link_lengths,
+                                       [settings.max_twist, settings.max_twist]])
+
+    def release_shape(self, q: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Elastic coordinates ``(nq - 2,)`` of the least-strain-energy shape (at the joint
+        angles and quasi-static shape `q` ``(nq,)``) that moves tip B by ``d[0]`` in the plane,
+        normal to link 2, and ``d[1]`` out of the plane, and twists link 2's tip by ``d[2]``.
+
+        That is the static shape under a force and a twisting torque at the tip,
+        ``K^-1 G^T (G K^-1 G^T)^+ d`` with ``G`` the three constraints' gradients (tip B's by
+        central differences of the kinematics). Constraints a model cannot meet (the plane
+        element has no out-of-plane or twist coordinates) are dropped by the pseudo-inverse.
+        """
+        nq = self.layout.nq
+        ne = nq - 2
+        if ne == 0:
+            return np.zeros(0)
+        eps = 1e-6
+        Q = np.repeat(q[None], 2 * ne, axis=0)
+        idx = np.arange(ne)
+        Q[idx, 2 + idx] += eps
+        Q[ne + idx, 2 + idx] -= eps
+        tips = tip_position(self.model, Q)
+        J = (tips[:ne] - tips[ne:]).T / (2.0 * eps)  # (3, ne): d tip B / d elastic coordinates
+        angle = q[0] + q[1]
+        normal = np.array([-np.sin(angle), np.cos(angle), 0.0])
+        G = np.vstack([normal @ J, J[2], self._C_elastic[5]])
+        K_inv_Gt = np.linalg.solve(self._K_elastic, G.T)
+        return K_inv_Gt @ (np.linalg.pinv(G @ K_inv_Gt, rcond=1e-10) @ d)
+
+    # ------------------------------------------------------------------ reset
+    def parse_options(self, options: Mapping[str, Any] | None) -> dict[str, np.ndarray]:
+        """Validated ``reset`` options with the settings' defaults filled in.
+
+        Raises
+        ------
+        ValueError
+            For an unknown key, a wrong shape, a non-finite value, ``theta_low >= theta_high``,
+            a negative amplitude or ``target_theta`` with the ``suppress`` task.
+        """
+        s = self.settings
+        out = {
+            "theta_low": np.array(s.theta_low, dtype=float),
+            "theta_high": np.array(s.theta_high, dtype=float),
+            "deflection_amplitude": np.array(s.deflection_amplitude, dtype=float),
+        }
+        if not options:
+            return out
+        if not isinstance(options, Mapping):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = [key for key in options if key not in RESET_OPTIONS]
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {', '.join(map(repr, unknown))}; "
+                             f"allowed: {', '.join(RESET_OPTIONS)}")
+        for key, value in options.items():
+            size = 3 if key == "deflection_amplitude" else 2
+            try:
+                array = np.array(value, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"reset option {key!r} must be {size} numbers, "
+                                 f"got {value!r}") from None
+            if array.shape != (size,):
+                raise ValueError(f"reset option {key!r} must have shape ({size},), got shape "
+                                 f"{array.shape}")
+            if not np.all(np.isfinite(array)):
+                raise ValueError(f"reset option {key!r} must be finite, got {array.tolist()}")
+            out[key] = array
+        if not np.all(out["theta_low"] < out["theta_high"]):
+            raise ValueError(f"reset options need theta_low < theta_high, got "
+                             f"{out['theta_low'].tolist()} and {out['theta_high'].tolist()}")
+        if np.any(out["deflection_amplitude"] < 0):
+            raise ValueError("reset option 'deflection_amplitude' must be >= 0, got "
+                             f"{out['deflection_amplitude'].tolist()}")
+        if "target_theta" in out and s.task == "suppress":
+            raise ValueError("reset option 'target_theta' does not apply to the 'suppress' "
+                             "task (its target is the start configuration)")
+        return out
+
+    def sample(self, rng: np.random.Generator, options: dict[str, np.ndarray]
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Draw one episode's start state ``(nx,)`` and target angles ``(2,)`` from `rng`.
+
+        `options` comes from :meth:`parse_options`. Draws, in order: the start angles (unless
+        given), then the target angles (``reach``, unless given) or the three initial tip
+        displacements of :meth:`release_shape` (``suppress``).
+        """
+        low, high = options["theta_low"], options["theta_high"]
+        start = options.get("start_theta")
+        if start is None:
+            start = rng.uniform(low, high)
+        if self.settings.task == "reach":
+            target = options.get("target_theta")
+            if target is None:
+                target = rng.uniform(low, high)
+        else:
+            target = start.copy()
+        q = self.static.coordinates(start[None])[0]
+        if self.settings.task == "suppress":
+            d = rng.uniform(-1.0, 1.0, size=3) * options["deflection_amplitude"]
+            q[2:] += self.release_shape(q, d)
+        state = np.zeros(self.layout.nx)
+        state[: self.layout.nq] = q
+        return state, np.array(target, dtype=float)
+
+    def target_tips(self, target_theta: np.ndarray) -> np.ndarray:
+        """Target points ``(B, 3)``: tip B of the arm at rest at the target angles (so the
+        static sag no torque can remove is part of the target)."""
+        return tip_position(self.model, self.static.coordinates(target_theta))
+
+    # ------------------------------------------------------------------ step
+    def check_actions(self, actions: Any, shape: tuple[int, ...]) -> np.ndarray:
+        """Actions as float64 of `shape`, clipped to [-1, 1].
+
+        Raises
+        ------
+        ValueError
+            For a wrong shape or a NaN or infinite entry (the message says which).
+        """
+        try:
+            a = np.asarray(actions, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be an array of numbers with shape {shape}, got "
+                             f"{actions!r}") from None
+        if a.shape != shape:
+            raise ValueError(f"action must have shape {shape}, got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            where = [tuple(int(j) for j in i) for i in np.argwhere(~np.isfinite(a))[:4]]
+            shown = a.tolist() if a.size <= 8 else "..."
+            raise ValueError(f"action contains NaN or infinite entries at index "
+                             f"{', '.join(map(str, where))}: {shown}")
+        return np.clip(a, -1.0, 1.0)
+
+    def advance(self, states: np.ndarray, actions: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """One control period for a batch: ``(new_states, diverged)``.
+
+        A row whose new state is not finite keeps its old state and is flagged ``diverged``.
+        """
+        with np.errstate(all="ignore"):
+            new = self.stepper.step(states, actions * self.torque_limits)
+        diverged = ~np.isfinite(new).all(axis=1)
+        if diverged.any():
+            new[diverged] = states[diverged]
+        return new, diverged
+
+    def measure(self, states: np.ndarray, target_theta: np.ndarray, target_tip: np.ndarray
+                ) -> Measurements:
+        """Everything derived from a batch of states (see :class:`Measurements`)."""
+        with np.errstate(all="ignore"):  # a finite but absurd state (set_state) may overflow
+            return self._measure(states, target_theta, target_tip)
+
+    def _measure(self, states, target_theta, target_tip) -> Measurements:
+        nq = self.layout.nq
+        q, qd = states[:, :nq], states[:, nq:]
+        h = _TIP_VELOCITY_STEP
+        batch = states.shape[0]
+        tips = tip_position(self.model, np.concatenate([q, q + h * qd, q - h * qd]))
+        tip = tips[:batch]
+        tip_velocity = (tips[batch: 2 * batch] - tips[2 * batch:]) / (2.0 * h)
+        linear = states @ self._C_state.T
+        theta = q[:, :2]
+        rigid = rigid_tip_position(self.model, theta)
+        return Measurements(
+            state=states, theta=theta, theta_dot=qd[:, :2], deflection=linear[:, :6],
+            deflection_rate=linear[:, 6:], static_deflection=self.static.deflections(theta),
+            tip=tip, tip_velocity=tip_velocity, rigid_tip=rigid, target_theta=target_theta,
+            target_tip=target_tip, ob=np.linalg.norm(tip, axis=1),
+            ob_rigid=np.linalg.norm(rigid, axis=1))
+
+    def observation(self, m: Measurements) -> np.ndarray:
+        """Scaled, clipped float32 observations ``(B, 27)`` (:data:`OBSERVATION_LABELS`)."""
+        theta = m.theta
+        with np.errstate(all="ignore"):
+            raw = self._raw_observation(m, theta)
+        np.nan_to_num(raw, copy=False, nan=0.0)  # never NaN, even for an absurd state
+        np.clip(raw, self._obs_low, self._obs_high, out=raw)
+        return raw.astype(np.float32)
+
+    def _raw_observation(self, m: Measurements, theta: np.ndarray) -> np.ndarray:
+        raw = np.concatenate([
+            np.cos(theta[:, :1]), np.sin(theta[:, :1]), np.cos(theta[:, 1:]), np.sin(theta[:, 1:]),
+            m.theta_dot, m.deflection, m.deflection_rate,
+            (m.ob - m.ob_rigid)[:, None], m.tip - m.rigid_tip, m.target_tip - m.tip,
+            wrap_angle(m.target_theta - theta),
+        ], axis=1)
+        raw *= self._inv_scale
+        return raw
+
+    def reward(self, m: Measurements, actions: np.ndarray
+               ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Rewards ``(B,)`` and their terms (each ``(B,)``, summing to the reward)."""
+        s = self.settings
+        relative = (m.deflection - m.static_deflection) * self._deflection_inv_scale
+        rates = m.deflection_rate * self._rate_inv_scale
+        terms = {
+            "reward_tip": -s.tip_weight * m.tip_error,
+            "reward_deflection": -s.deflection_weight * np.einsum("Bi,Bi->B", relative, relative),
+            "reward_rate": -s.rate_weight * np.einsum("Bi,Bi->B", rates, rates),
+            "reward_control": -s.control_weight * np.einsum("Bi,Bi->B", actions, actions),
+        }
+        reward = (terms["reward_tip"] + terms["reward_deflection"] + terms["reward_rate"]
+                  + terms["reward_control"])
+        return reward, terms
+
+    def out_of_range(self, m: Measurements) -> np.ndarray:
+        """Whether each arm left the model's validity range (deflection, twist, link rate)."""
+        beyond = np.any(np.abs(m.deflection) > self._limits, axis=1)
+        w1 = m.theta_dot[:, 0]
+        w2 = w1 + m.theta_dot[:, 1]
+        limit = self.settings.max_link_rate
+        return beyond | (np.abs(w1) > limit) | (np.abs(w2) > limit)
+
+    def info(self, m: Measurements, terms: Mapping[str, np.ndarray], torques: np.ndarray,
+             terminated: np.ndarray, diverged: np.ndarray, out_of_range: np.ndarray,
+             time: np.ndarray) -> dict[str, np.ndarray]:
+        """The ``info`` entries as arrays over the batch (see the environment's docstring)."""
+        with np.errstate(all="ignore"):  # a finite but absurd state (set_state) may overflow
+            return self._info(m, terms, torques, terminated, diverged, out_of_range, time)
+
+    def _info(self, m, terms, torques, terminated, diverged, out_of_range, time):
+        s = self.settings
+        tip_error = m.tip_error
+        speed = np.linalg.norm(m.tip_velocity, axis=1)
+        success = (tip_error <= s.success_tolerance) & (speed <= s.success_speed) & ~terminated
+        d = m.deflection
+        if s.energy_info:
+            e = self.model.energies(m.state)
+            energies = {"energy_kinetic": e.kinetic, "energy_elastic": e.elastic,
+                        "energy_gravity": e.gravity, "energy_total": e.total}
+        else:
+            energies = {}
+        return {
+            **terms,
+            "tip_error": tip_error,
+            "tip_position": m.tip,
+            "tip_velocity": m.tip_velocity,
+            "rigid_tip_position": m.rigid_tip,
+            "target_position": m.target_tip,
+            "target_theta": m.target_theta,
+            "ob_length": m.ob,
+            "ob_length_rigid": m.ob_rigid,
+            "ob_error": m.ob - m.ob_rigid,
+            "deflection_inplane": d[:, 0:2],
+            "deflection_outplane": d[:, 2:4],
+            "twist": d[:, 4:6],
+            "static_deflection": m.static_deflection,
+            **energies,
+            "torque": torques,
+            "time": time,
+            "is_success": success,
+            "diverged": diverged,
+            "out_of_range": out_of_range,
+            "state": m.state.copy(),
+        }

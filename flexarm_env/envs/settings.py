@@ -1,0 +1,305 @@
+"""Settings of the FlexArm environments: task, control, reward, termination and observation scales.
+
+The arm itself is an :class:`~flexarm_env.config.ArmConfig`; everything the environment adds on
+top of the physics lives in :class:`EnvSettings`, read from the ``env:`` section of the same YAML
+file (``configs/flexarm2bt_v0.yaml``) and overridable by constructor keywords. Validation uses
+:func:`~flexarm_env.config.dataclass_from_mapping`, so a bad value raises a
+:class:`~flexarm_env.config.ConfigError` (a ``ValueError``) naming the key, e.g.
+``configs/arm.yaml: env.tip_weight must be >= 0, got -1.0``.
+
+YAML layout (every key optional; the values shown are the defaults)::
+
+    env:
+      task: reach                  # or suppress
+      control_period: 0.01         # [s]
+      substeps: null               # RK4 substeps a period; null: sized from the stiffest mode
+      torque_limits: null          # [N m] per joint; null: a 90 degree move in about 1 s
+      max_episode_steps: 300
+      theta_low: [-3.141592653589793, -2.5]     # [rad] start and target sampling ranges
+      theta_high: [3.141592653589793, 2.5]
+      deflection_amplitude: [0.01, 0.002, 0.01]  # suppress: tip B in plane [m], out of
+                                                 # plane [m], link-2 tip twist [rad]
+      tip_weight: 1.0              # reward weights (see FlexArm2BTEnv)
+      deflection_weight: 0.1
+      rate_weight: 0.01
+      control_weight: 0.01
+      max_deflection: 0.1          # termination: tip deflection / link length
+      max_twist: 0.3               # [rad]
+      max_link_rate: 10.0          # [rad/s]
+      success_tolerance: 0.01      # [m]
+      success_speed: 0.02          # [m/s]
+      energy_info: true            # energies in info (costs about one physics step of an arm)
+      observation_scales: {...}    # see ObservationScales
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import errno
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from flexarm_env.config import ArmConfig, ConfigError, config_from_dict, dataclass_from_mapping
+
+__all__ = [
+    "CONFIG_DIR",
+    "DEFAULT_CONFIG",
+    "TASKS",
+    "EnvSettings",
+    "ObservationScales",
+    "builtin_configs",
+    "load_env_config",
+    "settings_from_mapping",
+]
+
+#: Folder of the shipped YAML configurations (the repository's ``configs/``).
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+#: Name of the default configuration (``configs/flexarm2bt_v0.yaml``).
+DEFAULT_CONFIG = "flexarm2bt_v0"
+
+#: The tasks an environment can pose.
+TASKS = ("reach", "suppress")
+
+
+def _gt0(default: Any) -> Any:
+    return field(default=default, metadata={"gt": 0})
+
+
+def _ge0(default: Any) -> Any:
+    return field(default=default, metadata={"ge": 0})
+
+
+@dataclass(frozen=True)
+class ObservationScales:
+    """Fixed divisors that bring each observation entry to order one (all > 0).
+
+    Attributes
+    ----------
+    joint_rate : float
+        Joint rates [rad/s].
+    inplane, outplane : float
+        In-plane and out-of-plane tip deflections [m].
+    twist : float
+        Tip twists [rad].
+    inplane_rate, outplane_rate : float
+        Their rates [m/s].
+    twist_rate : float
+        Twist rates [rad/s].
+    tip_offset : float
+        OB error and tip position relative to the rigid arm [m].
+    target : float
+        Tip error to the target [m].
+    """
+
+    joint_rate: float = _gt0(10.0)
+    inplane: float = _gt0(0.02)
+    outplane: float = _gt0(5e-4)
+    twist: float = _gt0(0.02)
+    inplane_rate: float = _gt0(0.5)
+    outplane_rate: float = _gt0(0.02)
+    twist_rate: float = _gt0(1.0)
+    tip_offset: float = _gt0(0.02)
+    target: float = _gt0(1.0)
+
+
+@dataclass(frozen=True)
+class EnvSettings:
+    """Everything an environment adds to the arm's physics (see the module docstring for YAML).
+
+    Attributes
+    ----------
+    task : {"reach", "suppress"}
+        ``"reach"``: random start and target configurations, move the tip to the target and
+        leave it still. ``"suppress"``: released at rest from a random deflected shape at a
+        random configuration; hold the joints and kill the vibration.
+    control_period : float
+        Time between actions [s], > 0.
+    substeps : int or None
+        RK4 substeps a control period (>= 1). None: automatic
+        (:func:`flexarm_env.envs.core.auto_substeps`: ``omega h <= 0.5`` for the fastest mode
+        of the stretched-out arm and ``omega h <= 1.8`` for the fastest over elbow angles).
+    torque_limits : (float, float) or None
+        Joint torques [N m] that actions of +-1 map to (> 0). None: sized so that a 90 degree
+        bang-bang move of joint 1 with the arm stretched out takes 1 s, and joint 2 can hold
+        link 2 during it (:func:`flexarm_env.envs.core.default_torque_limits`).
+    max_episode_steps : int
+        Episode length before truncation (>= 1); the registered ``TimeLimit`` and the batched
+        env's internal truncation use it.
+    theta_low, theta_high : (float, float)
+        Ranges [rad] of the joint angles drawn for start and target configurations.
+    deflection_amplitude : (float, float, float)
+        ``suppress`` only (>= 0): the arm is released from the quasi-static shape plus the
+        static shape under a load at tip B that displaces B in the plane (normal to link 2) and
+        out of the plane, and twists link 2's tip, by amounts drawn uniformly in ``+-`` these
+        ([m], [m], [rad]); see :meth:`flexarm_env.envs.core.FlexArmCore.release_shape`.
+    tip_weight, deflection_weight, rate_weight, control_weight : float
+        Reward weights (>= 0), see :class:`~flexarm_env.envs.flexarm.FlexArm2BTEnv`.
+    max_deflection : float
+        Termination when an in-plane or out-of-plane tip deflection exceeds this fraction of
+        its link's length (> 0).
+    max_twist : float
+        Termination when a tip twist exceeds this [rad] (> 0).
+    max_link_rate : float
+        Termination when a link's angular rate (``theta1_dot`` or ``theta1_dot +
+        theta2_dot``) exceeds this [rad/s] (> 0): the floating-frame model has no centrifugal
+        stiffening, so a link spun near its first bending frequency softens unphysically.
+    success_tolerance : float
+        ``is_success`` needs the tip within this distance of the target [m] (> 0).
+    success_speed : float
+        ... and the tip slower than this [m/s] (> 0).
+    energy_info : bool
+        Whether ``info`` has the energies (``energy_kinetic``, ``energy_elastic``,
+        ``energy_gravity``, ``energy_total``). They come from the numpy model and cost about as
+        much as the compiled physics step of one arm, so a single environment runs about twice
+        as fast without them; batched, they cost a few percent.
+    observation_scales : ObservationScales
+    """
+
+    task: Literal["reach", "suppress"] = "reach"
+    control_period: float = _gt0(0.01)
+    substeps: int | None = field(default=None, metadata={"ge": 1})
+    torque_limits: tuple[float, float] | None = _gt0(None)
+    max_episode_steps: int = field(default=300, metadata={"ge": 1})
+    theta_low: tuple[float, float] = (-math.pi, -2.5)
+    theta_high: tuple[float, float] = (math.pi, 2.5)
+    deflection_amplitude: tuple[float, float, float] = _ge0((0.01, 0.002, 0.01))
+    tip_weight: float = _ge0(1.0)
+    deflection_weight: float = _ge0(0.1)
+    rate_weight: float = _ge0(0.01)
+    control_weight: float = _ge0(0.01)
+    max_deflection: float = _gt0(0.1)
+    max_twist: float = _gt0(0.3)
+    max_link_rate: float = _gt0(10.0)
+    success_tolerance: float = _gt0(0.01)
+    success_speed: float = _gt0(0.02)
+    energy_info: bool = True
+    observation_scales: ObservationScales = ObservationScales()
+
+    def __post_init__(self) -> None:
+        low, high = self.theta_low, self.theta_high
+        if all(isinstance(v, (int, float)) for v in (*low, *high)):
+            for i in range(2):
+                if not low[i] < high[i]:
+                    raise ConfigError(
+                        f"must be < theta_high[{i}] = {high[i]!r}", f"theta_low[{i}]", low[i]
+                    )
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain nested dict of the settings (tuples kept), e.g. for a run's saved config."""
+        return dataclasses.asdict(self)
+
+
+def settings_from_mapping(base: EnvSettings, overrides: Mapping[str, Any] | None,
+                          path: str = "", source: str | None = None) -> EnvSettings:
+    """Validated copy of `base` with `overrides` (raw values, e.g. a YAML ``env:`` section).
+
+    A nested ``observation_scales`` mapping may give only some scales. None is a value like any
+    other: ``substeps`` and ``torque_limits`` accept it (automatic sizing), other keys reject it.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown key or an invalid value; the message names `path` + the key (and
+        `source`).
+    """
+    if overrides is None:
+        return base
+    if not isinstance(overrides, Mapping):
+        raise ConfigError("must be a mapping", path, overrides, source, subject="env settings")
+    data = base.as_dict()
+    for key, value in overrides.items():
+        if key == "observation_scales" and isinstance(value, Mapping):
+            data[key] = {**data[key], **value}
+        else:
+            data[key] = value
+    try:
+        return dataclass_from_mapping(EnvSettings, data, path)
+    except ConfigError as exc:
+        raise exc.from_source(source) from None
+
+
+def builtin_configs() -> list[str]:
+    """Names of the shipped configurations (``configs/<name>.yaml``)."""
+    if not CONFIG_DIR.is_dir():
+        return []
+    return sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+
+
+def _read_yaml(name: str) -> Any:
+    # The project's loader (YAML 1.2 floats such as 7e10, duplicate keys rejected).
+    from flexarm_env.config import _ConfigLoader
+
+    try:
+        with open(name, encoding="utf-8") as stream:
+            text = stream.read()
+    except FileNotFoundError:
+        raise FileNotFoundError(errno.ENOENT, "configuration file not found", name) from None
+    try:
+        return yaml.load(text, Loader=_ConfigLoader)  # a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"is not valid YAML: {exc}", "", subject=name) from None
+
+
+def _resolve_path(config: str | os.PathLike[str]) -> str:
+    text = os.fspath(config)
+    looks_like_name = os.sep not in text and "/" not in text and not text.endswith(
+        (".yaml", ".yml"))
+    if looks_like_name:
+        path = CONFIG_DIR / f"{text}.yaml"
+        if not path.is_file():
+            names = ", ".join(builtin_configs()) or f"none found in {CONFIG_DIR}"
+            raise FileNotFoundError(
+                errno.ENOENT, f"no shipped configuration named {text!r} (shipped: {names})",
+                str(path))
+        return str(path)
+    return text
+
+
+def load_env_config(config: Any = None) -> tuple[ArmConfig, EnvSettings]:
+    """The arm and the environment settings of `config`.
+
+    Parameters
+    ----------
+    config : None, str, path-like, Mapping or ArmConfig
+        None: the default, ``configs/flexarm2bt_v0.yaml``. A string without a path separator
+        or ``.yaml`` suffix names a shipped configuration (``"flexarm2b_v0"``); any other
+        string or path is a YAML file. A mapping has the YAML layout. Each may carry an
+        ``env:`` section (:class:`EnvSettings`); the rest is the arm
+        (:func:`flexarm_env.config.config_from_dict`). An :class:`ArmConfig` gets the default
+        settings.
+
+    Raises
+    ------
+    FileNotFoundError
+        For a missing file or an unknown shipped name.
+    ConfigError
+        For an invalid arm or ``env:`` entry (the message names the file, key path and value).
+    """
+    if config is None:
+        config = DEFAULT_CONFIG
+    if isinstance(config, ArmConfig):
+        return config, EnvSettings()
+    source = None
+    if isinstance(config, (str, os.PathLike)):
+        source = _resolve_path(config)
+        data = _read_yaml(source)
+    elif isinstance(config, Mapping):
+        data = config
+    else:
+        raise TypeError(f"config must be a file name, a shipped config name, a mapping or an "
+                        f"ArmConfig, got {type(config).__name__}")
+    if not isinstance(data, Mapping):
+        raise ConfigError("must be a mapping of top-level keys", "", data, source,
+                          subject="the configuration")
+    data = dict(data)
+    env_section = data.pop("env", None)
+    arm = config_from_dict(data, source=source)
+    settings = settings_from_mapping(EnvSettings(), env_section, "env", source)
+    return arm, settings
