@@ -1,0 +1,73 @@
+# Default arm and environment of FlexArm2B-v0: the FlexArm2BT-v0 arm (configs/flexarm2bt_v0.yaml,
+# which documents every value) with the plane-frame element, i.e. in-plane bending only. Everything
+# but `name`, `description` and `discretization` must stay equal to flexarm2bt_v0.yaml (a test
+# checks it). Gravity is kept along -Z: the plane model has no out-of-plane coordinates, so it
+# neither sags nor twists, which is the point of comparison with FlexArm2BT-v0.
+#
+# Numbers (computed with the project's model): clamped link modes kept (Hz): link 1 in-plane
+# 3.0, 18.0; link 2 in-plane 2.9, 23.8; the coupled arm with the joints held, stretched out:
+# 2.2, 6.1, 24.1, 36.7 Hz. RK4 substeps: 11 a 10 ms period (the free-joint arm's fastest mode,
+# 81 Hz, at omega h <= 0.5).
+name: flexarm2b_v0
+description: >-
+  FlexArm2B-v0 default arm: the FlexArm2BT-v0 arm (paper Table 3 geometry in aluminium, elbow
+  motor, payload, horizontal plane) with the plane-frame element, in-plane bending only.
+links:
+  - length: 0.5          # paper (Table 3)
+    E: 7.0e+10           # assumption: aluminium (the E implied by the paper's EI)
+    G: 2.6e+10           # assumption: aluminium
+    rho: 2700.0          # assumption: aluminium
+    section: {b: 0.004, h: 0.04}      # paper: 4 cm x 4 mm, thin side in plane (EIz = 14.93 N m^2)
+  - length: 0.5          # paper (Table 3)
+    E: 7.0e+10           # assumption: aluminium
+    G: 2.6e+10           # assumption: aluminium
+    rho: 2700.0          # assumption: aluminium
+    section: {b: 0.0015, h: 0.0517}   # paper: 5.17 cm x 1.5 mm, thin side in plane (EIz = 1.017)
+hubs:
+  # assumption: joint-1 hub (motor flange) with 5e-3 kg m^2 about the joint axis, the reflected
+  # rotor inertia of a geared motor; its mass sits on the fixed joint axis and does not matter.
+  - {mass: 0.0, inertia: [0.0, 0.0, 5.0e-3]}
+  # assumption: elbow motor, 0.25 kg, a 4 cm cylinder (~5e-5 kg m^2 about its own axes) with
+  # 2e-3 kg m^2 of reflected rotor inertia about the joint axis.
+  - {mass: 0.25, inertia: [5.0e-5, 5.0e-5, 2.0e-3]}
+payload: {mass: 0.05, inertia: [2.0e-6, 2.0e-6, 2.0e-6]}   # assumption: a 50 g tip mass
+gravity: [0.0, 0.0, -9.81]           # assumption: horizontal arm, gravity out of the plane
+damping:
+  # assumption: Rayleigh damping, alpha M + beta K on each link's elastic block. With the joints
+  # held and the arm stretched out this gives damping ratios 1.8, 4.1, 1.0, 0.6, 3.4, 1.5, 2.7,
+  # 3.4 % on the eight modes above (the torsion-dominated 7 Hz mode at theta2 = 90 deg: 0.1 %).
+  # Kelvin-Voigt (eta K) alone would give the 100-700 Hz modes damping ratios above 1: stiff
+  # real eigenvalues that would cost the fixed-step integrator many more substeps.
+  kelvin_voigt: 0.0
+  rayleigh_alpha: 1.5    # [1/s]
+  rayleigh_beta: 6.0e-5  # [s]
+discretization:
+  element: plane         # bending in the plane of motion only
+  elements_per_link: 5   # assumption: converged to < 0.1 % on the kept modes
+  axial: false           # assumption: near-inextensible links
+  modes: {inplane: 2, outplane: 0, torsion: 0, axial: 0}   # 4 elastic coordinates
+
+env:
+  task: reach
+  control_period: 0.01   # [s], 100 Hz control
+  substeps: null         # automatic (11 for this arm at 10 ms)
+  # derived: a 90 deg bang-bang move of joint 1 in 1 s with the arm stretched out needs
+  # alpha = 2 pi rad/s^2 and M11 alpha = 0.199 * 6.28 = 1.25 N m; joint 2 holding link 2 straight
+  # meanwhile needs |M12| alpha = 0.0488 * 6.28 = 0.31 N m (moving link 2 alone in 1 s would
+  # need M22 alpha = 0.15 N m; with 0.3 N m it moves 90 deg in 0.7 s).
+  torque_limits: [1.25, 0.3]   # [N m]
+  max_episode_steps: 300       # 3 s of simulated time
+  theta_low: [-3.141592653589793, -2.5]   # [rad]; |theta2| <= 2.5 keeps link 2 off link 1
+  theta_high: [3.141592653589793, 2.5]
+  # suppress: released from the static shape under a tip load that moves tip B in plane and
+  # out of plane and twists link 2's tip by up to these amounts [m, m, rad]
+  deflection_amplitude: [0.01, 0.002, 0.01]
+  tip_weight: 1.0
+  deflection_weight: 0.1
+  rate_weight: 0.01
+  control_weight: 0.01
+  max_deflection: 0.1          # 10 % of the link length (5 cm)
+  max_twist: 0.3               # [rad]
+  max_link_rate: 10.0          # [rad/s], about half of link 2's first bending frequency (18 rad/s)
+  success_tolerance: 0.01      # [m]
+  success_speed: 0.02          # [m/s]

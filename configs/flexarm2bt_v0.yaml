@@ -1,0 +1,82 @@
+# Default arm and environment of FlexArm2BT-v0 (bending + torsion, space-frame element).
+#
+# A lab-scale version of the paper's Table 3 arm made physically consistent (as in
+# paper_table3_consistent.yaml: one material, aluminium, with Iy, Iz, J computed from the
+# rectangles, thin side in the plane of motion), plus an elbow motor and a small payload, moving
+# in a HORIZONTAL plane with gravity along -Z (out of plane). Link 2's weight then twists link 1
+# whenever theta2 != 0, which tilts link 2 out of the plane: torsion matters.
+#
+# Numbers this file produces (computed with the project's model; see tests/test_env.py):
+# - masses: link 1 0.216 kg, link 2 0.105 kg, elbow motor 0.25 kg, payload 0.05 kg.
+# - clamped link modes kept (Hz): link 1 in-plane 3.0, 18.0, out-of-plane 30.2, torsion 111.1;
+#   link 2 in-plane 2.9, 23.8, torsion 82.4, out-of-plane 99.0. The coupled arm with the joints
+#   held, stretched out: 2.2, 6.1, 24.1, 29.3, 36.7, 75.2, 139.8, 169.2 Hz.
+# - static sag under gravity, joints held at theta2 = 90 deg: link-1 twist 0.012 rad, tip B
+#   6.2 mm below the plane (0.6 % of the reach); small-deformation model well within validity.
+# - RK4 substeps: 24 a 10 ms period (automatic: omega_max h <= 1.8, with omega_max the fastest
+#   mode over elbow angles, 689 Hz at theta2 = 90 deg).
+# Sources: "paper" = Table 3; "assumption" = our choice for a lab-scale arm; "derived" = computed.
+name: flexarm2bt_v0
+description: >-
+  FlexArm2BT-v0 default arm: paper Table 3 geometry in aluminium with section-derived
+  properties, a 0.25 kg elbow motor and a 50 g payload, horizontal plane of motion with gravity
+  out of plane, 2 % Rayleigh damping, 8 modes (space frame, modal reduction).
+links:
+  - length: 0.5          # paper (Table 3)
+    E: 7.0e+10           # assumption: aluminium (the E implied by the paper's EI)
+    G: 2.6e+10           # assumption: aluminium
+    rho: 2700.0          # assumption: aluminium
+    section: {b: 0.004, h: 0.04}      # paper: 4 cm x 4 mm, thin side in plane (EIz = 14.93 N m^2)
+  - length: 0.5          # paper (Table 3)
+    E: 7.0e+10           # assumption: aluminium
+    G: 2.6e+10           # assumption: aluminium
+    rho: 2700.0          # assumption: aluminium
+    section: {b: 0.0015, h: 0.0517}   # paper: 5.17 cm x 1.5 mm, thin side in plane (EIz = 1.017)
+hubs:
+  # assumption: joint-1 hub (motor flange) with 5e-3 kg m^2 about the joint axis, the reflected
+  # rotor inertia of a geared motor; its mass sits on the fixed joint axis and does not matter.
+  - {mass: 0.0, inertia: [0.0, 0.0, 5.0e-3]}
+  # assumption: elbow motor, 0.25 kg, a 4 cm cylinder (~5e-5 kg m^2 about its own axes) with
+  # 2e-3 kg m^2 of reflected rotor inertia about the joint axis.
+  - {mass: 0.25, inertia: [5.0e-5, 5.0e-5, 2.0e-3]}
+payload: {mass: 0.05, inertia: [2.0e-6, 2.0e-6, 2.0e-6]}   # assumption: a 50 g tip mass
+gravity: [0.0, 0.0, -9.81]           # assumption: horizontal arm, gravity out of the plane
+damping:
+  # assumption: Rayleigh damping, alpha M + beta K on each link's elastic block. With the joints
+  # held and the arm stretched out this gives damping ratios 1.8, 4.1, 1.0, 0.6, 3.4, 1.5, 2.7,
+  # 3.4 % on the eight modes above (the torsion-dominated 7 Hz mode at theta2 = 90 deg: 0.1 %).
+  # Kelvin-Voigt (eta K) alone would give the 100-700 Hz modes damping ratios above 1: stiff
+  # real eigenvalues that would cost the fixed-step integrator many more substeps.
+  kelvin_voigt: 0.0
+  rayleigh_alpha: 1.5    # [1/s]
+  rayleigh_beta: 6.0e-5  # [s]
+discretization:
+  element: space         # paper (Table 3): bending in both planes and torsion
+  elements_per_link: 5   # assumption: converged to < 0.1 % on the kept modes
+  axial: false           # assumption: near-inextensible links
+  modes: {inplane: 2, outplane: 1, torsion: 1, axial: 0}   # assumption: 8 elastic coordinates
+
+env:
+  task: reach
+  control_period: 0.01   # [s], 100 Hz control
+  substeps: null         # automatic (24 for this arm at 10 ms)
+  # derived: a 90 deg bang-bang move of joint 1 in 1 s with the arm stretched out needs
+  # alpha = 2 pi rad/s^2 and M11 alpha = 0.199 * 6.28 = 1.25 N m; joint 2 holding link 2 straight
+  # meanwhile needs |M12| alpha = 0.0488 * 6.28 = 0.31 N m (moving link 2 alone in 1 s would
+  # need M22 alpha = 0.15 N m; with 0.3 N m it moves 90 deg in 0.7 s).
+  torque_limits: [1.25, 0.3]   # [N m]
+  max_episode_steps: 300       # 3 s of simulated time
+  theta_low: [-3.141592653589793, -2.5]   # [rad]; |theta2| <= 2.5 keeps link 2 off link 1
+  theta_high: [3.141592653589793, 2.5]
+  # suppress: released from the static shape under a tip load that moves tip B in plane and
+  # out of plane and twists link 2's tip by up to these amounts [m, m, rad]
+  deflection_amplitude: [0.01, 0.002, 0.01]
+  tip_weight: 1.0
+  deflection_weight: 0.1
+  rate_weight: 0.01
+  control_weight: 0.01
+  max_deflection: 0.1          # 10 % of the link length (5 cm)
+  max_twist: 0.3               # [rad]
+  max_link_rate: 10.0          # [rad/s], about half of link 2's first bending frequency (18 rad/s)
+  success_tolerance: 0.01      # [m]
+  success_speed: 0.02          # [m/s]
