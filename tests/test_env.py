@@ -1,0 +1,475 @@
+"""The single FlexArm environment: registration, Gymnasium and SB3 conventions, determinism,
+pickling, bad input, reset options, reward terms, the documented defaults, the default arm."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import pickle
+import re
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import flexarm_env
+from flexarm_env.config import ConfigError
+from flexarm_env.dynamics.kinematics import tip_deflections, tip_position
+from flexarm_env.envs.core import OBSERVATION_LABELS, default_torque_limits
+from flexarm_env.envs.flexarm import FlexArm2BTEnv
+from flexarm_env.envs.settings import CONFIG_DIR, EnvSettings, load_env_config
+
+IDS = ("FlexArm2BT-v0", "FlexArm2B-v0")
+
+
+def rollout(env, seed, actions, options=None):
+    """Observations, rewards, flags and states of a seeded episode under fixed actions."""
+    obs, info = env.reset(seed=seed, options=options)
+    out = {"obs": [obs], "reward": [], "terminated": [], "state": [info["state"]]}
+    for action in actions:
+        obs, reward, terminated, truncated, info = env.step(action)
+        out["obs"].append(obs)
+        out["reward"].append(reward)
+        out["terminated"].append(terminated)
+        out["state"].append(info["state"])
+    return {key: np.array(value) for key, value in out.items()}
+
+
+@pytest.fixture(scope="module")
+def actions():
+    return np.random.default_rng(3).uniform(-1, 1, size=(12, 2)).astype(np.float32)
+
+
+# ---------------------------------------------------------------------------- registration
+def test_ids_are_registered_with_time_limit_and_vector_entry_point():
+    for env_id in IDS:
+        spec = gym.spec(env_id)
+        assert spec.max_episode_steps == flexarm_env.MAX_EPISODE_STEPS == 300
+        assert spec.vector_entry_point == "flexarm_env.envs.vector:FlexArm2BTVectorEnv"
+        _, settings = load_env_config(spec.kwargs["config"])
+        assert settings.max_episode_steps == spec.max_episode_steps
+
+
+def test_make_forms():
+    env = gym.make("flexarm_env:FlexArm2BT-v0")
+    assert isinstance(env.unwrapped, FlexArm2BTEnv)
+    assert env.spec.max_episode_steps == 300
+    env.close()
+    envs = gym.make_vec("FlexArm2B-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert type(envs).__name__ == "FlexArm2BTVectorEnv"
+    assert envs.unwrapped.model.element == "plane"
+    envs.close()
+
+
+def test_truncation_by_time_limit_only():
+    env = gym.make("FlexArm2BT-v0", max_episode_steps=3)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(2, np.float32))[2:4] for _ in range(3)]
+    assert flags == [(False, False), (False, False), (False, True)]
+
+
+# ---------------------------------------------------------------------------- checkers
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_and_sb3_check_env(env_id):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=False)
+        sb3_check_env(env.unwrapped, warn=True)
+    env.close()
+
+
+# ---------------------------------------------------------------------------- determinism
+def test_seeded_determinism(actions):
+    a = rollout(gym.make("FlexArm2BT-v0"), 7, actions)
+    b = rollout(gym.make("FlexArm2BT-v0"), 7, actions)
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])
+    c = rollout(gym.make("FlexArm2BT-v0"), 8, actions)
+    assert not np.array_equal(a["obs"][0], c["obs"][0])
+
+
+def test_pickle_round_trip_mid_episode(actions):
+    env = gym.make("FlexArm2BT-v0")
+    env.reset(seed=11)
+    for action in actions[:5]:
+        env.step(action)
+    clone = pickle.loads(pickle.dumps(env))
+    for action in actions[5:]:
+        first, second = env.step(action), clone.step(action)
+        np.testing.assert_array_equal(first[0], second[0])
+        assert first[1] == second[1]
+        np.testing.assert_array_equal(first[4]["state"], second[4]["state"])
+    # the generator travels too: the next unseeded reset draws the same episode
+    np.testing.assert_array_equal(env.reset()[0], clone.reset()[0])
+
+
+# ---------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("bad, words", [
+    (np.zeros(3), "shape (2,)"),
+    (np.zeros((1, 2)), "shape (2,)"),
+    (np.array([np.nan, 0.0]), "NaN"),
+    (np.array([0.0, np.inf]), "infinite"),
+    ("left", "array of numbers"),
+])
+def test_bad_actions_raise_and_change_nothing(bad, words, actions):
+    env = gym.make("FlexArm2BT-v0")
+    reference = gym.make("FlexArm2BT-v0")
+    env.reset(seed=2)
+    reference.reset(seed=2)
+    env.step(actions[0])
+    reference.step(actions[0])
+    before = env.unwrapped.get_state()
+    with pytest.raises(ValueError, match=re.escape(words)):
+        env.step(bad)
+    np.testing.assert_array_equal(env.unwrapped.get_state(), before)
+    first, second = env.step(actions[1]), reference.step(actions[1])
+    np.testing.assert_array_equal(first[0], second[0])
+    assert first[1] == second[1]
+
+
+def test_out_of_range_actions_are_clipped():
+    env, other = FlexArm2BTEnv(), FlexArm2BTEnv()
+    env.reset(seed=0)
+    other.reset(seed=0)
+    high = env.step(np.array([5.0, -3.0]))
+    unit = other.step(np.array([1.0, -1.0]))
+    np.testing.assert_array_equal(high[0], unit[0])
+    assert high[1] == unit[1]
+    np.testing.assert_array_equal(high[4]["torque"], env.torque_limits * [1.0, -1.0])
+
+
+def test_invalid_settings_name_the_key():
+    with pytest.raises(ConfigError, match=r"tip_weight must be >= 0, got -1"):
+        FlexArm2BTEnv(tip_weight=-1.0)
+    with pytest.raises(ConfigError, match=r"task must be one of 'reach', 'suppress'"):
+        FlexArm2BTEnv(task="juggle")
+    with pytest.raises(ConfigError, match=r"speed_of_light is not a valid key"):
+        FlexArm2BTEnv(speed_of_light=3e8)
+    with pytest.raises(ConfigError, match=r"theta_low\[1\] must be < theta_high\[1\]"):
+        FlexArm2BTEnv(theta_low=(-1.0, 1.0), theta_high=(1.0, 0.5))
+    with pytest.raises(ValueError, match="render_mode"):
+        FlexArm2BTEnv(render_mode="ascii")
+
+
+def test_invalid_yaml_env_section_names_file_and_key(tmp_path):
+    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+    data["env"]["max_twist"] = 0.0
+    path = tmp_path / "arm.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"arm\.yaml: env\.max_twist must be > 0, got 0\.0"):
+        FlexArm2BTEnv(config=str(path))
+    data["links"][0]["length"] = -0.5
+    del data["env"]
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"links\[0\]\.length must be > 0"):
+        FlexArm2BTEnv(config=str(path))
+    with pytest.raises(FileNotFoundError, match="no shipped configuration named 'nope'"):
+        FlexArm2BTEnv(config="nope")
+
+
+def test_keyword_and_dict_config_overrides():
+    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+    data["env"]["task"] = "suppress"
+    env = FlexArm2BTEnv(config=data, control_period=0.02, torque_limits=[2.0, 0.5],
+                        rate_weight=0.5)
+    assert env.settings.task == "suppress"
+    assert env.dt == 0.02 and env.metadata["render_fps"] == 50
+    np.testing.assert_array_equal(env.torque_limits, [2.0, 0.5])
+    assert env.settings.rate_weight == 0.5
+    assert env.core.stepper.dt == 0.02
+
+
+# ---------------------------------------------------------------------------- reset options
+def test_reset_options():
+    env = FlexArm2BTEnv()
+    _, info = env.reset(seed=0, options={"start_theta": [0.3, -0.4], "target_theta": [1, 2]})
+    np.testing.assert_allclose(env.get_state()[:2], [0.3, -0.4])
+    np.testing.assert_allclose(env.target, [1.0, 2.0])
+    np.testing.assert_allclose(info["target_theta"], [1.0, 2.0])
+    for _ in range(5):
+        env.reset(options={"theta_low": [0.1, 0.2], "theta_high": [0.2, 0.3]})
+        assert 0.1 <= env.get_state()[0] <= 0.2 and 0.2 <= env.get_state()[1] <= 0.3
+        assert 0.1 <= env.target[0] <= 0.2 and 0.2 <= env.target[1] <= 0.3
+    env.reset()  # options apply to one reset only
+    assert not (0.1 <= env.target[0] <= 0.2 and 0.2 <= env.target[1] <= 0.3)
+    with pytest.raises(ValueError, match="unknown reset option.*'speed'"):
+        env.reset(options={"speed": 1})
+    with pytest.raises(ValueError, match="'start_theta' must have shape"):
+        env.reset(options={"start_theta": [1, 2, 3]})
+    with pytest.raises(ValueError, match="theta_low < theta_high"):
+        env.reset(options={"theta_low": [1, 1], "theta_high": [0, 2]})
+    suppress = FlexArm2BTEnv(task="suppress")
+    with pytest.raises(ValueError, match="'target_theta' does not apply"):
+        suppress.reset(options={"target_theta": [0, 0]})
+    suppress.reset(seed=1, options={"start_theta": [0.5, 1.0],
+                                    "deflection_amplitude": [0.0, 0.0, 0.0]})
+    np.testing.assert_allclose(suppress.target, [0.5, 1.0])
+    q = suppress.get_state()[: suppress.model.nq]
+    np.testing.assert_allclose(q, suppress.core.static.coordinates(np.array([[0.5, 1.0]]))[0])
+
+
+def test_suppress_start_is_released_from_a_tip_load_shape():
+    env = FlexArm2BTEnv(task="suppress")
+    amplitude = np.array(env.settings.deflection_amplitude)
+    for seed in range(4):
+        _, info = env.reset(seed=seed)
+        theta = env.get_state()[:2]
+        rest = env.core.static.coordinates(theta[None])
+        moved = info["tip_position"] - tip_position(env.model, rest)[0]
+        normal = np.array([-np.sin(theta.sum()), np.cos(theta.sum()), 0.0])
+        drawn = np.array([moved @ normal, moved[2],
+                          info["twist"][1] - info["static_deflection"][5]])
+        # the drawn amounts (exact to second order in the deformation)
+        assert np.all(np.abs(drawn) <= amplitude * 1.02 + 1e-9)
+        assert np.abs(drawn / amplitude).max() > 0.05
+        np.testing.assert_array_equal(env.get_state()[env.model.nq:], 0.0)
+    q = rest[0]
+    d = np.array([0.004, -0.001, 0.003])
+    shape = env.core.release_shape(q, d)
+    np.testing.assert_allclose(env.core.release_shape(q, 2 * d), 2 * shape)
+    np.testing.assert_array_equal(env.core.release_shape(q, np.zeros(3)), 0.0)
+
+
+# ---------------------------------------------------------------------------- obs, reward, info
+def test_observation_is_finite_float32_in_bounds(actions):
+    env = gym.make("FlexArm2BT-v0")
+    data = rollout(env, 5, actions)
+    space = env.observation_space
+    assert data["obs"].dtype == np.float32 and data["obs"].shape[1] == len(OBSERVATION_LABELS)
+    assert np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    assert all(space.contains(o) for o in data["obs"])
+
+
+def test_reward_terms_sum_to_reward_and_follow_the_weights(actions):
+    base = FlexArm2BTEnv()
+    heavy = FlexArm2BTEnv(tip_weight=2.0, deflection_weight=0.0, rate_weight=0.03,
+                          control_weight=0.0)
+    base.reset(seed=9)
+    heavy.reset(seed=9)
+    keys = ("reward_tip", "reward_deflection", "reward_rate", "reward_control")
+    for action in actions[:6]:
+        _, r1, _, _, i1 = base.step(action)
+        _, r2, _, _, i2 = heavy.step(action)
+        assert r1 == pytest.approx(sum(i1[k] for k in keys), rel=1e-12, abs=1e-15)
+        assert r2 == pytest.approx(sum(i2[k] for k in keys), rel=1e-12, abs=1e-15)
+        assert all(i1[k] <= 0 for k in keys)
+        assert i2["reward_tip"] == pytest.approx(2.0 * i1["reward_tip"], rel=1e-12)
+        assert i2["reward_rate"] == pytest.approx(3.0 * i1["reward_rate"], rel=1e-12)
+        assert i2["reward_deflection"] == 0.0 and i2["reward_control"] == 0.0
+        assert i1["reward_control"] == pytest.approx(
+            -0.01 * np.sum(np.clip(action, -1, 1).astype(float) ** 2), rel=1e-12)
+        assert i1["reward_tip"] == pytest.approx(-i1["tip_error"], rel=1e-12)
+
+
+def test_at_rest_on_the_target_nothing_is_punished_and_success():
+    """The quasi-static sag (6 mm at theta2 = 90 deg) is neither tip error nor deflection."""
+    env = FlexArm2BTEnv()
+    env.reset(seed=0, options={"start_theta": [0.2, 1.5708], "target_theta": [0.2, 1.5708]})
+    _, reward, terminated, _, info = env.step(np.zeros(2))
+    assert info["tip_position"][2] < -0.005  # really sagging
+    assert info["tip_error"] < 1e-7
+    assert abs(info["reward_deflection"]) < 1e-7 and abs(info["reward_rate"]) < 1e-7
+    assert reward > -1e-6 and info["is_success"] and not terminated
+
+
+def test_info_has_the_documented_keys_and_copies():
+    env = FlexArm2BTEnv()
+    _, reset_info = env.reset(seed=1)
+    _, _, _, _, info = env.step(np.zeros(2))
+    documented = set(re.findall(r"``(\w+)``", FlexArm2BTEnv.__doc__.split("## Information")[1]
+                                .split("For privileged")[0]))
+    documented -= {"info", "reset"}
+    documented |= {"reward_tip", "reward_deflection", "reward_rate", "reward_control"}
+    assert set(info) == documented
+    assert set(reset_info) == documented - {"reward_tip", "reward_deflection", "reward_rate",
+                                            "reward_control"}
+    info["state"][:] = 123.0
+    info["target_theta"][:] = 5.0
+    assert not np.any(env.get_state() == 123.0) and not np.any(env.target == 5.0)
+    assert isinstance(info["is_success"], bool) and isinstance(info["tip_error"], float)
+    assert info["energy_total"] == pytest.approx(
+        info["energy_kinetic"] + info["energy_elastic"] + info["energy_gravity"])
+    lean = FlexArm2BTEnv(energy_info=False)
+    lean.reset(seed=1)
+    assert not any(key.startswith("energy") for key in lean.step(np.zeros(2))[4])
+
+
+def test_privileged_state_and_target_api():
+    env = FlexArm2BTEnv()
+    env.reset(seed=3)
+    state = env.get_state()
+    assert state.shape == (env.model.nx,)
+    state[0] = 0.5
+    env.set_state(state)
+    assert env.get_state()[0] == 0.5
+    with pytest.raises(ValueError, match="shape"):
+        env.set_state(state[:-1])
+    env.target = [0.4, -0.3]
+    q = env.core.static.coordinates(np.array([[0.4, -0.3]]))
+    np.testing.assert_allclose(env.target_position, tip_position(env.model, q)[0])
+    _, _, _, _, info = env.step(np.zeros(2))
+    np.testing.assert_allclose(info["target_position"], env.target_position)
+    with pytest.raises(ValueError, match="target"):
+        env.target = [np.nan, 0.0]
+
+
+def test_render_rgb_array_and_warnings():
+    env = FlexArm2BTEnv(render_mode="rgb_array")
+    with pytest.raises(gym.error.ResetNeeded):
+        env.render()
+    env.reset(seed=0, options={"start_theta": [0.0, 1.5]})
+    frame = env.render()
+    assert frame.shape == (400, 800, 3) and frame.dtype == np.uint8
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 10
+    env.close()
+    with pytest.warns(UserWarning, match="render_mode"):
+        quiet = FlexArm2BTEnv()
+        quiet.reset(seed=0)
+        assert quiet.render() is None
+
+
+def test_render_human_under_a_non_interactive_backend():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() != "agg":
+        pytest.skip("needs the Agg backend (no window)")
+    env = FlexArm2BTEnv(render_mode="human")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "FigureCanvasAgg is non-interactive"
+        env.reset(seed=0)
+        env.step(np.zeros(2))
+    env.close()
+
+
+# ---------------------------------------------------------------------------- documentation
+def _doc_table(section: str) -> list[list[str]]:
+    text = FlexArm2BTEnv.__doc__.split(f"## {section}")[1].split("## ")[0]
+    rows = [line.strip().strip("|").split("|") for line in text.splitlines()
+            if line.strip().startswith("|") and "---" not in line]
+    return [[cell.strip() for cell in row] for row in rows[1:]]
+
+
+def test_documented_defaults_match_the_constructor():
+    env = FlexArm2BTEnv()
+    settings = env.settings
+    documented = {}
+    for name, default, *_ in _doc_table("Arguments"):
+        if name.startswith("`") and default:
+            documented[name.strip("`")] = ast.literal_eval(default.strip("`"))
+    assert documented.pop("config") == gym.spec("FlexArm2BT-v0").kwargs["config"]
+    assert documented.pop("render_mode") is None and env.render_mode is None
+    for name, value in documented.items():
+        assert np.allclose(getattr(settings, name), value) if not isinstance(value, str) else (
+            getattr(settings, name) == value), name
+    doc = " ".join(FlexArm2BTEnv.__doc__.split())
+    for name in ("tip_weight", "deflection_weight", "rate_weight", "control_weight",
+                 "max_deflection", "max_twist", "max_link_rate", "success_tolerance",
+                 "success_speed", "max_episode_steps"):
+        assert f"{name} = {getattr(settings, name):g}" in doc, name
+    assert f"torque_limits = {tuple(settings.torque_limits)}" in doc
+    assert f"({env.dt:g} s)" in doc
+    low, high = settings.theta_low, settings.theta_high
+    assert low[0] == -np.pi and high[0] == np.pi and "theta1 in [-pi, pi]" in doc
+    assert f"theta2 in [{low[1]:g}, {high[1]:g}]" in doc
+    amp = re.search(r"\+-\(([\d.e-]+) m, ([\d.e-]+) m, ([\d.e-]+) rad\)", doc).groups()
+    np.testing.assert_allclose([float(a) for a in amp], settings.deflection_amplitude)
+
+
+def test_documented_observation_table_matches_the_space():
+    env = FlexArm2BTEnv()
+    rows = _doc_table("Observation Space")
+    assert [int(row[0]) for row in rows] == list(range(len(OBSERVATION_LABELS)))
+    scales = [np.pi if row[2] == "pi" else float(row[2]) for row in rows]
+    np.testing.assert_allclose(scales, env.core.observation_scale)
+    np.testing.assert_allclose([float(row[3]) for row in rows], env.observation_space.low)
+    np.testing.assert_allclose([float(row[4]) for row in rows], env.observation_space.high)
+
+
+def test_settings_defaults_equal_the_default_yaml_env_section():
+    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+    section = dict(data["env"])
+    defaults = EnvSettings()
+    for key, value in section.items():
+        if key == "torque_limits":
+            continue  # arm-specific: checked against the sizing rule below
+        expected = getattr(defaults, key)
+        assert (value == expected) if not isinstance(expected, tuple) else (
+            tuple(value) == expected), key
+
+
+def test_bending_only_config_is_the_same_arm():
+    both = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+    plane = yaml.safe_load((CONFIG_DIR / "flexarm2b_v0.yaml").read_text())
+    for data in (both, plane):
+        for key in ("name", "description", "discretization"):
+            data.pop(key)
+    assert both == plane
+
+
+# ---------------------------------------------------------------------------- the default arm
+def test_default_arm_numbers():
+    """The figures ``configs/flexarm2bt_v0.yaml`` states."""
+    env = FlexArm2BTEnv()
+    arm, model = env.core.arm, env.model
+    assert [round(link.mass, 3) for link in arm.links] == [0.216, 0.105]
+    assert arm.hubs[1].mass == 0.25 and arm.payload.mass == 0.05
+    freqs = [np.round(f, 1).tolist() for f in model.mode_frequencies_hz]
+    assert freqs == [[3.0, 18.0, 30.2, 111.1], [2.9, 23.8, 82.4, 99.0]]
+    A, _ = model.linearize(np.zeros(model.nx), np.zeros(2), locked_joints=True)
+    eig = np.linalg.eigvals(A)
+    eig = eig[eig.imag > 0]
+    coupled = np.sort(np.abs(eig)) / (2 * np.pi)
+    np.testing.assert_allclose(coupled, [2.2, 6.1, 24.1, 29.3, 36.7, 75.2, 139.8, 169.2],
+                               atol=0.06)
+    assert env.core.stepper.substeps == 24
+    assert env.core.omega_max / (2 * np.pi) == pytest.approx(689, abs=8)
+    sizing = default_torque_limits(model)
+    np.testing.assert_allclose(sizing, [1.25, 0.307], atol=0.005)
+    np.testing.assert_allclose(env.torque_limits, [1.25, 0.3])
+    # static sag at theta2 = 90 deg: small deformation, far inside the termination limits
+    q = model.static_equilibrium(np.array([0.0, np.pi / 2]))
+    d = tip_deflections(model, q)
+    assert abs(d.twist[0]) == pytest.approx(0.012, abs=5e-4)
+    assert tip_position(model, q)[2] == pytest.approx(-0.0062, abs=2e-4)
+    assert abs(d.twist[0]) < 0.05 * env.settings.max_twist
+    assert max(abs(d.outplane[0]), abs(d.inplane[1])) < 1e-3 * arm.links[0].length
+
+
+def test_quasi_static_table_matches_newton():
+    env = FlexArm2BTEnv()
+    theta = np.column_stack([np.zeros(7), np.random.default_rng(0).uniform(-np.pi, np.pi, 7)])
+    exact = env.model.static_equilibrium(theta)
+    table = env.core.static.coordinates(theta)
+    np.testing.assert_allclose(table, exact, atol=2e-8)
+    shifted = env.core.static.coordinates(theta + [1.0, 2 * np.pi])  # gravity along z:
+    np.testing.assert_allclose(shifted[:, 2:], table[:, 2:], atol=1e-12)  # theta2 only
+
+
+def test_in_plane_gravity_superposition_is_first_order_exact():
+    """A vertical arm (gravity in the plane): the tabulated shape depends on theta1 too and is
+    superposed linearly, so its error is second order in the sag."""
+    from flexarm_env.dynamics.model import FlexArmModel
+    from flexarm_env.envs.core import QuasiStaticShape
+
+    arm, _ = load_env_config()
+    theta = np.array([[0.3, 0.8], [-1.2, -2.0], [2.5, 0.1]])
+    errors = []
+    for g in (9.81, 0.981):
+        model = FlexArmModel(arm.replace(gravity=(0.0, -g, -0.5 * g)))
+        exact = model.static_equilibrium(theta)[:, 2:]
+        table = QuasiStaticShape(model, points=73).elastic(theta)
+        errors.append(np.abs(table - exact).max() / np.abs(exact).max())
+    assert errors[0] < 0.1
+    assert errors[1] < errors[0] / 5
+
+
+def test_settings_dataclass_round_trip():
+    s = EnvSettings(task="suppress")
+    assert dataclasses.replace(s, tip_weight=2.0).tip_weight == 2.0
+    assert s.as_dict()["observation_scales"]["inplane"] == 0.02

@@ -1,0 +1,172 @@
+"""Physical behaviour of the FlexArm environments: damping, a joint PD, constant torque,
+planarity of the bending-only arm, torsion of the bending-torsion arm, validity limits, and long
+random runs (no NaN, every termination flagged)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from flexarm_env.envs.core import FlexArmCore
+from flexarm_env.envs.flexarm import FlexArm2BTEnv
+from flexarm_env.envs.settings import CONFIG_DIR
+from flexarm_env.envs.vector import FlexArm2BTVectorEnv
+
+
+def default_yaml() -> dict:
+    return yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+
+
+def vibration(info) -> float:
+    """Norm of the tip deflections and twists from their quasi-static values [m, rad]."""
+    d = np.concatenate([info["deflection_inplane"], info["deflection_outplane"], info["twist"]])
+    return float(np.linalg.norm(d - info["static_deflection"]))
+
+
+def test_suppress_with_zero_torque_decays_only_by_structural_damping():
+    undamped_cfg = default_yaml()
+    undamped_cfg["damping"] = {"kelvin_voigt": 0.0, "rayleigh_alpha": 0.0, "rayleigh_beta": 0.0}
+    runs = {}
+    for name, config in (("damped", None), ("undamped", undamped_cfg)):
+        env = FlexArm2BTEnv(config=config, task="suppress")
+        _, info = env.reset(seed=21)
+        energy, amplitude = [info["energy_total"]], [vibration(info)]
+        elastic = info["energy_elastic"]
+        for _ in range(100):
+            _, _, terminated, _, info = env.step(np.zeros(2))
+            assert not terminated
+            energy.append(info["energy_total"])
+            amplitude.append(vibration(info))
+        runs[name] = np.array(energy), np.array(amplitude), elastic
+    energy, amplitude, elastic = runs["undamped"]
+    drift = np.ptp(energy)
+    assert drift < 1e-3 * elastic  # conserved, to the fixed-step scheme's error
+    assert amplitude[-20:].max() > 0.5 * amplitude[0]  # and it keeps vibrating
+    energy, amplitude, elastic = runs["damped"]
+    assert np.all(np.diff(energy) <= 1e-9 * elastic)  # no torque: never gains energy
+    assert energy[0] - energy[-1] > max(0.05 * elastic, 100 * drift)  # damping takes it
+    assert amplitude[-20:].max() < 0.8 * amplitude[0]
+
+
+def test_joint_pd_holds_the_arm_without_blowing_up():
+    env = FlexArm2BTEnv(task="suppress")
+    _, info = env.reset(seed=5)
+    target = env.target
+    start_vibration = vibration(info)
+    for _ in range(200):
+        state = env.get_state()
+        theta, rate = state[:2], state[env.model.nq: env.model.nq + 2]
+        action = np.clip(-2.0 * (theta - target) - np.array([0.5, 0.2]) * rate, -1.0, 1.0)
+        _, _, terminated, _, info = env.step(action)
+        assert not terminated
+    assert np.all(np.abs(env.get_state()[:2] - target) < 0.05)
+    assert vibration(info) < start_vibration
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_constant_torque_moves_the_joint_its_way(joint, sign):
+    env = FlexArm2BTEnv()
+    env.reset(seed=0, options={"start_theta": [0.0, 0.0], "target_theta": [0.0, 0.0]})
+    action = np.zeros(2)
+    action[joint] = 0.5 * sign
+    for _ in range(30):
+        env.step(action)
+    state = env.get_state()
+    assert sign * state[joint] > 0.05
+    assert sign * state[env.model.nq + joint] > 0.2
+
+
+def test_bending_only_arm_never_leaves_the_plane():
+    env = FlexArm2BTEnv(config="flexarm2b_v0")
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=3)
+    for _ in range(40):
+        obs, _, _, _, info = env.step(rng.uniform(-1, 1, 2))
+        assert info["tip_position"][2] == 0.0
+        np.testing.assert_array_equal(info["deflection_outplane"], 0.0)
+        np.testing.assert_array_equal(info["twist"], 0.0)
+        np.testing.assert_array_equal(obs[[8, 9, 10, 11, 14, 15, 16, 17, 21, 24]], 0.0)
+    assert np.abs(info["deflection_inplane"]).max() > 1e-4  # it does bend
+
+
+def test_bending_torsion_arm_twists_at_ninety_degrees():
+    env = FlexArm2BTEnv()
+    _, straight = env.reset(seed=0, options={"start_theta": [0.0, 0.0]})
+    _, bent = env.reset(seed=0, options={"start_theta": [0.0, np.pi / 2]})
+    assert abs(straight["twist"][0]) < 1e-9
+    assert abs(bent["twist"][0]) > 0.01  # link 2's weight twists link 1 ...
+    assert bent["tip_position"][2] < -0.005  # ... which drops the tip out of the plane
+    assert bent["ob_error"] != 0.0
+    # and it keeps twisting while the arm moves
+    for _ in range(20):
+        _, _, _, _, info = env.step(np.array([1.0, 0.0]))
+    assert abs(info["twist"][0]) > 0.005 and abs(info["tip_position"][2]) > 0.003
+
+
+def test_divergence_is_flagged_and_the_observation_stays_finite():
+    env = FlexArm2BTEnv()
+    env.reset(seed=0)
+    state = env.get_state()
+    state[env.model.nq:] = 1e200
+    env.set_state(state)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(2))
+    assert terminated and info["diverged"] and not truncated
+    assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+    np.testing.assert_array_equal(info["state"], state)  # the last finite state
+
+
+def check_flags(core: FlexArmCore, info: dict, terminated: np.ndarray) -> None:
+    """Every termination is flagged, and the flags follow the documented limits."""
+    s = core.settings
+    lengths = core.link_lengths
+    state = info["state"]
+    rates = state[:, core.model.nq: core.model.nq + 2]
+    beyond = (np.any(np.abs(info["deflection_inplane"]) > s.max_deflection * lengths, axis=1)
+              | np.any(np.abs(info["deflection_outplane"]) > s.max_deflection * lengths, axis=1)
+              | np.any(np.abs(info["twist"]) > s.max_twist, axis=1)
+              | (np.abs(rates[:, 0]) > s.max_link_rate)
+              | (np.abs(rates.sum(axis=1)) > s.max_link_rate))
+    live = info["_reward_tip"]  # arms that stepped (not autoreset) this step
+    np.testing.assert_array_equal(info["out_of_range"][live], beyond[live])
+    np.testing.assert_array_equal(terminated, (info["out_of_range"] | info["diverged"]) & live)
+
+
+def random_run(num_envs: int, steps: int, seed: int, **kwargs) -> dict:
+    """Random actions, held for random stretches (held full torque drives the arm to its
+    limits, so episodes also end by termination). Returns counts."""
+    envs = FlexArm2BTVectorEnv(num_envs, energy_info=False, **kwargs)
+    rng = np.random.default_rng(seed)
+    obs, _ = envs.reset(seed=seed)
+    action = rng.uniform(-1, 1, (num_envs, 2))
+    counts = {"steps": 0, "terminated": 0, "truncated": 0, "diverged": 0}
+    for _ in range(steps):
+        switch = rng.random(num_envs) < 0.05
+        action[switch] = np.sign(rng.uniform(-1, 1, (switch.sum(), 2)))
+        jitter = rng.random(num_envs) < 0.5
+        action[jitter] = rng.uniform(-1, 1, (jitter.sum(), 2))
+        obs, reward, terminated, truncated, info = envs.step(action.astype(np.float32))
+        assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
+        assert all(envs.single_observation_space.contains(o) for o in obs[:4])
+        assert np.all(np.abs(obs) <= envs.single_observation_space.high)
+        check_flags(envs.core, info, terminated)
+        counts["steps"] += int(info["_reward_tip"].sum())
+        counts["terminated"] += int(terminated.sum())
+        counts["truncated"] += int(truncated.sum())
+        counts["diverged"] += int(info["diverged"].sum())
+    envs.close()
+    return counts
+
+
+def test_random_steps_no_nan_every_termination_flagged():
+    counts = random_run(48, 60, seed=1, max_episode_steps=25, max_link_rate=4.0)
+    assert counts["steps"] > 2000
+    assert counts["terminated"] > 0 and counts["truncated"] > 0
+
+
+@pytest.mark.slow
+def test_100k_random_steps_with_the_default_limits():
+    counts = random_run(500, 201, seed=2)
+    assert counts["steps"] >= 100_000
+    assert counts["truncated"] > 0
