@@ -1,0 +1,177 @@
+"""Environment steps per second: Acrobot-v1, FlexArm single env, FlexArm batched env.
+
+Measures in one run, each as the median of ``--repeats`` timed runs (after a warm-up):
+
+- Gymnasium's ``Acrobot-v1`` (a rigid two-link arm in pure Python), ``gymnasium.make`` with
+  its default wrappers, random actions, resets included;
+- ``FlexArm2BT-v0`` (or ``--env-id``) single env, ``gymnasium.make`` (TimeLimit,
+  OrderEnforcing, PassiveEnvChecker), random actions, resets included;
+- the batched :class:`~flexarm_env.envs.vector.FlexArm2BTVectorEnv` at each ``--batch`` size,
+  in arm-steps per second (batch size times batched steps per second);
+
+then the ratios, and where one FlexArm step's time goes: the compiled physics
+(``FixedStepper.step``), the observation/reward/termination arithmetic, the energies of
+``info`` (``energy_info``), the rest of ``info`` and the wrappers. Usage::
+
+    python benchmarks/step_throughput.py [--repeats 5] [--steps 300] [--batch 16 256]
+        [--batch-steps 8] [--env-id FlexArm2BT-v0] [--no-energy-info] [--threads 1]
+
+BLAS runs single-threaded by default (``--threads 1``): on matrices this small threads only
+add overhead. ``--threads 0`` keeps the library's default.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+
+def _rate(run, repeats: int) -> float:
+    """Median of `repeats` calls of ``run() -> (count, seconds)``, as count per second."""
+    run()  # warm-up: imports, compilation, caches
+    rates = []
+    for _ in range(repeats):
+        count, seconds = run()
+        rates.append(count / seconds)
+    return statistics.median(rates)
+
+
+def _single(env_id: str, steps: int, seed: int, **kwargs):
+    import gymnasium as gym
+
+    env = gym.make(env_id, **kwargs)
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    actions = [env.action_space.sample() for _ in range(steps)]
+
+    def run():
+        start = time.perf_counter()
+        for action in actions:
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+        return steps, time.perf_counter() - start
+
+    return env, run
+
+
+def _batched(env_id: str, num_envs: int, steps: int, seed: int, **kwargs):
+    import gymnasium as gym
+    import numpy as np
+
+    envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                        **kwargs)
+    envs.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1.0, 1.0, size=(steps, num_envs, 2)).astype(np.float32)
+
+    def run():
+        start = time.perf_counter()
+        for action in actions:
+            envs.step(action)
+        return steps * num_envs, time.perf_counter() - start
+
+    return envs, run
+
+
+def _breakdown(env, repeats: int) -> dict[str, float]:
+    """Median microseconds of each part of one single-env step."""
+    import numpy as np
+
+    u = env.unwrapped
+    core = u.core
+    state, target, target_tip = u._state, u._target_theta, u._target_tip
+    action = np.zeros((1, 2))
+    m = core.measure(state, target, target_tip)
+    _, terms = core.reward(m, action)
+    flags = np.zeros(1, dtype=bool)
+    parts = {
+        "physics (FixedStepper.step)": lambda: core.stepper.step(state, action * u.torque_limits),
+        "measure (kinematics)": lambda: core.measure(state, target, target_tip),
+        "observation + reward + limits": lambda: (core.observation(m), core.reward(m, action),
+                                                  core.out_of_range(m)),
+        "energies (model.energies)": lambda: core.model.energies(state),
+        "info (with energies if on)": lambda: core.info(m, terms, action, flags, flags, flags,
+                                                        np.zeros(1)),
+        "whole unwrapped step": lambda: u.step(np.zeros(2, dtype=np.float32)),
+        "whole wrapped step (gym.make)": lambda: env.step(np.zeros(2, dtype=np.float32)),
+    }
+    out = {}
+    for name, fn in parts.items():
+        fn()
+        times = []
+        for _ in range(repeats):
+            n = 50
+            start = time.perf_counter()
+            for _ in range(n):
+                fn()
+            times.append((time.perf_counter() - start) / n * 1e6)
+        out[name] = statistics.median(times)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        epilog="Targets (issue 4): the single env at least as fast as Acrobot-v1; the batched "
+               "env at N = 256 at least 3x the single env's arm-steps per second.")
+    parser.add_argument("--env-id", default="FlexArm2BT-v0", help="FlexArm id to time")
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs each (median)")
+    parser.add_argument("--steps", type=int, default=300, help="single-env steps a run")
+    parser.add_argument("--acrobot-steps", type=int, default=5000, help="Acrobot steps a run")
+    parser.add_argument("--batch", type=int, nargs="+", default=[16, 256],
+                        help="batch sizes of the batched env")
+    parser.add_argument("--batch-steps", type=int, default=8, help="batched steps a run")
+    parser.add_argument("--no-energy-info", action="store_true",
+                        help="time the FlexArm envs with energy_info=False")
+    parser.add_argument("--seed", type=int, default=0, help="seed of envs and actions")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="BLAS threads (0: the library default)")
+    args = parser.parse_args(argv)
+    if min(args.repeats, args.steps, args.acrobot_steps, args.batch_steps, *args.batch) < 1:
+        parser.error("--repeats, --steps, --acrobot-steps, --batch-steps and --batch must be "
+                     ">= 1")
+    if args.threads < 0:
+        parser.error("--threads must be >= 0")
+    if args.threads > 0:
+        if "numpy" in sys.modules:
+            parser.error("--threads must be set before numpy is imported")
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ[var] = str(args.threads)
+
+    import flexarm_env  # noqa: F401  (registers the ids)
+    from flexarm_env.dynamics import kernel
+
+    kwargs = {"energy_info": False} if args.no_energy_info else {}
+    print(f"median of {args.repeats} runs; BLAS threads: {args.threads or 'default'}; "
+          f"compiled kernel: {kernel.available()}; energy_info: {not args.no_energy_info}")
+
+    _, acrobot = _single("Acrobot-v1", args.acrobot_steps, args.seed)
+    acrobot_rate = _rate(acrobot, args.repeats)
+    env, single = _single(args.env_id, args.steps, args.seed, **kwargs)
+    single_rate = _rate(single, args.repeats)
+    substeps = env.unwrapped.core.stepper.substeps
+    print(f"{'environment':<40} {'steps/s':>12} {'vs Acrobot':>11} {'vs single':>10}")
+    print(f"{'Acrobot-v1':<40} {acrobot_rate:12.0f} {1.0:11.3f} {'':>10}")
+    print(f"{args.env_id + ' single':<40} {single_rate:12.0f} "
+          f"{single_rate / acrobot_rate:11.4f} {1.0:10.2f}")
+    for n in args.batch:
+        envs, batched = _batched(args.env_id, n, args.batch_steps, args.seed, **kwargs)
+        rate = _rate(batched, args.repeats)
+        envs.close()
+        print(f"{f'{args.env_id} batched N={n} (arm-steps)':<40} {rate:12.0f} "
+              f"{rate / acrobot_rate:11.4f} {rate / single_rate:10.2f}")
+
+    print(f"\none {args.env_id} step ({substeps} RK4 substeps, "
+          f"{4 * substeps} right-hand sides), median microseconds:")
+    for name, micros in _breakdown(env, args.repeats).items():
+        print(f"  {name:<32} {micros:10.1f}")
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
