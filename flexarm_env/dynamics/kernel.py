@@ -40,11 +40,13 @@ def _cross(a, b, out):
 
 
 @njit(cache=True)
-def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b):
-    """Fill ``M_b`` (6+n, 6+n) and ``r_b = f_grav - h_vp`` (6+n); return ``s = int r dm``."""
+def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b, Z, Zu, Y, s,
+          vec, mat):
+    """Fill ``M_b`` (6+n, 6+n), ``r_b = f_grav - h_vp`` (6+n) and ``s = int r dm`` (3,).
+
+    ``Z, Zu, Y`` (3, 3, >= n), ``vec`` (>= 12, 3) and ``mat`` (>= 5, 3, 3) are workspace.
+    """
     n = q.shape[0]
-    Z = np.zeros((3, 3, n))
-    Zu = np.zeros((3, 3, n))
     for a in range(3):
         for b in range(3):
             for k in range(n):
@@ -56,13 +58,11 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b):
                     zu += w * u[m]
                 Z[a, b, k] = zq
                 Zu[a, b, k] = zu
-    Y = np.empty((3, 3, n))
     for a in range(3):
         for b in range(3):
             for k in range(n):
                 Y[a, b, k] = D[a, b, k] + Z[b, a, k]
-    s = np.empty(3)
-    Su = np.empty(3)
+    Su = vec[0]
     for a in range(3):
         acc = c0[a]
         acc_u = 0.0
@@ -71,8 +71,9 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b):
             acc_u += C1[a, k] * u[k]
         s[a] = acc
         Su[a] = acc_u
-    R2 = np.empty((3, 3))
-    W = np.empty((3, 3))
+    R2 = mat[0]
+    W = mat[1]
+    J = mat[2]
     for a in range(3):
         for c in range(3):
             acc = E0[a, c]
@@ -83,12 +84,16 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b):
             R2[a, c] = acc
             W[a, c] = acc_w
     tr = R2[0, 0] + R2[1, 1] + R2[2, 2]
-    J = -R2
     for a in range(3):
+        for b in range(3):
+            J[a, b] = -R2[a, b]
         J[a, a] += tr
 
     # Mass matrix over (V, Omega, u).
-    M_b[:, :] = 0.0
+    nb = 6 + n
+    for i in range(nb):
+        for j in range(nb):
+            M_b[i, j] = 0.0
     for a in range(3):
         M_b[a, a] = mass
     M_b[0, 4] = s[2]
@@ -118,27 +123,21 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b):
             M_b[6 + k, 6 + m] = M_uu[k, m]
 
     # Velocity products (Kane) and gravity.
-    OxV = np.empty(3)
+    OxV, Oxs, OxOxs, OxSu = vec[1], vec[2], vec[3], vec[4]
+    JOm, OxJOm, sxOxV, sxg = vec[5], vec[6], vec[7], vec[8]
     _cross(Om, V, OxV)
-    Oxs = np.empty(3)
     _cross(Om, s, Oxs)
-    OxOxs = np.empty(3)
     _cross(Om, Oxs, OxOxs)
-    OxSu = np.empty(3)
     _cross(Om, Su, OxSu)
-    JOm = np.empty(3)
     for a in range(3):
         acc = 0.0
         for b in range(3):
-            acc += J[a, b] * Om[b] + I_rot[a, b] * Om[b]
+            acc += (J[a, b] + I_rot[a, b]) * Om[b]
         for k in range(n):
             acc += P[a, k] * u[k]
         JOm[a] = acc
-    OxJOm = np.empty(3)
     _cross(Om, JOm, OxJOm)
-    sxOxV = np.empty(3)
     _cross(s, OxV, sxOxV)
-    sxg = np.empty(3)
     _cross(s, g, sxg)
     trW = W[0, 0] + W[1, 1] + W[2, 2]
     for a in range(3):
@@ -146,12 +145,13 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b):
         r_b[a] = mass * g[a] - (mass * OxV[a] + OxOxs[a] + 2.0 * OxSu[a])
         r_b[3 + a] = sxg[a] - (sxOxV[a] + OxJOm[a] + 2.0 * (Om[a] * trW - WtOm))
     om2 = Om[0] * Om[0] + Om[1] * Om[1] + Om[2] * Om[2]
-    A = np.empty((3, 3))
+    A = mat[3]
     for a in range(3):
         for b in range(3):
             A[a, b] = Om[a] * Om[b]
         A[a, a] -= om2
-    Sk = np.zeros((3, 3))
+    Sk = mat[4]
+    Sk[0, 0] = Sk[1, 1] = Sk[2, 2] = 0.0
     Sk[0, 1] = -Om[2]
     Sk[0, 2] = Om[1]
     Sk[1, 0] = Om[2]
@@ -167,78 +167,27 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b):
             for b in range(3):
                 acc += A[a, b] * Y[b, a, k] + 2.0 * Sk[a, b] * Zu[a, b, k]
         r_b[6 + k] = grav - acc
-    return s
 
 
 @njit(cache=True)
-def _mm(A, B):
-    """Small dense product ``A @ B`` by loops (no BLAS call overhead)."""
-    m, k = A.shape
-    n = B.shape[1]
-    out = np.zeros((m, n))
-    for i in range(m):
-        for r in range(k):
-            a = A[i, r]
-            if a != 0.0:
-                for j in range(n):
-                    out[i, j] += a * B[r, j]
-    return out
+def workspace(n1, n2):
+    """Scratch arrays for :func:`accelerations` (allocated once a batch, not a call)."""
+    nq = 2 + n1 + n2
+    nmax = max(n1, n2, 1)
+    return (np.empty((3, 3, nmax)), np.empty((3, 3, nmax)), np.empty((3, 3, nmax)),
+            np.empty((16, 3)), np.empty((8, 3, 3)),
+            np.empty((6 + n1, 6 + n1)), np.empty(6 + n1),
+            np.empty((6 + n2, 6 + n2)), np.empty(6 + n2),
+            np.empty((nq, nq)), np.empty(nq), np.empty((6 + n2, nq)), np.empty((6 + n2, nq)),
+            np.empty((3, max(n1, 1))), np.empty((3, max(n1, 1))), np.empty(6 + n2))
 
 
 @njit(cache=True)
-def _mtm(A, B):
-    """Small dense product ``A.T @ B`` by loops."""
-    k, m = A.shape
-    n = B.shape[1]
-    out = np.zeros((m, n))
-    for r in range(k):
-        for i in range(m):
-            a = A[r, i]
-            if a != 0.0:
-                for j in range(n):
-                    out[i, j] += a * B[r, j]
-    return out
-
-
-@njit(cache=True)
-def _mv(A, x):
-    m, n = A.shape
-    out = np.zeros(m)
-    for i in range(m):
-        acc = 0.0
-        for j in range(n):
-            acc += A[i, j] * x[j]
-        out[i] = acc
-    return out
-
-
-@njit(cache=True)
-def _mtv(A, x):
-    m, n = A.shape
-    out = np.zeros(n)
-    for i in range(m):
-        xi = x[i]
-        for j in range(n):
-            out[j] += A[i, j] * xi
-    return out
-
-
-@njit(cache=True)
-def _rot_z(a, R):
-    c, s = np.cos(a), np.sin(a)
-    R[:, :] = 0.0
-    R[0, 0] = c
-    R[0, 1] = -s
-    R[1, 0] = s
-    R[1, 1] = c
-    R[2, 2] = 1.0
-
-
-@njit(cache=True)
-def accelerations(x, tau, params, qdd):
+def accelerations(x, tau, params, qdd, ws):
     """``qdd`` of one arm (state ``x``, torques ``tau``) into ``qdd``; ``params`` from
-    :func:`pack`."""
+    :func:`pack`, ``ws`` from :func:`workspace`."""
     (n1, n2, b1, b2, Ta, Tpsi, a0, grav, Kmat, Dmat) = params
+    (Z, Zu, Y, vec, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ, QtTa, RET, kappa) = ws
     nq = 2 + n1 + n2
     q = x[:nq]
     qd = x[nq:]
@@ -248,72 +197,80 @@ def accelerations(x, tau, params, qdd):
     qd2 = qd[2 + n1:]
     dth1 = qd[0]
     dth2 = qd[1]
-    M = np.zeros((nq, nq))
-    f = np.zeros(nq)
     for i in range(nq):
         acc = 0.0
         for j in range(nq):
             acc -= Kmat[i, j] * q[j] + Dmat[i, j] * qd[j]
+            M[i, j] = 0.0
         f[i] = acc
     f[0] += tau[0]
     f[1] += tau[1]
 
     c1, s1 = np.cos(q[0]), np.sin(q[0])
-    g1 = np.empty(3)
+    g1 = vec[9]
     g1[0] = c1 * grav[0] + s1 * grav[1]
     g1[1] = -s1 * grav[0] + c1 * grav[1]
     g1[2] = grav[2]
 
     # Link 1: V = 0, Omega = dtheta1 e3; quasi-velocity rows 5 and 6.. map to q rows 0 and 2..
-    Om1 = np.zeros(3)
-    Om1[2] = dth1
-    V1 = np.zeros(3)
-    Mb1 = np.empty((6 + n1, 6 + n1))
-    rb1 = np.empty(6 + n1)
-    _body(b1[0], b1[1], b1[2], b1[3], b1[4], b1[5], b1[6], b1[7], b1[8], q1, qd1, V1, Om1,
-          g1, Mb1, rb1)
-    rows = np.empty(1 + n1, dtype=np.int64)
-    glob = np.empty(1 + n1, dtype=np.int64)
-    rows[0] = 5
-    glob[0] = 0
-    for k in range(n1):
-        rows[1 + k] = 6 + k
-        glob[1 + k] = 2 + k
-    for i in range(1 + n1):
-        f[glob[i]] += rb1[rows[i]]
-        for j in range(1 + n1):
-            M[glob[i], glob[j]] += Mb1[rows[i], rows[j]]
-
-    # Link 2 on link 1's deformed tip.
-    a = a0.copy()
-    ad = np.zeros(3)
-    psi = np.zeros(3)
-    psid = np.zeros(3)
+    Om1 = vec[10]
+    V1 = vec[11]
     for r in range(3):
-        for k in range(n1):
-            a[r] += Ta[r, k] * q1[k]
-            ad[r] += Ta[r, k] * qd1[k]
-            psi[r] += Tpsi[r, k] * q1[k]
-            psid[r] += Tpsi[r, k] * qd1[k]
-    cx, sx = np.cos(psi[0]), np.sin(psi[0])
-    cy, sy = np.cos(psi[1]), np.sin(psi[1])
-    cz, sz = np.cos(psi[2]), np.sin(psi[2])
-    E = np.zeros((3, 3))
+        Om1[r] = 0.0
+        V1[r] = 0.0
+    Om1[2] = dth1
+    s_b = vec[12]
+    _body(b1[0], b1[1], b1[2], b1[3], b1[4], b1[5], b1[6], b1[7], b1[8], q1, qd1, V1, Om1,
+          g1, Mb1, rb1, Z, Zu, Y, s_b, vec, mat)
+    f[0] += rb1[5]
+    M[0, 0] += Mb1[5, 5]
+    for k in range(n1):
+        f[2 + k] += rb1[6 + k]
+        M[0, 2 + k] += Mb1[5, 6 + k]
+        M[2 + k, 0] += Mb1[6 + k, 5]
+        for m in range(n1):
+            M[2 + k, 2 + m] += Mb1[6 + k, 6 + m]
+
+    # Link 2 on link 1's deformed tip (all small vectors as scalars).
+    ax, ay, az = a0[0], a0[1], a0[2]
+    adx = ady = adz = 0.0
+    px = py = pz = 0.0
+    pdx = pdy = pdz = 0.0
+    for k in range(n1):
+        ax += Ta[0, k] * q1[k]
+        ay += Ta[1, k] * q1[k]
+        az += Ta[2, k] * q1[k]
+        adx += Ta[0, k] * qd1[k]
+        ady += Ta[1, k] * qd1[k]
+        adz += Ta[2, k] * qd1[k]
+        px += Tpsi[0, k] * q1[k]
+        py += Tpsi[1, k] * q1[k]
+        pz += Tpsi[2, k] * q1[k]
+        pdx += Tpsi[0, k] * qd1[k]
+        pdy += Tpsi[1, k] * qd1[k]
+        pdz += Tpsi[2, k] * qd1[k]
+    cx, sx = np.cos(px), np.sin(px)
+    cy, sy = np.cos(py), np.sin(py)
+    cz, sz = np.cos(pz), np.sin(pz)
+    E = mat[5]
     E[0, 0] = 1.0
+    E[0, 1] = 0.0
     E[0, 2] = -sy
+    E[1, 0] = 0.0
     E[1, 1] = cx
     E[1, 2] = sx * cy
+    E[2, 0] = 0.0
     E[2, 1] = -sx
     E[2, 2] = cx * cy
-    omega_t = _mv(E, psid)
-    kappa_t = np.empty(3)
-    kappa_t[0] = -cy * psid[2] * psid[1]
-    kappa_t[1] = ((-sx * psid[1] + cx * cy * psid[2]) * psid[0]
-                  - sx * sy * psid[2] * psid[1])
-    kappa_t[2] = ((-cx * psid[1] - sx * cy * psid[2]) * psid[0]
-                  - cx * sy * psid[2] * psid[1])
-    # Rt = Rz(psi_z) Ry(psi_y) Rx(psi_x), written out.
-    Rt = np.empty((3, 3))
+    # Body angular velocity of Rt = Rz Ry Rx and its velocity-product rate.
+    wtx = pdx - sy * pdz
+    wty = cx * pdy + sx * cy * pdz
+    wtz = -sx * pdy + cx * cy * pdz
+    ktx = -cy * pdz * pdy
+    kty = (-sx * pdy + cx * cy * pdz) * pdx - sx * sy * pdz * pdy
+    ktz = (-cx * pdy - sx * cy * pdz) * pdx - cx * sy * pdz * pdy
+    # Q = Rt Rz(theta2).
+    Rt = mat[6]
     Rt[0, 0] = cz * cy
     Rt[0, 1] = cz * sy * sx - sz * cx
     Rt[0, 2] = cz * sy * cx + sz * sx
@@ -323,90 +280,130 @@ def accelerations(x, tau, params, qdd):
     Rt[2, 0] = -sy
     Rt[2, 1] = cy * sx
     Rt[2, 2] = cy * cx
-    Rz2 = np.empty((3, 3))
-    _rot_z(q[1], Rz2)
-    Q = _mm(Rt, Rz2)
-    v_A1 = np.empty(3)
-    _cross(Om1, a, v_A1)
-    v_A1 += ad
-    V2 = _mtv(Q, v_A1)
-    omega_t2 = _mtv(Rz2, omega_t)
-    omega_Q = omega_t2.copy()
-    omega_Q[2] += dth2
-    Qt_e3 = Q[2, :].copy()
-    Om2 = Qt_e3 * dth1 + omega_Q
-    tmp = np.empty(3)
-    tmp2 = np.empty(3)
-    kappa = np.zeros(6 + n2)
-    _cross(omega_Q, V2, tmp)
-    _cross(Om1, ad, tmp2)
-    kV = _mtv(Q, tmp2) - tmp
-    _cross(omega_Q, Qt_e3 * dth1, tmp)
-    e3d = np.zeros(3)
-    e3d[2] = dth2
-    _cross(e3d, omega_t2, tmp2)
-    kO = _mtv(Rz2, kappa_t) - tmp - tmp2
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    Q = mat[7]
     for r in range(3):
-        kappa[r] = kV[r]
-        kappa[3 + r] = kO[r]
-    J2 = np.zeros((6 + n2, nq))
-    e3_x_a = np.zeros(3)
-    e3_x_a[0] = -a[1]
-    e3_x_a[1] = a[0]
-    col0 = _mtv(Q, e3_x_a)
-    QtTa = _mtm(Q, Ta)
-    RET = _mtm(Rz2, _mm(E, Tpsi))
+        Q[r, 0] = Rt[r, 0] * c2 + Rt[r, 1] * s2
+        Q[r, 1] = -Rt[r, 0] * s2 + Rt[r, 1] * c2
+        Q[r, 2] = Rt[r, 2]
+    # v_A1 = (dtheta1 e3) x a + ad; V2 = Q^T v_A1.
+    vx = -dth1 * ay + adx
+    vy = dth1 * ax + ady
+    vz = adz
+    V2 = vec[13]
+    Om2 = vec[14]
     for r in range(3):
-        J2[r, 0] = col0[r]
-        J2[3 + r, 0] = Qt_e3[r]
-        for k in range(n1):
-            J2[r, 2 + k] = QtTa[r, k]
-            J2[3 + r, 2 + k] = RET[r, k]
+        V2[r] = Q[0, r] * vx + Q[1, r] * vy + Q[2, r] * vz
+    # omega_t2 = Rz2^T omega_t; omega_Q = omega_t2 + dtheta2 e3; Om2 = Q^T e3 dtheta1 + omega_Q.
+    w2x = c2 * wtx + s2 * wty
+    w2y = -s2 * wtx + c2 * wty
+    w2z = wtz
+    oqx, oqy, oqz = w2x, w2y, w2z + dth2
+    e3x, e3y, e3z = Q[2, 0] * dth1, Q[2, 1] * dth1, Q[2, 2] * dth1
+    Om2[0] = e3x + oqx
+    Om2[1] = e3y + oqy
+    Om2[2] = e3z + oqz
+    # kappa_V = -omega_Q x V2 + Q^T ((dtheta1 e3) x ad)
+    ux, uy, uz = -dth1 * ady, dth1 * adx, 0.0
+    kappa[0] = -(oqy * V2[2] - oqz * V2[1]) + Q[0, 0] * ux + Q[1, 0] * uy + Q[2, 0] * uz
+    kappa[1] = -(oqz * V2[0] - oqx * V2[2]) + Q[0, 1] * ux + Q[1, 1] * uy + Q[2, 1] * uz
+    kappa[2] = -(oqx * V2[1] - oqy * V2[0]) + Q[0, 2] * ux + Q[1, 2] * uy + Q[2, 2] * uz
+    # kappa_O = -omega_Q x (Q^T e3 dtheta1) - (dtheta2 e3) x omega_t2 + Rz2^T kappa_t
+    kappa[3] = -(oqy * e3z - oqz * e3y) + dth2 * w2y + c2 * ktx + s2 * kty
+    kappa[4] = -(oqz * e3x - oqx * e3z) - dth2 * w2x - s2 * ktx + c2 * kty
+    kappa[5] = -(oqx * e3y - oqy * e3x) + ktz
+    for k in range(n2):
+        kappa[6 + k] = 0.0
+
+    # Jacobian of (V2, Omega2, u2) with respect to qd.
+    for i in range(6 + n2):
+        for j in range(nq):
+            J2[i, j] = 0.0
+    for k in range(n1):
+        t0, t1, t2 = Ta[0, k], Ta[1, k], Ta[2, k]
+        e0 = Tpsi[0, k] - sy * Tpsi[2, k]
+        e1 = cx * Tpsi[1, k] + sx * cy * Tpsi[2, k]
+        e2 = -sx * Tpsi[1, k] + cx * cy * Tpsi[2, k]
+        for r in range(3):
+            J2[r, 2 + k] = Q[0, r] * t0 + Q[1, r] * t1 + Q[2, r] * t2
+        J2[3, 2 + k] = c2 * e0 + s2 * e1
+        J2[4, 2 + k] = -s2 * e0 + c2 * e1
+        J2[5, 2 + k] = e2
+    for r in range(3):
+        J2[r, 0] = -Q[0, r] * ay + Q[1, r] * ax
+        J2[3 + r, 0] = Q[2, r]
     J2[5, 1] = 1.0
     for k in range(n2):
         J2[6 + k, 2 + n1 + k] = 1.0
-    g2 = _mtv(Q, g1)
-    Mb2 = np.empty((6 + n2, 6 + n2))
-    rb2 = np.empty(6 + n2)
+    g2 = vec[15]
+    for r in range(3):
+        g2[r] = Q[0, r] * g1[0] + Q[1, r] * g1[1] + Q[2, r] * g1[2]
     _body(b2[0], b2[1], b2[2], b2[3], b2[4], b2[5], b2[6], b2[7], b2[8], q2, qd2, V2, Om2,
-          g2, Mb2, rb2)
-    rb2 -= _mv(Mb2, kappa)
-    M += _mtm(J2, _mm(Mb2, J2))
-    f += _mtv(J2, rb2)
+          g2, Mb2, rb2, Z, Zu, Y, s_b, vec, mat)
+    nb = 6 + n2
+    for i in range(nb):
+        acc = 0.0
+        for j in range(6):
+            acc += Mb2[i, j] * kappa[j]
+        rb2[i] -= acc
+    # M += J2^T Mb2 J2 and f += J2^T rb2; the columns of J2 that are nonzero: 0, 1, 2..2+n1
+    # from the frame rows, and the identity block on link 2's coordinates.
+    for i in range(nb):
+        for j in range(nq):
+            acc = 0.0
+            for r in range(6):
+                acc += Mb2[i, r] * J2[r, j]
+            if j >= 2 + n1:
+                acc += Mb2[i, 6 + j - 2 - n1]
+            MJ[i, j] = acc
+    for i in range(nq):
+        acc = 0.0
+        for r in range(6):
+            acc += J2[r, i] * rb2[r]
+        if i >= 2 + n1:
+            acc += rb2[6 + i - 2 - n1]
+        f[i] += acc
+        for j in range(nq):
+            acc = 0.0
+            for r in range(6):
+                acc += J2[r, i] * MJ[r, j]
+            if i >= 2 + n1:
+                acc += MJ[6 + i - 2 - n1, j]
+            M[i, j] += acc
 
-    # Cholesky solve M qdd = f (M is symmetric positive definite).
-    L = np.zeros((nq, nq))
+    # Cholesky solve M qdd = f in place (M is symmetric positive definite).
     for j in range(nq):
         d = M[j, j]
         for k in range(j):
-            d -= L[j, k] * L[j, k]
+            d -= M[j, k] * M[j, k]
         if d <= 0.0:
-            qdd[:] = np.nan
+            for i in range(nq):
+                qdd[i] = np.nan
             return
-        L[j, j] = np.sqrt(d)
+        d = np.sqrt(d)
+        M[j, j] = d
         for i in range(j + 1, nq):
             acc = M[i, j]
             for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = acc / L[j, j]
-    y = np.empty(nq)
+                acc -= M[i, k] * M[j, k]
+            M[i, j] = acc / d
     for i in range(nq):
         acc = f[i]
         for k in range(i):
-            acc -= L[i, k] * y[k]
-        y[i] = acc / L[i, i]
+            acc -= M[i, k] * f[k]
+        f[i] = acc / M[i, i]
     for i in range(nq - 1, -1, -1):
-        acc = y[i]
+        acc = f[i]
         for k in range(i + 1, nq):
-            acc -= L[k, i] * qdd[k]
-        qdd[i] = acc / L[i, i]
+            acc -= M[k, i] * qdd[k]
+        qdd[i] = acc / M[i, i]
 
 
 @njit(cache=True)
-def _rhs(x, tau, params, out):
+def _rhs(x, tau, params, out, ws):
     nq = x.shape[0] // 2
     out[:nq] = x[nq:]
-    accelerations(x, tau, params, out[nq:])
+    accelerations(x, tau, params, out[nq:], ws)
 
 
 @njit(cache=True)
@@ -420,20 +417,21 @@ def rk4_period(states, torques, dt, substeps, params):
     k3 = np.empty(nx)
     k4 = np.empty(nx)
     xs = np.empty(nx)
+    ws = workspace(params[0], params[1])
     for b in range(batch):
         x = states[b].copy()
         tau = torques[b]
         for _ in range(substeps):
-            _rhs(x, tau, params, k1)
+            _rhs(x, tau, params, k1, ws)
             for i in range(nx):
                 xs[i] = x[i] + 0.5 * h * k1[i]
-            _rhs(xs, tau, params, k2)
+            _rhs(xs, tau, params, k2, ws)
             for i in range(nx):
                 xs[i] = x[i] + 0.5 * h * k2[i]
-            _rhs(xs, tau, params, k3)
+            _rhs(xs, tau, params, k3, ws)
             for i in range(nx):
                 xs[i] = x[i] + h * k3[i]
-            _rhs(xs, tau, params, k4)
+            _rhs(xs, tau, params, k4, ws)
             for i in range(nx):
                 x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         out[b] = x
@@ -444,8 +442,9 @@ def rk4_period(states, torques, dt, substeps, params):
 def rhs_batch(states, torques, params):
     """State derivatives of every row of ``states (B, nx)``."""
     out = np.empty_like(states)
+    ws = workspace(params[0], params[1])
     for b in range(states.shape[0]):
-        _rhs(states[b], torques[b], params, out[b])
+        _rhs(states[b], torques[b], params, out[b], ws)
     return out
 
 
