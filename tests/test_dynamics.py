@@ -311,21 +311,37 @@ def test_rigid_tip_is_the_joint_angle_kinematics():
 
 
 # ----------------------------------------------------------------------------- paper cases
-@pytest.mark.parametrize("name, method", [("paper_table2", "DOP853"),
-                                          ("paper_table5", "DOP853"),
-                                          ("paper_table3", "Radau")])
-@pytest.mark.slow
-def test_paper_cases_run_five_seconds_with_full_coupling(name, method):
-    """The paper's solver stopped at 0.018 s; the consistent model runs on, energy balanced."""
+def _run_paper_case(name: str, duration: float) -> None:
+    """Full FE model, full coupling, the paper's loads: runs on, energy balanced.
+
+    The paper's ode45 stopped at 0.018 s (0.336 s and 0.207 s with the coupling scaled down).
+    DOP853, not Radau: the undamped kHz element modes are excited by the torque steps and must
+    be resolved by any method, so the explicit scheme is the faster one (measured: Table 3,
+    0.2 s, DOP853 59k evaluations vs Radau 205k). Energy balance to 1e-4 of the energy moved,
+    the integrator tolerance (1e-7) being the limit.
+    """
     cfg = load_config(CONFIGS / f"{name}.yaml")
     model = FlexArmModel(cfg)
-    traj = simulate(model, 5.0, method=method, rtol=1e-7, atol=1e-10, dt_out=2e-3)
-    assert traj.t[-1] == pytest.approx(5.0)
+    assert model.modes is None  # the paper configs are the full FE model
+    traj = simulate(model, duration, method="DOP853", rtol=1e-7, atol=1e-10, dt_out=2e-3)
+    assert traj.t[-1] == pytest.approx(duration)
     assert np.all(np.isfinite(traj.states))
     err = traj.energy_balance_error(model)
     e = model.energies(traj.states)
     peak = np.max(e.kinetic + e.elastic + np.abs(e.gravity - e.gravity[0]))
     assert np.abs(err).max() < 1e-4 * peak
+
+
+@pytest.mark.parametrize("name, duration", [("paper_table2", 1.0), ("paper_table5", 0.5),
+                                            ("paper_table3", 0.3)])
+def test_paper_cases_run_past_the_papers_failure_times(name, duration):
+    _run_paper_case(name, duration)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper_table2", "paper_table5", "paper_table3"])
+def test_paper_cases_run_five_seconds_with_full_coupling(name):
+    _run_paper_case(name, 5.0)
 
 
 # ----------------------------------------------------------------------------- reduction
