@@ -86,12 +86,13 @@ def _breakdown(env, repeats: int) -> dict[str, float]:
     state, target, target_tip = u._state, u._target_theta, u._target_tip
     action = np.zeros((1, 2))
     m = core.measure(state, target, target_tip)
-    _, terms = core.reward(m, action)
     flags = np.zeros(1, dtype=bool)
+    _, terms = core.reward(m, action, flags)
     parts = {
         "physics (FixedStepper.step)": lambda: core.stepper.step(state, action * u.torque_limits),
         "measure (kinematics)": lambda: core.measure(state, target, target_tip),
-        "observation + reward + limits": lambda: (core.observation(m), core.reward(m, action),
+        "observation + reward + limits": lambda: (core.observation(m),
+                                                  core.reward(m, action, flags),
                                                   core.out_of_range(m)),
         "energies (model.energies)": lambda: core.model.energies(state),
         "info (with energies if on)": lambda: core.info(m, terms, action, flags, flags, flags,

@@ -20,7 +20,7 @@ name: flexarm2bt_v0
 description: >-
   FlexArm2BT-v0 default arm: paper Table 3 geometry in aluminium with section-derived
   properties, a 0.25 kg elbow motor and a 50 g payload, horizontal plane of motion with gravity
-  out of plane, 2 % Rayleigh damping, 8 modes (space frame, modal reduction).
+  out of plane, 1-4 % Rayleigh damping, 8 modes (space frame, modal reduction).
 links:
   - length: 0.5          # paper (Table 3)
     E: 7.0e+10           # assumption: aluminium (the E implied by the paper's EI)
@@ -52,7 +52,7 @@ damping:
   rayleigh_beta: 6.0e-5  # [s]
 discretization:
   element: space         # paper (Table 3): bending in both planes and torsion
-  elements_per_link: 5   # assumption: converged to < 0.1 % on the kept modes
+  elements_per_link: 5   # kept modes within 0.03 % of 20 elements (link-2 torsion 0.3 %)
   axial: false           # assumption: near-inextensible links
   modes: {inplane: 2, outplane: 1, torsion: 1, axial: 0}   # assumption: 8 elastic coordinates
 
@@ -75,6 +75,7 @@ env:
   deflection_weight: 0.1
   rate_weight: 0.01
   control_weight: 0.01
+  termination_penalty: 100.0   # a physical-limit termination costs as much as 100 steps 1 m off
   max_deflection: 0.1          # 10 % of the link length (5 cm)
   max_twist: 0.3               # [rad]
   max_link_rate: 10.0          # [rad/s], about half of link 2's first bending frequency (18 rad/s)

@@ -252,7 +252,8 @@ def test_reward_terms_sum_to_reward_and_follow_the_weights(actions):
                           control_weight=0.0)
     base.reset(seed=9)
     heavy.reset(seed=9)
-    keys = ("reward_tip", "reward_deflection", "reward_rate", "reward_control")
+    keys = ("reward_tip", "reward_deflection", "reward_rate", "reward_control",
+            "reward_termination")
     for action in actions[:6]:
         _, r1, _, _, i1 = base.step(action)
         _, r2, _, _, i2 = heavy.step(action)
@@ -285,10 +286,10 @@ def test_info_has_the_documented_keys_and_copies():
     documented = set(re.findall(r"``(\w+)``", FlexArm2BTEnv.__doc__.split("## Information")[1]
                                 .split("For privileged")[0]))
     documented -= {"info", "reset"}
-    documented |= {"reward_tip", "reward_deflection", "reward_rate", "reward_control"}
-    assert set(info) == documented
-    assert set(reset_info) == documented - {"reward_tip", "reward_deflection", "reward_rate",
-                                            "reward_control"}
+    rewards = {"reward_tip", "reward_deflection", "reward_rate", "reward_control",
+               "reward_termination"}
+    assert set(info) == documented | rewards
+    assert set(reset_info) == documented
     info["state"][:] = 123.0
     info["target_theta"][:] = 5.0
     assert not np.any(env.get_state() == 123.0) and not np.any(env.target == 5.0)
@@ -369,8 +370,8 @@ def test_documented_defaults_match_the_constructor():
             getattr(settings, name) == value), name
     doc = " ".join(FlexArm2BTEnv.__doc__.split())
     for name in ("tip_weight", "deflection_weight", "rate_weight", "control_weight",
-                 "max_deflection", "max_twist", "max_link_rate", "success_tolerance",
-                 "success_speed", "max_episode_steps"):
+                 "termination_penalty", "max_deflection", "max_twist", "max_link_rate",
+                 "success_tolerance", "success_speed", "max_episode_steps"):
         assert f"{name} = {getattr(settings, name):g}" in doc, name
     assert f"torque_limits = {tuple(settings.torque_limits)}" in doc
     assert f"({env.dt:g} s)" in doc
@@ -424,9 +425,11 @@ def test_default_arm_numbers():
     A, _ = model.linearize(np.zeros(model.nx), np.zeros(2), locked_joints=True)
     eig = np.linalg.eigvals(A)
     eig = eig[eig.imag > 0]
-    coupled = np.sort(np.abs(eig)) / (2 * np.pi)
-    np.testing.assert_allclose(coupled, [2.2, 6.1, 24.1, 29.3, 36.7, 75.2, 139.8, 169.2],
-                               atol=0.06)
+    eig = eig[np.argsort(np.abs(eig))]
+    np.testing.assert_allclose(np.abs(eig) / (2 * np.pi),
+                               [2.2, 6.1, 24.1, 29.3, 36.7, 75.2, 139.8, 169.2], atol=0.06)
+    np.testing.assert_allclose(-100 * eig.real / np.abs(eig),  # damping ratios [%]
+                               [1.8, 4.1, 1.0, 0.6, 3.4, 1.5, 2.7, 3.4], atol=0.06)
     assert env.core.stepper.substeps == 24
     assert env.core.omega_max / (2 * np.pi) == pytest.approx(689, abs=8)
     sizing = default_torque_limits(model)

@@ -113,6 +113,7 @@ def test_divergence_is_flagged_and_the_observation_stays_finite():
     env.set_state(state)
     obs, reward, terminated, truncated, info = env.step(np.zeros(2))
     assert terminated and info["diverged"] and not truncated
+    assert info["reward_termination"] == -env.settings.termination_penalty
     assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
     np.testing.assert_array_equal(info["state"], state)  # the last finite state
 
@@ -167,6 +168,7 @@ def test_random_steps_no_nan_every_termination_flagged():
 
 @pytest.mark.slow
 def test_100k_random_steps_with_the_default_limits():
-    counts = random_run(500, 201, seed=2)
+    counts = random_run(330, 320, seed=2)  # episodes of 300 steps: truncations happen too
+    print(counts)
     assert counts["steps"] >= 100_000
-    assert counts["truncated"] > 0
+    assert counts["truncated"] > 0 and counts["terminated"] > 0

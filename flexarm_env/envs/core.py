@@ -522,7 +522,7 @@ class FlexArmCore:
         raw *= self._inv_scale
         return raw
 
-    def reward(self, m: Measurements, actions: np.ndarray
+    def reward(self, m: Measurements, actions: np.ndarray, terminated: np.ndarray
                ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Rewards ``(B,)`` and their terms (each ``(B,)``, summing to the reward)."""
         s = self.settings
@@ -533,9 +533,10 @@ class FlexArmCore:
             "reward_deflection": -s.deflection_weight * np.einsum("Bi,Bi->B", relative, relative),
             "reward_rate": -s.rate_weight * np.einsum("Bi,Bi->B", rates, rates),
             "reward_control": -s.control_weight * np.einsum("Bi,Bi->B", actions, actions),
+            "reward_termination": -s.termination_penalty * terminated,
         }
         reward = (terms["reward_tip"] + terms["reward_deflection"] + terms["reward_rate"]
-                  + terms["reward_control"])
+                  + terms["reward_control"] + terms["reward_termination"])
         return reward, terms
 
     def out_of_range(self, m: Measurements) -> np.ndarray:

@@ -126,11 +126,13 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     ``d_dot`` their rates, each divided by its observation scale, and ``a`` the clipped action:
 
     ``reward = - tip_weight * e - deflection_weight * |d|^2 - rate_weight * |d_dot|^2
-    - control_weight * |a|^2``
+    - control_weight * |a|^2 - termination_penalty * terminated``
 
     with defaults ``tip_weight = 1``, ``deflection_weight = 0.1``, ``rate_weight = 0.01``,
-    ``control_weight = 0.01``. The four terms are ``info["reward_tip"]``,
-    ``info["reward_deflection"]``, ``info["reward_rate"]`` and ``info["reward_control"]``; they
+    ``control_weight = 0.01`` and ``termination_penalty = 100`` (paid once, by the step that
+    ends the episode on a physical limit; every other term is a cost, so without it ending
+    early would pay). The five terms are ``info["reward_tip"]``, ``info["reward_deflection"]``,
+    ``info["reward_rate"]``, ``info["reward_control"]`` and ``info["reward_termination"]``; they
     sum to the reward.
 
     ## Starting State
@@ -294,9 +296,9 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         self._time += self.dt
         m = self.core.measure(state, self._target_theta, self._target_tip)
         observation = self.core.observation(m)[0]
-        reward, terms = self.core.reward(m, a)
         out_of_range = self.core.out_of_range(m)
         terminated = out_of_range | diverged
+        reward, terms = self.core.reward(m, a, terminated)
         info = self._info(m, terms, a * self.torque_limits, terminated, diverged, out_of_range)
         if self.render_mode == "human":
             self.render()

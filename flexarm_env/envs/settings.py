@@ -23,6 +23,7 @@ YAML layout (every key optional; the values shown are the defaults)::
       deflection_weight: 0.1
       rate_weight: 0.01
       control_weight: 0.01
+      termination_penalty: 100.0   # reward on termination by a physical limit: -100
       max_deflection: 0.1          # termination: tip deflection / link length
       max_twist: 0.3               # [rad]
       max_link_rate: 10.0          # [rad/s]
@@ -141,6 +142,10 @@ class EnvSettings:
         ([m], [m], [rad]); see :meth:`flexarm_env.envs.core.FlexArmCore.release_shape`.
     tip_weight, deflection_weight, rate_weight, control_weight : float
         Reward weights (>= 0), see :class:`~flexarm_env.envs.flexarm.FlexArm2BTEnv`.
+    termination_penalty : float
+        Subtracted from the reward of the step that terminates the episode (>= 0). Every other
+        term is a cost, so without it leaving the model's validity range early would shorten
+        the sum of costs and pay.
     max_deflection : float
         Termination when an in-plane or out-of-plane tip deflection exceeds this fraction of
         its link's length (> 0).
@@ -174,6 +179,7 @@ class EnvSettings:
     deflection_weight: float = _ge0(0.1)
     rate_weight: float = _ge0(0.01)
     control_weight: float = _ge0(0.01)
+    termination_penalty: float = _ge0(100.0)
     max_deflection: float = _gt0(0.1)
     max_twist: float = _gt0(0.3)
     max_link_rate: float = _gt0(10.0)

@@ -16,7 +16,8 @@ from flexarm_env.envs.flexarm import _overrides, build_core
 __all__ = ["FlexArm2BTVectorEnv"]
 
 #: ``info`` keys that only a step (not a reset) produces.
-_REWARD_KEYS = ("reward_tip", "reward_deflection", "reward_rate", "reward_control")
+_REWARD_KEYS = ("reward_tip", "reward_deflection", "reward_rate", "reward_control",
+                "reward_termination")
 
 
 class FlexArm2BTVectorEnv(VectorEnv):
@@ -213,15 +214,16 @@ class FlexArm2BTVectorEnv(VectorEnv):
 
         m = self.core.measure(self._states, self._target_theta, self._target_tip)
         observations = self.core.observation(m)
-        rewards, terms = self.core.reward(m, a)
         out_of_range = self.core.out_of_range(m)
         terminated = out_of_range | diverged
         truncated = self._steps >= self.max_episode_steps
         if len(reset_rows):
-            rewards[reset_rows] = 0.0
             terminated[reset_rows] = False
             truncated[reset_rows] = False
             out_of_range[reset_rows] = False
+        rewards, terms = self.core.reward(m, a, terminated)
+        if len(reset_rows):
+            rewards[reset_rows] = 0.0
         info = self._info(m, terms, a * self.torque_limits, terminated, diverged, out_of_range,
                           rows_reset=reset_rows)
         done = terminated | truncated
