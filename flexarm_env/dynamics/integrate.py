@@ -15,6 +15,7 @@ Two paths:
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -227,6 +228,8 @@ class FixedStepper:
     The environments' physics path: ``substeps`` RK4 steps a period, sized by
     :func:`stable_substeps` unless given. ``step`` takes ``states (B, nx)`` and
     ``torques (B, 2)`` and returns the new states (a new array; the input is not modified).
+    Each arm is integrated independently, so a batch gives bit-identical results to stepping
+    its arms one by one, serial or threaded.
     """
 
     def __init__(self, model: FlexArmModel, dt: float, substeps: int | None = None,
@@ -237,6 +240,10 @@ class FixedStepper:
         self.dt = float(dt)
         self.substeps = int(substeps) if substeps else stable_substeps(model, dt, omega_h)
         self._params = kernel.pack(model) if kernel.available() else None
+        #: Batches at least this large are split over ``threads`` threads.
+        self.parallel_min_batch = 64
+        self.threads = max(1, min(4, os.cpu_count() or 1))
+        self._executor = None
 
     def step(self, states: np.ndarray, torques: np.ndarray) -> np.ndarray:
         """New states ``(B, nx)`` one period later (compiled kernel when available)."""
@@ -244,4 +251,22 @@ class FixedStepper:
             return rk4_step(self.model, states, torques, self.dt, self.substeps)
         X = np.ascontiguousarray(states, dtype=float)
         T = np.ascontiguousarray(np.broadcast_to(torques, (X.shape[0], 2)), dtype=float)
-        return kernel.rk4_period(X, T, self.dt, self.substeps, self._params)
+        if X.shape[0] < self.parallel_min_batch or self.threads < 2:
+            return kernel.rk4_period(X, T, self.dt, self.substeps, self._params)
+        # The compiled kernel releases the GIL: split the batch over threads.
+        chunks = np.array_split(np.arange(X.shape[0]), self.threads)
+        futures = [self._pool().submit(kernel.rk4_period, X[c], T[c], self.dt, self.substeps,
+                                       self._params) for c in chunks]
+        return np.concatenate([f.result() for f in futures])
+
+    def _pool(self):
+        if self._executor is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._executor = ThreadPoolExecutor(max_workers=self.threads)
+        return self._executor
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_executor"] = None
+        return state

@@ -407,34 +407,35 @@ def _rhs(x, tau, params, out, ws):
 
 
 @njit(cache=True)
+def _rk4_arm(x, tau, dt, substeps, params, ws, k1, k2, k3, k4, xs):
+    """Advance one arm's state ``x`` in place by ``dt`` in ``substeps`` RK4 steps."""
+    nx = x.shape[0]
+    h = dt / substeps
+    for _ in range(substeps):
+        _rhs(x, tau, params, k1, ws)
+        for i in range(nx):
+            xs[i] = x[i] + 0.5 * h * k1[i]
+        _rhs(xs, tau, params, k2, ws)
+        for i in range(nx):
+            xs[i] = x[i] + 0.5 * h * k2[i]
+        _rhs(xs, tau, params, k3, ws)
+        for i in range(nx):
+            xs[i] = x[i] + h * k3[i]
+        _rhs(xs, tau, params, k4, ws)
+        for i in range(nx):
+            x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True, nogil=True)
 def rk4_period(states, torques, dt, substeps, params):
     """Advance every row of ``states (B, nx)`` by ``dt`` with ``torques (B, 2)`` held."""
     batch, nx = states.shape
-    out = np.empty_like(states)
-    h = dt / substeps
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    xs = np.empty(nx)
+    out = states.copy()
     ws = workspace(params[0], params[1])
+    k1, k2, k3, k4, xs = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
+                          np.empty(nx))
     for b in range(batch):
-        x = states[b].copy()
-        tau = torques[b]
-        for _ in range(substeps):
-            _rhs(x, tau, params, k1, ws)
-            for i in range(nx):
-                xs[i] = x[i] + 0.5 * h * k1[i]
-            _rhs(xs, tau, params, k2, ws)
-            for i in range(nx):
-                xs[i] = x[i] + 0.5 * h * k2[i]
-            _rhs(xs, tau, params, k3, ws)
-            for i in range(nx):
-                xs[i] = x[i] + h * k3[i]
-            _rhs(xs, tau, params, k4, ws)
-            for i in range(nx):
-                x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        out[b] = x
+        _rk4_arm(out[b], torques[b], dt, substeps, params, ws, k1, k2, k3, k4, xs)
     return out
 
 
