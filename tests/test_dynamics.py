@@ -396,3 +396,17 @@ def test_fixed_step_rk4_matches_the_reference_path():
     assert angle_err < 1e-4 and defl_err < 1.2e-4
     finer = errors(2 * default)
     assert finer[0] < angle_err / 6 and finer[1] < defl_err / 6
+
+
+def test_batched_threaded_stepping_is_bit_identical_to_one_arm_at_a_time():
+    cfg = arm("paper_table3_consistent", hubs=HUBS, payload=PAYLOAD, gravity=[0.0, 0.0, -9.81])
+    model = FlexArmModel(cfg, elements_per_link=2, modes={"inplane": 1, "torsion": 1})
+    stepper = FixedStepper(model, 0.01)
+    rng = np.random.default_rng(11)
+    batch = stepper.parallel_min_batch + 6  # takes the threaded path when threads > 1
+    X = random_state(model, rng, batch=batch, elastic=1e-5, rate=1e-4)
+    T = rng.uniform(-0.05, 0.05, (batch, 2))
+    together = stepper.step(X, T)
+    one_by_one = np.concatenate([stepper.step(X[i:i + 1], T[i:i + 1]) for i in range(batch)])
+    assert np.array_equal(together, one_by_one)
+    assert not np.shares_memory(together, X)
