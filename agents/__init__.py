@@ -1,0 +1,14 @@
+"""Agents for the FlexArm environments: LQR and PD baselines, SB3 training and evaluation.
+
+Modules (nothing heavy is imported here; each is loaded on use):
+
+- :mod:`agents.lqr` -- ``dlqr``, ``dlqe``, ``zoh``, the operating point and the LQR policies
+  :class:`~agents.lqr.FullStateLQR` (privileged full state) and
+  :class:`~agents.lqr.OutputFeedbackLQR` (steady-state Kalman filter on the observations).
+- :mod:`agents.baselines` -- zero torque and joint PD.
+- :mod:`agents.train` -- ``python -m agents.train``: PPO / SAC with Stable-Baselines3.
+- :mod:`agents.evaluate` -- ``python -m agents.evaluate``: every policy on the same seeded
+  episodes, ``results.json``, ``results.md`` and plots.
+- :mod:`agents.throughput` -- ``python -m agents.throughput``: PPO training throughput on the
+  batched env against ``DummyVecEnv``.
+"""

@@ -1,0 +1,31 @@
+# Model-based baselines of the FlexArm environments (agents/lqr.py, agents/baselines.py),
+# keyed by env id like rl-baselines3-zoo's hyperparameter files.
+#
+# weights: LQR weights by Bryson's rule. Each entry is the largest acceptable value of a
+#   physical quantity (deviation from the target's rest state); it adds C^T C / value^2 to Q.
+#   null leaves the quantity out. torque is the acceptable torque as a fraction of each joint's
+#   limit: R = diag(1 / (torque * tau_max)^2).
+# kalman: noise model of the steady-state Kalman filter of lqr-output. The env's observations
+#   are noise-free, so these are design choices that set the filter bandwidth.
+# pd: joint PD baseline, each joint tuned as a rigid inertia to this natural frequency [Hz] and
+#   damping ratio.
+FlexArm2BT-v0: &flexarm
+  weights:
+    tip: 0.02              # [m] tip B position error, each world axis
+    joint_angle: 1.0       # [rad] joint angle error (loose: the tip term fixes the joints)
+    joint_rate: 1.0        # [rad/s]
+    inplane: 1.2e-4        # [m] in-plane tip deflection of each link (about the static shape)
+    outplane: 2.0e-4       # [m] out-of-plane tip deflection of each link
+    twist: 5.0e-3          # [rad] tip twist of each link
+    inplane_rate: 0.07     # [m/s]
+    outplane_rate: 0.01    # [m/s]
+    twist_rate: 0.1        # [rad/s]
+    torque: 1.0            # fraction of the torque limit
+  kalman:
+    torque: 0.05           # std of an unmodelled torque disturbance, fraction of the limit
+    state: 1.0e-5          # std of a white disturbance on every state per period
+    observation: 1.0e-3    # std of each (order-one, scaled) observation entry
+  pd:
+    frequency: 1.0         # [Hz]
+    damping_ratio: 1.0
+FlexArm2B-v0: *flexarm
