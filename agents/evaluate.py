@@ -1,0 +1,610 @@
+"""Side-by-side evaluation of LQR, PD, zero torque and trained SB3 agents on the same episodes.
+
+Usage::
+
+    python -m agents.evaluate --policy lqr lqr-output zero pd ppo:runs/ppo sac:runs/sac \\
+        --task reach --episodes 50 --seed 0 --out results/reach [--force]
+
+Every policy runs the same seeded episodes: one natively batched env with ``--episodes`` arms,
+reset with ``seed`` (arm ``i`` gets seed ``seed + i``, the episode a single env reset with that
+seed would give). Each arm's first episode is recorded, up to its end (termination or the time
+limit).
+
+Policies
+    ``lqr``          full-state LQR (privileged: reads the model state), :mod:`agents.lqr`
+    ``lqr-output``   the same gain on a steady-state Kalman filter of the observations
+    ``zero``         zero torque
+    ``pd``           joint PD with gravity compensation (:mod:`agents.baselines`)
+    ``ppo:PATH``, ``sac:PATH``
+                     an SB3 model: a ``.zip`` file, or a training run folder (its
+                     ``best_model.zip`` if there is one, else ``model.zip``); the
+                     ``VecNormalize`` statistics saved beside it are applied to the observations.
+
+Metrics (per episode; the summary gives mean and std over episodes)
+    ``return``               sum of rewards
+    ``success``              ``info["is_success"]`` at the episode's last step (tip within the
+                             success tolerance of the target, slower than the success speed, not
+                             terminated)
+    ``settling_time``        [s] the start of the final unbroken run of successful steps; None
+                             if the episode does not end in success
+    ``rms_tip_deflection``   [m] RMS over the steps of the norm of the four tip deflections
+                             (in-plane and out-of-plane, both links) minus their quasi-static
+                             values: the vibration, not the sag under gravity
+    ``peak_tip_deflection``  [m] its maximum
+    ``peak_twist``           [rad] largest tip twist of either link minus its quasi-static value
+    ``peak_ob_error``        [m] largest ``| |OB| - |OB_rigid| |`` (paper eq. 16)
+    ``rms_torque``           [N m] RMS over the steps of the norm of the joint torques
+    ``length``, ``terminated``
+
+Outputs in ``--out``: ``results.json`` (configuration, per-policy summary and per-episode
+rows), ``results.md`` (the summary table), ``episode.png`` (one shared episode: tip error, tip
+deflection, twist and torques of every policy) and ``metrics.png`` (bar charts). Existing
+outputs are not overwritten without ``--force``. Errors (unknown policy, missing model, unknown
+env id, ...) print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["METRICS", "PolicySpec", "evaluate", "main", "parse_policy", "run_episodes"]
+
+#: Policy names accepted by ``--policy`` (``ppo`` and ``sac`` take ``:PATH``).
+BUILTIN_POLICIES = ("lqr", "lqr-output", "zero", "pd")
+MODEL_POLICIES = ("ppo", "sac")
+
+#: Per-episode metrics summarised as mean and std: (key, label, unit, scale for the table).
+METRICS = (
+    ("return", "Return", "", 1.0),
+    ("success", "Success", "", 1.0),
+    ("settling_time", "Settling time", "s", 1.0),
+    ("rms_tip_deflection", "RMS tip deflection", "mm", 1e3),
+    ("peak_tip_deflection", "Peak tip deflection", "mm", 1e3),
+    ("peak_twist", "Peak twist", "mrad", 1e3),
+    ("peak_ob_error", "Peak OB error", "mm", 1e3),
+    ("rms_torque", "RMS torque", "N m", 1.0),
+)
+
+OUTPUT_FILES = ("results.json", "results.md", "episode.png", "metrics.png")
+
+
+class UserError(Exception):
+    """A problem with the command line or its inputs, reported as one line."""
+
+
+# --------------------------------------------------------------------------------------------
+# Policies
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """One ``--policy`` entry: its kind (``lqr``, ``ppo``, ...), model path and label."""
+
+    kind: str
+    path: str | None
+    text: str
+
+
+def parse_policy(text: str) -> PolicySpec:
+    """Parse ``lqr``, ``lqr-output``, ``zero``, ``pd``, ``ppo:PATH`` or ``sac:PATH``.
+
+    Raises
+    ------
+    UserError
+        For an unknown name or a model kind without a path.
+    """
+    kind, sep, path = text.partition(":")
+    kind = kind.strip().lower()
+    if kind in BUILTIN_POLICIES and not sep:
+        return PolicySpec(kind, None, text)
+    if kind in MODEL_POLICIES:
+        if not path:
+            raise UserError(f"policy {text!r} needs a model path: {kind}:PATH")
+        return PolicySpec(kind, path, text)
+    raise UserError(f"unknown policy {text!r} (choose from {', '.join(BUILTIN_POLICIES)}, "
+                    f"ppo:PATH, sac:PATH)")
+
+
+def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
+    """``(model .zip, VecNormalize .pkl or None)`` of a model policy.
+
+    A folder gives its ``best_model.zip`` (with ``best_vecnormalize.pkl`` if present, else
+    ``vecnormalize.pkl``) or else ``model.zip`` (with ``vecnormalize.pkl``); a file gives
+    itself with the ``vecnormalize.pkl`` beside it.
+    """
+    path = os.path.expanduser(spec.path or "")
+    if os.path.isdir(path):
+        best = os.path.join(path, "best_model.zip")
+        final = os.path.join(path, "model.zip")
+        if os.path.isfile(best):
+            model = best
+            norms = ("best_vecnormalize.pkl", "vecnormalize.pkl")
+        elif os.path.isfile(final):
+            model, norms = final, ("vecnormalize.pkl",)
+        else:
+            raise UserError(f"no model for policy {spec.text!r}: {path} has neither "
+                            "best_model.zip nor model.zip")
+        folder = path
+    else:
+        model = path if path.endswith(".zip") or os.path.isfile(path) else path + ".zip"
+        if not os.path.isfile(model):
+            raise UserError(f"model file not found for policy {spec.text!r}: {spec.path}")
+        folder = os.path.dirname(model) or "."
+        norms = ("vecnormalize.pkl",)
+        if os.path.basename(model) == "best_model.zip":
+            norms = ("best_vecnormalize.pkl", "vecnormalize.pkl")
+    for name in norms:
+        candidate = os.path.join(folder, name)
+        if os.path.isfile(candidate):
+            return model, candidate
+    return model, None
+
+
+class SB3Agent:
+    """A loaded SB3 model with its observation normalisation, as a ``predict`` policy."""
+
+    def __init__(self, model: Any, normalizer: Any, deterministic: bool = True):
+        self.model = model
+        self.normalizer = normalizer
+        self.deterministic = deterministic
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.normalizer is not None:
+            obs = self.normalizer.normalize_obs(obs)
+        actions, state = self.model.predict(obs, state=state, episode_start=episode_start,
+                                            deterministic=self.deterministic)
+        return np.clip(actions, -1.0, 1.0), state
+
+
+def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
+                   observation_space: Any, deterministic: bool = True) -> SB3Agent:
+    """Load a ``ppo:``/``sac:`` policy (raises :class:`UserError` for a missing or
+    incompatible model)."""
+    from stable_baselines3 import PPO, SAC
+
+    model_path, norm_path = resolve_model(spec)
+    algo = {"ppo": PPO, "sac": SAC}[spec.kind]
+    try:
+        model = algo.load(model_path, device="cpu")
+    except Exception as exc:  # noqa: BLE001 - any load failure is the user's file
+        raise UserError(f"cannot load {spec.kind.upper()} model {model_path}: "
+                        f"{type(exc).__name__}: {exc}") from None
+    if model.observation_space.shape != observation_space.shape:
+        raise UserError(f"model {model_path} expects observations of shape "
+                        f"{model.observation_space.shape}, {env_id} gives "
+                        f"{observation_space.shape}")
+    normalizer = None
+    if norm_path is not None:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+        dummy = FlexArmSB3VecEnv(num_envs=1, config=_config_of(env_id), **env_kwargs)
+        normalizer = VecNormalize.load(norm_path, dummy)
+        normalizer.training = False
+        normalizer.norm_reward = False
+    return SB3Agent(model, normalizer, deterministic)
+
+
+def _config_of(env_id: str) -> Any:
+    import gymnasium as gym
+
+    return gym.spec(env_id).kwargs.get("config")
+
+
+def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str, Any],
+                 controller_config: Any, deterministic: bool = True) -> Any:
+    """The ``predict`` policy of `spec` for the batched env `venv`."""
+    from agents.baselines import PDPolicy, ZeroPolicy
+    from agents.lqr import FullStateLQR, OutputFeedbackLQR
+
+    if spec.kind == "lqr":
+        return FullStateLQR.from_env(venv, controller_config)
+    if spec.kind == "lqr-output":
+        return OutputFeedbackLQR.from_env(venv, controller_config)
+    if spec.kind == "zero":
+        return ZeroPolicy()
+    if spec.kind == "pd":
+        return PDPolicy.from_env(venv, controller_config)
+    return load_sb3_agent(spec, env_id, env_kwargs, venv.single_observation_space,
+                          deterministic)
+
+
+# --------------------------------------------------------------------------------------------
+# Episodes and metrics
+# --------------------------------------------------------------------------------------------
+
+
+def run_episodes(policy: Any, venv: Any, seed: int, trace_episode: int = 0
+                 ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+    """Run each arm of the batched env `venv` through one episode under `policy`.
+
+    Returns the per-episode metric rows (see the module docstring) and the time series of
+    episode `trace_episode` (``time``, ``tip_error``, ``tip_deflection``, ``twist`` (T, 2),
+    ``torque`` (T, 2)).
+    """
+    n = venv.num_envs
+    obs, info = venv.reset(seed=seed)
+    dt = float(venv.unwrapped.dt)
+    max_steps = int(venv.unwrapped.max_episode_steps)
+    active = np.ones(n, dtype=bool)
+    episode_start = np.ones(n, dtype=bool)
+    ret = np.zeros(n)
+    sum_d2 = np.zeros(n)
+    peak_d = np.zeros(n)
+    peak_tw = np.zeros(n)
+    peak_ob = np.zeros(n)
+    sum_tau2 = np.zeros(n)
+    length = np.zeros(n, dtype=int)
+    terminated_flag = np.zeros(n, dtype=bool)
+    success_last = np.zeros(n, dtype=bool)
+    streak_start = np.full(n, np.nan)
+    trace: dict[str, list] = {"time": [], "tip_error": [], "tip_deflection": [], "twist": [],
+                              "torque": []}
+    state = None
+    for _ in range(max_steps):
+        actions, state = policy.predict(obs, state=state, episode_start=episode_start,
+                                        deterministic=True)
+        obs, rewards, terminated, truncated, info = venv.step(np.asarray(actions))
+        episode_start = np.zeros(n, dtype=bool)
+        a = active
+        static = info["static_deflection"]
+        d = np.concatenate([info["deflection_inplane"], info["deflection_outplane"]], axis=1)
+        d = d - static[:, :4]
+        d_norm = np.sqrt(np.sum(d * d, axis=1))
+        twist = info["twist"] - static[:, 4:6]
+        tau = info["torque"]
+        success = info["is_success"].astype(bool)
+        t = info["time"]
+        ret[a] += rewards[a]
+        sum_d2[a] += d_norm[a] ** 2
+        peak_d[a] = np.maximum(peak_d[a], d_norm[a])
+        peak_tw[a] = np.maximum(peak_tw[a], np.max(np.abs(twist[a]), axis=1))
+        peak_ob[a] = np.maximum(peak_ob[a], np.abs(info["ob_error"][a]))
+        sum_tau2[a] += np.sum(tau[a] ** 2, axis=1)
+        length[a] += 1
+        new_streak = a & success & np.isnan(streak_start)
+        streak_start[new_streak] = t[new_streak] - dt
+        streak_start[a & ~success] = np.nan
+        success_last[a] = success[a]
+        if active[trace_episode]:
+            i = trace_episode
+            trace["time"].append(t[i])
+            trace["tip_error"].append(info["tip_error"][i])
+            trace["tip_deflection"].append(d_norm[i])
+            trace["twist"].append(twist[i].copy())
+            trace["torque"].append(tau[i].copy())
+        done = terminated | truncated
+        terminated_flag[a & terminated] = True
+        active = active & ~done
+        if not active.any():
+            break
+    rows = []
+    for i in range(n):
+        steps = max(int(length[i]), 1)
+        settled = bool(success_last[i] and not terminated_flag[i])
+        rows.append({
+            "episode": i,
+            "seed": int(seed) + i,
+            "return": float(ret[i]),
+            "success": float(settled),
+            "settling_time": float(streak_start[i]) if settled else None,
+            "rms_tip_deflection": float(math.sqrt(sum_d2[i] / steps)),
+            "peak_tip_deflection": float(peak_d[i]),
+            "peak_twist": float(peak_tw[i]),
+            "peak_ob_error": float(peak_ob[i]),
+            "rms_torque": float(math.sqrt(sum_tau2[i] / steps)),
+            "length": int(length[i]),
+            "terminated": bool(terminated_flag[i]),
+        })
+    return rows, {key: np.array(value) for key, value in trace.items()}
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Mean and std over episodes of every metric (settling time over settled episodes)."""
+    out: dict[str, Any] = {"episodes": len(rows)}
+    for key, *_ in METRICS:
+        values = np.array([r[key] for r in rows if r[key] is not None], dtype=float)
+        if values.size == 0:
+            out[f"{key}_mean"] = out[f"{key}_std"] = None
+        else:
+            out[f"{key}_mean"] = float(values.mean())
+            out[f"{key}_std"] = float(values.std())
+    out["success_rate"] = out["success_mean"]
+    out["settled_episodes"] = int(sum(r["settling_time"] is not None for r in rows))
+    out["terminated_rate"] = float(np.mean([r["terminated"] for r in rows]))
+    out["length_mean"] = float(np.mean([r["length"] for r in rows]))
+    return out
+
+
+def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
+             task: str | None = None, episodes: int = 20, seed: int = 0,
+             controller_config: Any = None, deterministic: bool = True,
+             verbose: bool = True) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
+    """Run every policy on the same seeded episodes; returns ``(results, traces)``."""
+    import gymnasium as gym
+
+    import flexarm_env  # noqa: F401 - registers the ids
+    from agents.lqr import load_controller_config
+
+    env_kwargs: dict[str, Any] = {} if task is None else {"task": task}
+    if controller_config is None:
+        controller_config = load_controller_config(env_id)
+    venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode="vector_entry_point",
+                        **env_kwargs)
+    labels = _labels(policies)
+    results: dict[str, Any] = {
+        "env_id": env_id,
+        "task": str(venv.unwrapped.settings.task),
+        "episodes": episodes,
+        "seed": seed,
+        "seeds": [seed + i for i in range(episodes)],
+        "deterministic": deterministic,
+        "max_episode_steps": int(venv.unwrapped.max_episode_steps),
+        "control_period": float(venv.unwrapped.dt),
+        "policies": {},
+    }
+    traces = {}
+    built = [(label, build_policy(spec, venv, env_id, env_kwargs, controller_config,
+                                  deterministic), spec)
+             for label, spec in zip(labels, policies, strict=True)]
+    for label, policy, spec in built:
+        start = time.perf_counter()
+        rows, trace = run_episodes(policy, venv, seed)
+        elapsed = time.perf_counter() - start
+        summary = summarise(rows)
+        results["policies"][label] = {"policy": spec.text, "summary": summary,
+                                      "episodes": rows}
+        traces[label] = trace
+        if verbose:
+            print(f"{label:>12}: return {summary['return_mean']:9.2f} +- "
+                  f"{summary['return_std']:7.2f}  success {summary['success_rate']:.2f}  "
+                  f"RMS deflection {1e3 * summary['rms_tip_deflection_mean']:.3f} mm  "
+                  f"({elapsed:.1f} s)", flush=True)
+    venv.close()
+    return results, traces
+
+
+def _labels(policies: Sequence[PolicySpec]) -> list[str]:
+    kinds = [p.kind for p in policies]
+    labels = []
+    for p in policies:
+        label = p.kind if kinds.count(p.kind) == 1 else p.text
+        while label in labels:
+            label += "'"
+        labels.append(label)
+    return labels
+
+
+# --------------------------------------------------------------------------------------------
+# Reports
+# --------------------------------------------------------------------------------------------
+
+
+def _cell(summary: dict[str, Any], key: str, scale: float) -> str:
+    mean, std = summary.get(f"{key}_mean"), summary.get(f"{key}_std")
+    if mean is None:
+        return "n/a"
+    if key == "success":
+        return f"{mean:.2f}"
+    digits = 2 if abs(mean * scale) >= 1 or mean == 0 else 3
+    return f"{mean * scale:.{digits}f} ± {std * scale:.{digits}f}"
+
+
+def markdown_table(results: dict[str, Any]) -> str:
+    """The summary as a Markdown table (mean ± std over episodes)."""
+    head = ["Policy"] + [f"{label} [{unit}]" if unit else label
+                         for _, label, unit, _ in METRICS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, entry in results["policies"].items():
+        s = entry["summary"]
+        cells = [f"`{label}`"] + [_cell(s, key, scale) for key, _, _, scale in METRICS]
+        if s["settled_episodes"] < s["episodes"] and s["settled_episodes"] > 0:
+            cells[3] += f" ({s['settled_episodes']}/{s['episodes']})"
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_markdown(results: dict[str, Any], path: str) -> None:
+    text = (f"# {results['env_id']} evaluation: task `{results['task']}`\n\n"
+            f"{results['episodes']} episodes, seeds {results['seed']} to "
+            f"{results['seed'] + results['episodes'] - 1}, "
+            f"{results['max_episode_steps']} steps of {results['control_period']} s.\n"
+            "Mean ± std over episodes; settling time over the episodes that end in success "
+            "(their count in parentheses when not all do).\n\n"
+            + markdown_table(results) + "\n")
+    with open(path, "w", encoding="utf-8") as stream:
+        stream.write(text)
+
+
+def plot_episode(traces: dict[str, dict[str, np.ndarray]], path: str, title: str) -> None:
+    """Tip error, tip deflection, link twists and joint torques of one shared episode."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
+    for label, tr in traces.items():
+        t = tr["time"]
+        if t.size == 0:
+            continue
+        axes[0].plot(t, 1e3 * tr["tip_error"], label=label)
+        axes[1].plot(t, 1e3 * tr["tip_deflection"], label=label)
+        axes[2].plot(t, 1e3 * np.max(np.abs(tr["twist"]), axis=1), label=label)
+        axes[3].plot(t, tr["torque"][:, 0], label=label)
+        axes[4].plot(t, tr["torque"][:, 1], label=label)
+    names = ["tip error [mm]", "tip deflection\n(dynamic) [mm]", "|twist| (dynamic)\n[mrad]",
+             "torque 1 [N m]", "torque 2 [N m]"]
+    for ax, name in zip(axes, names, strict=True):
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_yscale("log")
+    axes[-1].set_xlabel("time [s]")
+    axes[0].legend(loc="upper right", fontsize="small", ncol=3)
+    axes[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_metrics(results: dict[str, Any], path: str) -> None:
+    """Bar charts of every metric (mean with std error bars), one bar per policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(results["policies"])
+    fig, axes = plt.subplots(2, 4, figsize=(13, 6))
+    for ax, (key, name, unit, scale) in zip(axes.ravel(), METRICS, strict=True):
+        means, stds = [], []
+        for label in labels:
+            s = results["policies"][label]["summary"]
+            mean, std = s[f"{key}_mean"], s[f"{key}_std"]
+            means.append(np.nan if mean is None else mean * scale)
+            stds.append(0.0 if std is None else std * scale)
+        ax.bar(range(len(labels)), means, yerr=stds, capsize=3,
+               color=[f"C{i}" for i in range(len(labels))])
+        ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize="small")
+        ax.set_title(f"{name} [{unit}]" if unit else name, fontsize="medium")
+        ax.grid(True, axis="y", alpha=0.3)
+    fig.suptitle(f"{results['env_id']} ({results['task']}), {results['episodes']} episodes")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+# --------------------------------------------------------------------------------------------
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors in one line."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="python -m agents.evaluate",
+        description="Evaluate LQR, PD, zero torque and SB3 agents on the same seeded "
+                    "FlexArm episodes; write results.json, results.md and plots.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="policies: lqr (full-state LQR, privileged), lqr-output (LQR + Kalman filter "
+               "on the observations), zero, pd, ppo:PATH, sac:PATH (a .zip or a training "
+               "run folder)\nexample: python -m agents.evaluate --policy lqr zero "
+               "ppo:runs/ppo --task reach --episodes 50 --out results/reach")
+    parser.add_argument("--policy", action="extend", nargs="+", required=True,
+                        metavar="POLICY", help="policies to evaluate (repeatable)")
+    parser.add_argument("--env", default="FlexArm2BT-v0", help="env id (default %(default)s)")
+    parser.add_argument("--task", choices=("reach", "suppress"), default=None,
+                        help="task (default: the env's, reach)")
+    parser.add_argument("--episodes", type=int, default=20,
+                        help="episodes per policy (default %(default)s)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of episode 0; episode i uses seed + i (default %(default)s)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    parser.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    parser.add_argument("--lqr-config", default=None, metavar="YAML",
+                        help="LQR/PD settings keyed by env id (default configs/lqr.yaml)")
+    parser.add_argument("--stochastic", action="store_true",
+                        help="sample SB3 actions instead of the deterministic ones")
+    parser.add_argument("--no-plots", action="store_true", help="skip episode.png and "
+                        "metrics.png")
+    parser.add_argument("--torch-threads", type=int, default=1,
+                        help="torch.set_num_threads for SB3 models (default %(default)s; 0: "
+                             "leave torch's default)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    args.argv = argv
+    try:
+        return _run(args)
+    except UserError as exc:
+        print(f"python -m agents.evaluate: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    import flexarm_env
+    from flexarm_env.config import ConfigError
+
+    policies = [parse_policy(text) for text in args.policy]
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.env not in gym.registry:
+        raise UserError(f"unknown env id {args.env!r} (FlexArm ids: "
+                        f"{', '.join(flexarm_env.ENV_IDS)})")
+    if gym.spec(args.env).vector_entry_point is None:
+        raise UserError(f"env id {args.env!r} has no natively batched vector env")
+    for spec in policies:
+        if spec.path is not None:
+            resolve_model(spec)
+    out = args.out
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise UserError(f"--out {out} exists and is not a folder")
+    existing = [name for name in OUTPUT_FILES if os.path.exists(os.path.join(out, name))]
+    if existing and not args.force:
+        raise UserError(f"{os.path.join(out, existing[0])} exists; pass --force to overwrite")
+    if args.torch_threads > 0 and any(s.path is not None for s in policies):
+        import torch
+
+        torch.set_num_threads(args.torch_threads)
+
+    from agents.lqr import load_controller_config
+
+    try:
+        controller = load_controller_config(args.env, args.lqr_config)
+    except (OSError, ConfigError) as exc:
+        if any(s.kind in ("lqr", "lqr-output", "pd") for s in policies):
+            raise UserError(str(exc)) from None
+        controller = None
+    try:
+        results, traces = evaluate(policies, args.env, args.task, args.episodes, args.seed,
+                                   controller, deterministic=not args.stochastic)
+    except (ValueError, ConfigError) as exc:
+        raise UserError(str(exc)) from None
+    results["command"] = "python -m agents.evaluate " + " ".join(_quote(a) for a in args.argv)
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as stream:
+        json.dump(results, stream, indent=2, allow_nan=False)
+        stream.write("\n")
+    write_markdown(results, os.path.join(out, "results.md"))
+    if not args.no_plots:
+        title = (f"{results['env_id']} {results['task']}, episode 0 (seed {results['seed']})")
+        plot_episode(traces, os.path.join(out, "episode.png"), title)
+        plot_metrics(results, os.path.join(out, "metrics.png"))
+    print(markdown_table(results))
+    print(f"wrote {os.path.join(out, 'results.json')}")
+    return 0
+
+
+def _quote(arg: str) -> str:
+    import shlex
+
+    return shlex.quote(arg)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
