@@ -500,11 +500,30 @@ class PDGains:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """One env id's entry of ``configs/lqr.yaml``: ``weights``, ``kalman`` and ``pd``."""
+    """One env id's entry of ``configs/lqr.yaml``.
+
+    Attributes
+    ----------
+    weights : LQRWeights
+        LQR weights (the ``reach`` task, and any task without its own).
+    suppress_weights : LQRWeights or None
+        LQR weights for the ``suppress`` task (None: `weights`). Holding the joints stiffly
+        against a released deflection stiffens the arm into its clamped modes; vibration
+        suppression wants looser joint and tip weights and heavier deflection weights.
+    kalman : KalmanNoise
+    pd : PDGains
+    """
 
     weights: LQRWeights = LQRWeights()
+    suppress_weights: LQRWeights | None = None
     kalman: KalmanNoise = KalmanNoise()
     pd: PDGains = PDGains()
+
+    def weights_for(self, task: str | None) -> LQRWeights:
+        """The LQR weights of `task` (``"reach"``, ``"suppress"`` or None)."""
+        if task == "suppress" and self.suppress_weights is not None:
+            return self.suppress_weights
+        return self.weights
 
 
 def load_controller_config(env_id: str, path: str | os.PathLike[str] | None = None
@@ -787,11 +806,13 @@ class _LQRBase:
     cache_size = 4096
 
     def __init__(self, model: Any, dt: float, torque_limits: Any,
-                 config: ControllerConfig | None = None):
+                 config: ControllerConfig | None = None, task: str | None = None):
         self.model = model
         self.dt = float(dt)
         self.torque_limits = np.asarray(torque_limits, dtype=float).reshape(2)
         self.config = config or ControllerConfig()
+        self.task = task
+        self.weights = self.config.weights_for(task)
         self.nq = model.layout.nq
         self.nx = 2 * self.nq
         self._designs: OrderedDict[tuple[float, float], Any] = OrderedDict()
@@ -818,7 +839,7 @@ class _LQRBase:
         return self._cached(theta, self._build_lqr)
 
     def _build_lqr(self, theta: np.ndarray) -> LQRSolution:
-        return design_lqr(self.model, theta, self.dt, self.torque_limits, self.config.weights)
+        return design_lqr(self.model, theta, self.dt, self.torque_limits, self.weights)
 
     def _deviation(self, states: np.ndarray, sol: LQRSolution) -> np.ndarray:
         dx = states - sol.point.state
@@ -862,6 +883,9 @@ class FullStateLQR(_LQRBase):
     state_source : callable, optional
         ``() -> (states (B, nx), target_theta (B, 2))``, the privileged read used by
         :meth:`predict`. :meth:`from_env` provides one.
+    task : str, optional
+        Selects the weights (:meth:`ControllerConfig.weights_for`); :meth:`from_env` passes
+        the env's task.
 
     Notes
     -----
@@ -873,8 +897,9 @@ class FullStateLQR(_LQRBase):
 
     def __init__(self, model: Any, dt: float, torque_limits: Any,
                  config: ControllerConfig | None = None,
-                 state_source: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None):
-        super().__init__(model, dt, torque_limits, config)
+                 state_source: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
+                 task: str | None = None):
+        super().__init__(model, dt, torque_limits, config, task)
         self.state_source = state_source
 
     @classmethod
@@ -888,7 +913,7 @@ class FullStateLQR(_LQRBase):
 
         spec = envutils.env_spec(env)
         return cls(spec.model, spec.dt, spec.torque_limits, config,
-                   state_source=lambda: envutils.privileged_state(env))
+                   state_source=lambda: envutils.privileged_state(env), task=spec.task)
 
     def act(self, states: Any, target_theta: Any) -> np.ndarray:
         """Saturated normalised actions ``(B, 2)`` (float32) for states ``(B, nx)``."""
@@ -933,8 +958,9 @@ class OutputFeedbackLQR(_LQRBase):
 
     The target is read from the observation itself (the env observes the joint-angle errors
     to the target). At the start of an episode (`episode_start`, or `state` None) the estimate
-    starts at the target's rest state and is corrected by ``init_iterations`` filter updates
-    on the first observation (a fixed-point iteration of ``x <- x + L (y - h(x))``).
+    is the least-squares fit of the first observation, ``min |y - h(x)|`` by
+    ``init_iterations`` Gauss-Newton steps from the target's rest state (the arm starts at
+    rest; the second bending modes, which one observation does not resolve, start at rest).
 
     Parameters
     ----------
@@ -946,7 +972,9 @@ class OutputFeedbackLQR(_LQRBase):
     target_from_observation : callable
         ``observations (B, p) -> target_theta (B, 2)``.
     init_iterations : int
-        Filter updates on the first observation of an episode.
+        Gauss-Newton iterations of the initial estimate.
+    task : str, optional
+        As :class:`FullStateLQR`.
 
     Notes
     -----
@@ -959,8 +987,9 @@ class OutputFeedbackLQR(_LQRBase):
     def __init__(self, model: Any, dt: float, torque_limits: Any,
                  observe: Callable[[np.ndarray, np.ndarray], np.ndarray],
                  target_from_observation: Callable[[np.ndarray], np.ndarray],
-                 config: ControllerConfig | None = None, init_iterations: int = 10):
-        super().__init__(model, dt, torque_limits, config)
+                 config: ControllerConfig | None = None, init_iterations: int = 5,
+                 task: str | None = None):
+        super().__init__(model, dt, torque_limits, config, task)
         self.observe = observe
         self.target_from_observation = target_from_observation
         self.init_iterations = int(init_iterations)
@@ -973,6 +1002,7 @@ class OutputFeedbackLQR(_LQRBase):
         from agents import envutils
 
         spec = envutils.env_spec(env)
+        kwargs.setdefault("task", spec.task)
         return cls(spec.model, spec.dt, spec.torque_limits, spec.observe,
                    spec.target_from_observation, config, **kwargs)
 
@@ -1005,6 +1035,16 @@ class OutputFeedbackLQR(_LQRBase):
                         [F @ L @ C, F @ (I - L @ C)]])
         return KalmanSolution(C=C, L=L, P=P, eigenvalues=E,
                               controller_eigenvalues=np.linalg.eigvals(big))
+
+    def _initial_estimate(self, x_star: np.ndarray, y: np.ndarray, theta: np.ndarray,
+                          kf: KalmanSolution) -> np.ndarray:
+        """Gauss-Newton least squares ``min |y - h(x)|`` from the target's rest state, with the
+        minimum-norm step (directions the observation does not see stay at ``x*``)."""
+        est = x_star.copy()
+        for _ in range(max(1, self.init_iterations)):
+            residual = y - np.asarray(self.observe(est[None], theta[None]), dtype=float)[0]
+            est = est + np.linalg.lstsq(kf.C, residual, rcond=1e-9)[0]
+        return est
 
     def _update(self, prior: np.ndarray, y: np.ndarray, theta: np.ndarray,
                 kf: KalmanSolution) -> np.ndarray:
@@ -1046,9 +1086,7 @@ class OutputFeedbackLQR(_LQRBase):
             kf = self.kalman(target)
             x_star, tau_star = lqr.point.state, lqr.point.torque
             if start[i]:
-                est = x_star.copy()
-                for _ in range(max(1, self.init_iterations)):
-                    est = self._update(est, y[i], target, kf)
+                est = self._initial_estimate(x_star, y[i], target, kf)
             else:
                 d = self._deviation(memory[i, : self.nx], lqr)
                 tau_prev = memory[i, self.nx: self.nx + 2]
