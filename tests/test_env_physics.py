@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
+from flexarm_env.dynamics import kernel
 from flexarm_env.envs.core import FlexArmCore
 from flexarm_env.envs.flexarm import FlexArm2BTEnv
 from flexarm_env.envs.settings import CONFIG_DIR
@@ -135,8 +136,9 @@ def check_flags(core: FlexArmCore, info: dict, terminated: np.ndarray) -> None:
 
 
 def random_run(num_envs: int, steps: int, seed: int, **kwargs) -> dict:
-    """Random actions, held for random stretches (held full torque drives the arm to its
-    limits, so episodes also end by termination). Returns counts."""
+    """Random actions: on two arms in three held for random stretches, often at full torque
+    (which drives the arm to its limits, so episodes end by termination), on every third arm
+    small and fresh each step (so episodes also run to the time limit). Returns counts."""
     envs = FlexArm2BTVectorEnv(num_envs, energy_info=False, **kwargs)
     rng = np.random.default_rng(seed)
     obs, _ = envs.reset(seed=seed)
@@ -147,6 +149,7 @@ def random_run(num_envs: int, steps: int, seed: int, **kwargs) -> dict:
         action[switch] = np.sign(rng.uniform(-1, 1, (switch.sum(), 2)))
         jitter = rng.random(num_envs) < 0.5
         action[jitter] = rng.uniform(-1, 1, (jitter.sum(), 2))
+        action[::3] = rng.uniform(-0.3, 0.3, action[::3].shape)
         obs, reward, terminated, truncated, info = envs.step(action.astype(np.float32))
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
         assert all(envs.single_observation_space.contains(o) for o in obs[:4])
@@ -166,7 +169,13 @@ def test_random_steps_no_nan_every_termination_flagged():
     assert counts["terminated"] > 0 and counts["truncated"] > 0
 
 
-@pytest.mark.slow
+def slow_without_kernel(test):
+    """Mark `test` slow only without the compiled kernel: with it the 100k steps take about
+    35 s on a 2-core machine, on the numpy fallback several minutes."""
+    return test if kernel.available() else pytest.mark.slow(test)
+
+
+@slow_without_kernel
 def test_100k_random_steps_with_the_default_limits():
     counts = random_run(330, 320, seed=2)  # episodes of 300 steps: truncations happen too
     print(counts)

@@ -74,6 +74,11 @@ _STATIC_POINTS = 361
 _TIP_VELOCITY_STEP = 1e-5
 
 
+def _norms(v: np.ndarray) -> np.ndarray:
+    """Row norms of ``(B, k)`` (faster than ``np.linalg.norm`` for small batches)."""
+    return np.sqrt(np.einsum("Bi,Bi->B", v, v))
+
+
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angles wrapped to ``[-pi, pi)``."""
     return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
@@ -157,7 +162,7 @@ class QuasiStaticShape:
 
     def _interpolate(self, tables: np.ndarray, theta: np.ndarray) -> np.ndarray:
         u = (wrap_angle(theta[:, 1]) + np.pi) / self._step
-        i = np.clip(u.astype(np.intp), 0, self.points - 2)
+        i = np.minimum(u.astype(np.intp), self.points - 2)  # u >= 0
         w = (u - i)[:, None]
         lower = tables[i]
         values = lower + w * (tables[i + 1] - lower)  # (B, k * n)
@@ -244,6 +249,7 @@ class Measurements:
     rigid_tip : (B, 3) tip of the rigid arm at the same joint angles [m]
     target_theta : (B, 2); target_tip : (B, 3)
     ob, ob_rigid : (B,) ``|OB|`` of the flexible and the rigid arm [m]
+    tip_error : (B,) distance from tip B to the target [m]
     """
 
     state: np.ndarray
@@ -260,10 +266,7 @@ class Measurements:
     ob: np.ndarray
     ob_rigid: np.ndarray
 
-    @property
-    def tip_error(self) -> np.ndarray:
-        """Distance from tip B to the target [m], (B,)."""
-        return np.linalg.norm(self.target_tip - self.tip, axis=1)
+    tip_error: np.ndarray
 
 
 class FlexArmCore:
@@ -464,7 +467,7 @@ class FlexArmCore:
             shown = a.tolist() if a.size <= 8 else "..."
             raise ValueError(f"action contains NaN or infinite entries at index "
                              f"{', '.join(map(str, where))}: {shown}")
-        return np.clip(a, -1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def advance(self, states: np.ndarray, actions: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -500,16 +503,16 @@ class FlexArmCore:
             state=states, theta=theta, theta_dot=qd[:, :2], deflection=linear[:, :6],
             deflection_rate=linear[:, 6:], static_deflection=self.static.deflections(theta),
             tip=tip, tip_velocity=tip_velocity, rigid_tip=rigid, target_theta=target_theta,
-            target_tip=target_tip, ob=np.linalg.norm(tip, axis=1),
-            ob_rigid=np.linalg.norm(rigid, axis=1))
+            target_tip=target_tip, ob=_norms(tip), ob_rigid=_norms(rigid),
+            tip_error=_norms(target_tip - tip))
 
     def observation(self, m: Measurements) -> np.ndarray:
         """Scaled, clipped float32 observations ``(B, 27)`` (:data:`OBSERVATION_LABELS`)."""
         theta = m.theta
         with np.errstate(all="ignore"):
             raw = self._raw_observation(m, theta)
-        np.nan_to_num(raw, copy=False, nan=0.0)  # never NaN, even for an absurd state
-        np.clip(raw, self._obs_low, self._obs_high, out=raw)
+        raw[np.isnan(raw)] = 0.0  # never NaN, even for an absurd state
+        np.minimum(np.maximum(raw, self._obs_low, out=raw), self._obs_high, out=raw)
         return raw.astype(np.float32)
 
     def _raw_observation(self, m: Measurements, theta: np.ndarray) -> np.ndarray:
@@ -557,7 +560,7 @@ class FlexArmCore:
     def _info(self, m, terms, torques, terminated, diverged, out_of_range, time):
         s = self.settings
         tip_error = m.tip_error
-        speed = np.linalg.norm(m.tip_velocity, axis=1)
+        speed = _norms(m.tip_velocity)
         success = (tip_error <= s.success_tolerance) & (speed <= s.success_speed) & ~terminated
         d = m.deflection
         if s.energy_info:
