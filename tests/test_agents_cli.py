@@ -1,0 +1,221 @@
+"""``python -m agents.train`` and ``python -m agents.evaluate`` as a user runs them: subprocess
+smoke runs of PPO and SAC into temporary folders, resume, Ctrl-C, evaluation outputs,
+determinism, and one-line errors that overwrite nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": ROOT}
+
+#: Small, fast runs: short episodes, tiny rollouts, one evaluation and one checkpoint.
+TINY_PPO = ["--algo", "ppo", "--n-envs", "2", "--seed", "3", "--eval-freq", "128",
+            "--eval-episodes", "2", "--checkpoint-freq", "128", "--no-progress",
+            "--env-kwargs", "max_episode_steps=40",
+            "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=2"]
+TINY_SAC = ["--algo", "sac", "--n-envs", "2", "--seed", "3", "--eval-freq", "0",
+            "--checkpoint-freq", "0", "--no-progress", "--env-kwargs", "max_episode_steps=40",
+            "--hyperparams", "learning_starts=50", "buffer_size=1000", "batch_size=32"]
+
+
+def run(module, *args, timeout=240):
+    return subprocess.run([sys.executable, "-m", module, *map(str, args)], cwd=ROOT, env=ENV,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def one_line_error(proc, *words):
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    for word in words:
+        assert word in lines[0], lines[0]
+
+
+@pytest.fixture(scope="module")
+def ppo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "ppo"
+    proc = run("agents.train", *TINY_PPO, "--timesteps", 256, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    return out, proc
+
+
+# ---------------------------------------------------------------------------- train
+def test_train_ppo_smoke_run_writes_a_loadable_model(ppo_run):
+    import yaml
+    from stable_baselines3 import PPO
+
+    out, proc = ppo_run
+    for name in ("model.zip", "vecnormalize.pkl", "best_model.zip", "best_vecnormalize.pkl",
+                 "config.yaml", "evaluations.npz", "timing.json"):
+        assert (out / name).is_file(), name
+    assert list((out / "checkpoints").glob("rl_model_*_steps.zip"))
+    model = PPO.load(out / "model.zip", device="cpu")
+    assert model.num_timesteps >= 256
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["seed"] == 3 and config["algo"] == "ppo" and config["n_envs"] == 2
+    assert config["hyperparams"]["n_steps"] == 64
+    assert config["env_kwargs"] == {"max_episode_steps": 40}
+    assert "seed 3" in proc.stdout
+    events = list((out / "tb").rglob("events.out.tfevents.*"))
+    assert events and b"reward_terms/reward_tip" in events[0].read_bytes()
+
+
+def test_train_resume_continues_the_step_count(ppo_run, tmp_path):
+    import shutil
+
+    from stable_baselines3 import PPO
+
+    out = tmp_path / "ppo"
+    shutil.copytree(ppo_run[0], out)
+    before = PPO.load(out / "model.zip", device="cpu").num_timesteps
+    proc = run("agents.train", "--out", out, "--resume", "--timesteps", 512, "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    after = PPO.load(out / "model.zip", device="cpu").num_timesteps
+    assert after >= 512 and after > before
+    assert len(json.loads((out / "timing.json").read_text())) == 2
+
+
+def test_train_sac_smoke_run(tmp_path):
+    from stable_baselines3 import SAC
+
+    out = tmp_path / "sac"
+    proc = run("agents.train", *TINY_SAC, "--timesteps", 200, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    model = SAC.load(out / "model.zip", device="cpu")
+    assert model.num_timesteps >= 200
+    assert (out / "vecnormalize.pkl").is_file() and (out / "replay_buffer.pkl").is_file()
+    proc = run("agents.train", "--out", out, "--resume", "--timesteps", 300, "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    assert SAC.load(out / "model.zip", device="cpu").num_timesteps >= 300
+
+
+def test_train_refuses_to_overwrite_a_run_without_force(ppo_run):
+    out = ppo_run[0]
+    model = (out / "model.zip").read_bytes()
+    proc = run("agents.train", *TINY_PPO, "--timesteps", 64, "--out", out)
+    one_line_error(proc, "already holds a run", "--force")
+    assert (out / "model.zip").read_bytes() == model
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--algo", "ppo", "--env", "Nope-v0"], ["unknown env id 'Nope-v0'"]),
+    (["--algo", "ppo", "--hyperparams", "learning_rat=1e-3"], ["unknown PPO hyperparameter",
+                                                               "learning_rat"]),
+    (["--algo", "ppo", "--hyperparams", "oops"], ["KEY=VALUE"]),
+    (["--algo", "dqn"], ["invalid choice"]),
+    (["--resume"], ["holds no run to resume"]),
+])
+def test_train_bad_input_is_one_line(tmp_path, args, words):
+    proc = run("agents.train", *args, "--out", tmp_path / "x", "--timesteps", 64)
+    one_line_error(proc, *words)
+    assert not (tmp_path / "x" / "model.zip").exists()
+
+
+def test_train_help():
+    proc = run("agents.train", "--help")
+    assert proc.returncode == 0
+    for flag in ("--algo", "--env", "--timesteps", "--seed", "--n-envs", "--out", "--resume",
+                 "--force", "--hyperparams"):
+        assert flag in proc.stdout
+
+
+def test_train_ctrl_c_saves_and_resume_loses_nothing(tmp_path):
+    from stable_baselines3 import PPO
+
+    out = tmp_path / "ppo"
+    cmd = [sys.executable, "-m", "agents.train", *TINY_PPO, "--eval-freq", "0",
+           "--timesteps", "1000000", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((out / "checkpoints").glob("*.zip")):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted at" in stdout and "--resume" in stdout
+    saved = PPO.load(out / "model.zip", device="cpu").num_timesteps
+    assert saved >= 128 and (out / "vecnormalize.pkl").is_file()
+    proc = run("agents.train", "--out", out, "--resume", "--timesteps", saved + 128,
+               "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    assert PPO.load(out / "model.zip", device="cpu").num_timesteps >= saved + 128
+
+
+# ---------------------------------------------------------------------------- evaluate
+EVAL = ["--task", "suppress", "--episodes", 2, "--seed", 5]
+
+
+def test_evaluate_writes_every_field_for_every_policy_and_is_deterministic(ppo_run, tmp_path):
+    from agents.evaluate import METRICS
+
+    policies = ["lqr", "zero", f"ppo:{ppo_run[0]}"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out, extra in ((a, []), (b, ["--no-plots"])):
+        proc = run("agents.evaluate", "--policy", *policies, *EVAL, "--out", out, *extra)
+        assert proc.returncode == 0, proc.stderr
+    for name in ("results.json", "results.md", "episode.png", "metrics.png"):
+        assert (a / name).is_file(), name
+    ra = json.loads((a / "results.json").read_text())
+    rb = json.loads((b / "results.json").read_text())
+    assert ra["seeds"] == [5, 6] and set(ra["policies"]) == {"lqr", "zero", "ppo"}
+    for entry in ra["policies"].values():
+        summary = entry["summary"]
+        for key, *_ in METRICS:
+            assert f"{key}_mean" in summary and f"{key}_std" in summary
+        assert "success_rate" in summary
+        assert len(entry["episodes"]) == 2
+        for row in entry["episodes"]:
+            assert {key for key, *_ in METRICS} <= set(row)
+    ra.pop("command")
+    rb.pop("command")
+    assert ra == rb
+    table = (a / "results.md").read_text()
+    assert "`lqr`" in table and "`ppo`" in table and "RMS tip deflection" in table
+
+
+def test_evaluate_bad_input_is_one_line_and_overwrites_nothing(tmp_path):
+    out = tmp_path / "res"
+    proc = run("agents.evaluate", "--policy", "zero", *EVAL, "--out", out, "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    before = (out / "results.json").read_bytes()
+    one_line_error(run("agents.evaluate", "--policy", "lqr", "bogus", *EVAL, "--out", out),
+                   "unknown policy 'bogus'")
+    one_line_error(run("agents.evaluate", "--policy", f"ppo:{tmp_path / 'missing.zip'}",
+                       *EVAL, "--out", out), "not found")
+    one_line_error(run("agents.evaluate", "--policy", "ppo", *EVAL, "--out", out),
+                   "needs a model path")
+    one_line_error(run("agents.evaluate", "--policy", "zero", "--env", "Nope-v0", *EVAL,
+                       "--out", out), "unknown env id 'Nope-v0'")
+    one_line_error(run("agents.evaluate", "--policy", "zero", *EVAL, "--out", out),
+                   "exists", "--force")
+    assert (out / "results.json").read_bytes() == before
+    proc = run("agents.evaluate", "--policy", "zero", "--task", "suppress", "--episodes", 1,
+               "--seed", 9, "--out", out, "--no-plots", "--force")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "results.json").read_text())["seeds"] == [9]
+
+
+def test_evaluate_help():
+    proc = run("agents.evaluate", "--help")
+    assert proc.returncode == 0
+    for word in ("--policy", "--task", "--episodes", "--seed", "--out", "lqr-output", "pd",
+                 "ppo:PATH", "sac:PATH"):
+        assert word in proc.stdout
+
+
+def test_agents_import_does_no_work():
+    code = ("import sys, agents, agents.lqr, agents.train, agents.evaluate, agents.baselines; "
+            "print('torch' in sys.modules, 'stable_baselines3' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=ENV, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["False", "False"]
