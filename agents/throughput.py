@@ -1,0 +1,98 @@
+"""PPO training throughput: the batched env's SB3 adapter against SB3's ``DummyVecEnv``.
+
+Usage::
+
+    python -m agents.throughput [--n-envs 8] [--timesteps 8192] [--repeats 3] [--json FILE]
+
+Trains PPO (hyperparameters of ``configs/ppo.yaml``, no evaluation, checkpoints or logs) for
+``--timesteps`` on ``--n-envs`` envs, alternating the natively batched env
+(:class:`flexarm_env.envs.sb3.FlexArmSB3VecEnv`) and a ``DummyVecEnv`` of single
+``gymnasium.make`` envs in one process, ``--repeats`` times each, and prints the median env
+steps per second and the median share of the wall time spent inside the env (reset and step,
+measured by a wrapper around the raw VecEnv). torch and BLAS run single-threaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+__all__ = ["main", "measure"]
+
+
+def measure(kind: str, n_envs: int, timesteps: int, seed: int = 0,
+            env_id: str = "FlexArm2BT-v0") -> dict[str, Any]:
+    """One timed PPO run on `kind` (``"native"`` or ``"dummy"``)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.train import _algo_kwargs, _find_timed, _normalize_kwargs, load_hyperparams
+    from agents.train import make_vec_env as make
+
+    hyper = load_hyperparams("ppo", env_id)
+    run_keys = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq",
+                "eval_episodes", "checkpoint_freq", "save_replay_buffer"}
+    config = {"hyperparams": {k: v for k, v in hyper.items() if k not in run_keys}}
+    venv = make(env_id, n_envs, seed, hyper.get("env_kwargs") or {}, kind)
+    norm = _normalize_kwargs(hyper.get("normalize", True))
+    if norm is not None:
+        venv = VecNormalize(venv, **norm)
+    model = PPO(hyper.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
+                **_algo_kwargs(config))
+    timed = _find_timed(venv)
+    start = time.perf_counter()
+    model.learn(timesteps)
+    wall = time.perf_counter() - start
+    venv.close()
+    return {"vec_env": kind, "n_envs": n_envs, "timesteps": int(model.num_timesteps),
+            "wall_time_s": wall, "steps_per_second": model.num_timesteps / wall,
+            "env_time_share": timed.env_time / wall}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m agents.throughput",
+                                     description=__doc__.split("\n\n")[0])
+    parser.add_argument("--n-envs", type=int, default=8)
+    parser.add_argument("--timesteps", type=int, default=8192)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--env", default="FlexArm2BT-v0")
+    parser.add_argument("--json", default=None, metavar="FILE", help="also write the runs")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    import torch
+
+    torch.set_num_threads(1)
+    measure("native", args.n_envs, 2048, env_id=args.env)  # warm-up: imports, caches, JIT
+    runs: list[dict[str, Any]] = []
+    for _ in range(args.repeats):
+        for kind in ("native", "dummy"):
+            runs.append(measure(kind, args.n_envs, args.timesteps, env_id=args.env))
+            r = runs[-1]
+            print(f"{kind:>6}: {r['steps_per_second']:7.0f} steps/s, "
+                  f"{100 * r['env_time_share']:4.0f} % in the env", flush=True)
+    summary = {}
+    for kind in ("native", "dummy"):
+        mine = [r for r in runs if r["vec_env"] == kind]
+        summary[kind] = {
+            "steps_per_second": statistics.median(r["steps_per_second"] for r in mine),
+            "env_time_share": statistics.median(r["env_time_share"] for r in mine)}
+    ratio = summary["native"]["steps_per_second"] / summary["dummy"]["steps_per_second"]
+    print(f"PPO, {args.n_envs} envs, {args.timesteps} timesteps x {args.repeats}: batched "
+          f"{summary['native']['steps_per_second']:.0f} steps/s "
+          f"({100 * summary['native']['env_time_share']:.0f} % in the env), DummyVecEnv "
+          f"{summary['dummy']['steps_per_second']:.0f} steps/s "
+          f"({100 * summary['dummy']['env_time_share']:.0f} % in the env): {ratio:.2f}x")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as stream:
+            json.dump({"runs": runs, "summary": summary, "ratio": ratio}, stream, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
