@@ -14,7 +14,9 @@
 # kalman: noise model of the steady-state Kalman filter of lqr-output. The env's observations
 #   are noise-free, so these are design choices that set the filter bandwidth.
 # pd: joint PD baseline, each joint tuned as a rigid inertia to this natural frequency [Hz] and
-#   damping ratio.
+#   damping ratio. Faster settings (0.5-1 Hz) saturate both joints on large reach moves and the
+#   elbow falls into a saturated limit cycle (about +-8 rad/s at 3.5 Hz) that trips the env's
+#   link-rate limit in most episodes; 0.2 Hz with damping 1.5 still does in about a third.
 FlexArm2BT-v0: &flexarm
   weights:
     tip: 0.01              # [m] tip B position error, each world axis
@@ -43,6 +45,6 @@ FlexArm2BT-v0: &flexarm
     state: 1.0e-5          # std of a white disturbance on every state per period
     observation: 1.0e-3    # std of each (order-one, scaled) observation entry
   pd:
-    frequency: 1.0         # [Hz]
-    damping_ratio: 1.0
+    frequency: 0.2         # [Hz]
+    damping_ratio: 1.5
 FlexArm2B-v0: *flexarm
