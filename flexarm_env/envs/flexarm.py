@@ -202,8 +202,10 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     ``tip_velocity``, ``rigid_tip_position``, ``target_position`` (3,) [m, m/s], ``target_theta``
     (2,) [rad], ``ob_length``, ``ob_length_rigid``, ``ob_error`` [m], ``deflection_inplane``,
     ``deflection_outplane`` (2,) [m] and ``twist`` (2,) [rad] per link, ``static_deflection``
-    (6,) (their quasi-static values), ``energy_kinetic``, ``energy_elastic``,
-    ``energy_gravity``, ``energy_total`` [J], ``torque`` (2,) [N m], ``time`` [s],
+    (6,) (their quasi-static values, in observation order 6-11), ``energy_kinetic``,
+    ``energy_elastic``, ``energy_gravity``, ``energy_total`` [J] (left out with
+    ``energy_info=False``, which about doubles a single env's speed), ``torque`` (2,) [N m]
+    (after clipping), ``time`` [s] since the reset,
     ``is_success`` (tip within ``success_tolerance = 0.01`` m of the target and slower than
     ``success_speed = 0.02`` m/s), ``diverged``, ``out_of_range`` and ``state`` (a copy of the
     full model state). ``reset`` returns the same keys without the reward terms.
