@@ -191,7 +191,7 @@ def _single_rhs(model: FlexArmModel) -> Callable[[np.ndarray, np.ndarray], np.nd
     """``(x, tau) -> xdot`` for one state: the compiled kernel when available, else numpy."""
     if not kernel.available():
         return model.rhs
-    params = kernel.pack(model)
+    params = model.kernel_params()
 
     def rhs(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         X = np.ascontiguousarray(x, dtype=float).reshape(1, -1)
@@ -239,7 +239,7 @@ class FixedStepper:
         self.model = model
         self.dt = float(dt)
         self.substeps = int(substeps) if substeps else stable_substeps(model, dt, omega_h)
-        self._params = kernel.pack(model) if kernel.available() else None
+        self._params = model.kernel_params() if kernel.available() else None
         #: Batches at least this large are split over ``threads`` threads.
         self.parallel_min_batch = 64
         self.threads = max(1, min(4, os.cpu_count() or 1))

@@ -183,9 +183,9 @@ def workspace(n1, n2):
 
 
 @njit(cache=True)
-def accelerations(x, tau, params, qdd, ws):
-    """``qdd`` of one arm (state ``x``, torques ``tau``) into ``qdd``; ``params`` from
-    :func:`pack`, ``ws`` from :func:`workspace`."""
+def _assemble(x, tau, params, ws):
+    """Fill ``ws``'s ``M`` (nq, nq) and ``f`` (nq) so that ``M qdd = f`` for one arm; return
+    the gravity potential energy."""
     (n1, n2, b1, b2, Ta, Tpsi, a0, grav, Kmat, Dmat) = params
     (Z, Zu, Y, vec, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ, QtTa, RET, kappa) = ws
     nq = 2 + n1 + n2
@@ -222,6 +222,7 @@ def accelerations(x, tau, params, qdd, ws):
     s_b = vec[12]
     _body(b1[0], b1[1], b1[2], b1[3], b1[4], b1[5], b1[6], b1[7], b1[8], q1, qd1, V1, Om1,
           g1, Mb1, rb1, Z, Zu, Y, s_b, vec, mat)
+    v_grav = -(g1[0] * s_b[0] + g1[1] * s_b[1] + g1[2] * s_b[2])
     f[0] += rb1[5]
     M[0, 0] += Mb1[5, 5]
     for k in range(n1):
@@ -340,6 +341,8 @@ def accelerations(x, tau, params, qdd, ws):
         g2[r] = Q[0, r] * g1[0] + Q[1, r] * g1[1] + Q[2, r] * g1[2]
     _body(b2[0], b2[1], b2[2], b2[3], b2[4], b2[5], b2[6], b2[7], b2[8], q2, qd2, V2, Om2,
           g2, Mb2, rb2, Z, Zu, Y, s_b, vec, mat)
+    v_grav -= (g2[0] * s_b[0] + g2[1] * s_b[1] + g2[2] * s_b[2]
+               + b2[0] * (g1[0] * ax + g1[1] * ay + g1[2] * az))
     nb = 6 + n2
     for i in range(nb):
         acc = 0.0
@@ -371,6 +374,16 @@ def accelerations(x, tau, params, qdd, ws):
                 acc += MJ[6 + i - 2 - n1, j]
             M[i, j] += acc
 
+    return v_grav
+
+
+@njit(cache=True)
+def accelerations(x, tau, params, qdd, ws):
+    """``qdd`` of one arm (state ``x``, torques ``tau``) into ``qdd``; ``params`` from
+    :func:`pack`, ``ws`` from :func:`workspace`."""
+    _assemble(x, tau, params, ws)
+    M, f = ws[9], ws[10]
+    nq = f.shape[0]
     # Cholesky solve M qdd = f in place (M is symmetric positive definite).
     for j in range(nq):
         d = M[j, j]
@@ -446,6 +459,31 @@ def rhs_batch(states, torques, params):
     ws = workspace(params[0], params[1])
     for b in range(states.shape[0]):
         _rhs(states[b], torques[b], params, out[b], ws)
+    return out
+
+
+@njit(cache=True)
+def energies_batch(states, params):
+    """Kinetic, elastic and gravity energy of every row of ``states (B, nx)``: ``(B, 3)``."""
+    batch, nx = states.shape
+    nq = nx // 2
+    Kmat = params[8]
+    out = np.empty((batch, 3))
+    ws = workspace(params[0], params[1])
+    tau = np.zeros(2)
+    for b in range(batch):
+        x = states[b]
+        v_grav = _assemble(x, tau, params, ws)
+        M = ws[9]
+        kinetic = 0.0
+        elastic = 0.0
+        for i in range(nq):
+            for j in range(nq):
+                kinetic += x[nq + i] * M[i, j] * x[nq + j]
+                elastic += x[i] * Kmat[i, j] * x[j]
+        out[b, 0] = 0.5 * kinetic
+        out[b, 1] = 0.5 * elastic
+        out[b, 2] = v_grav
     return out
 
 

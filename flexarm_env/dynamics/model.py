@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexarm_env.config import ArmConfig
+from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.body import BodyInvariants, LumpedBody, body_terms, cross
 from flexarm_env.fem.link import mesh_link
 from flexarm_env.fem.modal import LABELS, solve_modes
@@ -230,6 +231,7 @@ class FlexArmModel:
             stiffness_prop = d.kelvin_voigt + d.rayleigh_beta
             self.D[sl, sl] = stiffness_prop * body.K + d.rayleigh_alpha * body.M_uu
         self._a0 = np.array([cfg.links[0].length, 0.0, 0.0])
+        self._kernel_params = None
 
     # ------------------------------------------------------------------ construction
     def _reduce(self, full):
@@ -447,7 +449,26 @@ class FlexArmModel:
 
     # ------------------------------------------------------------------ energy
     def energies(self, state: np.ndarray) -> Energies:
-        """Kinetic, elastic and gravitational energy of a state or a batch of states."""
+        """Kinetic, elastic and gravitational energy of a state or a batch of states.
+
+        Uses the compiled kernel for real states when it is available (same equations).
+        """
+        x = np.atleast_2d(state)
+        if kernel.available() and np.isrealobj(x):
+            e = kernel.energies_batch(np.ascontiguousarray(x, dtype=float), self.kernel_params())
+            if np.ndim(state) == 1:
+                return Energies(float(e[0, 0]), float(e[0, 1]), float(e[0, 2]))
+            return Energies(e[:, 0], e[:, 1], e[:, 2])
+        return self.energies_reference(state)
+
+    def kernel_params(self) -> tuple:
+        """The model's arrays for the compiled kernel (built once)."""
+        if self._kernel_params is None:
+            self._kernel_params = kernel.pack(self)
+        return self._kernel_params
+
+    def energies_reference(self, state: np.ndarray) -> Energies:
+        """:meth:`energies` by the numpy implementation."""
         x = np.atleast_2d(state)
         q, qd = self.layout.split(x)
         M, _, v_grav = self._terms(q, qd)
