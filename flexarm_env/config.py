@@ -51,10 +51,23 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cache
+from pathlib import Path
 from typing import Any, Literal, Union, overload
 
 import numpy as np
 import yaml
+
+
+def _shipped_config_dir() -> Path:
+    """Where the shipped YAML configurations are: inside the installed package (wheels carry
+    a copy, see ``setup.py``) or, for a source checkout / editable install, the repository's
+    top-level ``configs/``."""
+    packaged = Path(__file__).resolve().parent / "configs"
+    return packaged if packaged.is_dir() else Path(__file__).resolve().parents[1] / "configs"
+
+
+#: Folder of the shipped configurations (paper cases, env defaults, hyperparameters).
+CONFIG_DIR = _shipped_config_dir()
 
 __all__ = [
     "ArmConfig",

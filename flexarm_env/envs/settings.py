@@ -41,12 +41,17 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal
 
 import yaml
 
-from flexarm_env.config import ArmConfig, ConfigError, config_from_dict, dataclass_from_mapping
+from flexarm_env.config import (
+    CONFIG_DIR,
+    ArmConfig,
+    ConfigError,
+    config_from_dict,
+    dataclass_from_mapping,
+)
 
 __all__ = [
     "CONFIG_DIR",
@@ -59,8 +64,6 @@ __all__ = [
     "settings_from_mapping",
 ]
 
-#: Folder of the shipped YAML configurations (the repository's ``configs/``).
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 #: Name of the default configuration (``configs/flexarm2bt_v0.yaml``).
 DEFAULT_CONFIG = "flexarm2bt_v0"
