@@ -52,9 +52,52 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-def _save(fig, path: Path, files: list[str]) -> None:
-    fig.savefig(path, dpi=90)
+#: Resolution and palette size of the PNGs: a 64-colour palette keeps the committed figures
+#: small (a quarter of the RGBA size) without visible loss on line plots.
+DPI = 90
+PALETTE = 64
+
+
+def _save(fig, path: Path, files: list[str], dpi: int = DPI) -> None:
+    """Write ``fig`` as a palette PNG (``PALETTE`` colours, no dithering)."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=dpi, format="png")
+    buf.seek(0)
+    with Image.open(buf) as image:
+        image.convert("RGB").quantize(colors=PALETTE, method=Image.Quantize.MEDIANCUT,
+                                      dither=Image.Dither.NONE).save(path, optimize=True)
     files.append(path.name)
+
+
+#: Panels of the Fig. 8-13 figure: rows X, Y, Z; columns linear and angular velocity.
+VEL_GRID = (("tipB_vx", "tipB_wx"), ("tipB_vy", "tipB_wy"), ("tipB_vz", "tipB_wz"))
+
+
+def _velocity_grid(tb, dcol, label: str):
+    """Tip B's linear and angular velocity, coupled against decoupled, in a 3 x 2 grid with
+    thin lines (the decoupled traces are dense: thick lines make a large PNG)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9.0, 6.0), layout="constrained")
+    axes = fig.subplots(3, 2, sharex=True)
+    for row, names in zip(axes, VEL_GRID, strict=True):
+        for ax, name in zip(row, names, strict=True):
+            ax.plot(tb["t"], tb[name], lw=0.7, label="coupled (this model)")
+            ax.plot(dcol["t"], dcol[name], lw=0.5, alpha=0.8,
+                    label="decoupled load model (paper)")
+            unit = "rad/s" if "_w" in name else "m/s"
+            ax.set_ylabel(f"{name} [{unit}]", fontsize="small")
+            ax.tick_params(labelsize="small")
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0][0].legend(fontsize="x-small", loc="upper left")
+    fig.suptitle(f"tip B velocity, {label}, no gravity (Fig. 7-13)", fontsize="medium")
+    return fig
 
 
 def table4(configs: Path) -> dict[str, Any]:
@@ -207,17 +250,19 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
         dec = DecoupledModel(sc.config).simulate(plan["vel"])
         dcol = dec.columns()
         tb = sc.table
-        fig = plots._figure(6 if key == "table3" else 1, height=2.2)[0]
-        names = (["tipB_vy"] if key == "table2" else
-                 ["tipB_wz", "tipB_vx", "tipB_wy", "tipB_vy", "tipB_wx", "tipB_vz"])
-        for ax, name in zip(fig.axes, names, strict=True):
-            ax.plot(tb["t"], tb[name], label="coupled (this model)")
-            ax.plot(dcol["t"], dcol[name], "--", label="decoupled load model (paper)")
-            unit = "rad/s" if "_w" in name else "m/s"
-            ax.set(xlabel="t [s]", ylabel=f"{name} [{unit}]")
+        if key == "table2":
+            names = ["tipB_vy"]
+            fig = plots._figure(1, height=2.2)[0]
+            ax = fig.axes[0]
+            ax.plot(tb["t"], tb["tipB_vy"], label="coupled (this model)")
+            ax.plot(dcol["t"], dcol["tipB_vy"], "--", label="decoupled load model (paper)")
+            ax.set(xlabel="t [s]", ylabel="tipB_vy [m/s]")
             ax.grid(alpha=0.3)
-        fig.axes[0].legend(fontsize="small")
-        fig.axes[0].set_title(f"tip B velocity, {label}, no gravity (Fig. 7-13)")
+            ax.legend(fontsize="small")
+            ax.set_title(f"tip B velocity, {label}, no gravity (Fig. 7-13)")
+        else:
+            names = [n for row in VEL_GRID for n in row]
+            fig = _velocity_grid(tb, dcol, label)
         fname = "fig7_tip_velocity.png" if key == "table2" else "fig8_13_tip_velocities.png"
         _save(fig, out / fname, files)
         vel[key] = {
