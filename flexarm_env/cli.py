@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 from collections.abc import Sequence
 
@@ -25,6 +26,30 @@ COMMAND_MODULES = ("modes", "simulate", "reproduce")
 
 class UsageError(Exception):
     """A user error detected after argument parsing (bad value, file exists, ...)."""
+
+
+def positive_float(value: str, option: str) -> float:
+    """``value`` as a finite number > 0, else a :class:`UsageError` naming ``option``."""
+    try:
+        x = float(value)
+    except ValueError:
+        raise UsageError(f"{option} must be a positive number, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise UsageError(f"{option} must be a positive number, got {value!r}")
+    return x
+
+
+def positive_int(value: str | None, option: str) -> int | None:
+    """``value`` as an integer >= 1 (None stays None), else a :class:`UsageError`."""
+    if value is None:
+        return None
+    try:
+        n = int(value)
+    except ValueError:
+        raise UsageError(f"{option} must be an integer >= 1, got {value!r}") from None
+    if n < 1:
+        raise UsageError(f"{option} must be an integer >= 1, got {value!r}")
+    return n
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -84,6 +84,7 @@ __all__ = [
     "config_to_dict",
     "dataclass_from_mapping",
     "load_config",
+    "read_yaml",
 ]
 
 _NO_VALUE: Any = object()
@@ -1046,13 +1047,23 @@ def load_config(path: str | os.PathLike[str]) -> ArmConfig:
         duplicate key, or describes an invalid configuration (file, key path and value).
     """
     name = os.fspath(path)
+    return config_from_dict(read_yaml(name), source=name)
+
+
+def read_yaml(path: str | os.PathLike) -> Any:
+    """The YAML document in ``path`` read with the project's loader (a ``SafeLoader`` that
+    reads YAML 1.2 floats such as ``7e10`` as numbers and rejects duplicate keys).
+
+    Raises ``FileNotFoundError`` naming the path, or ``ConfigError`` naming the file and
+    position for invalid YAML.
+    """
+    name = os.fspath(path)
     try:
         with open(name, encoding="utf-8") as stream:
             text = stream.read()
     except FileNotFoundError:
         raise FileNotFoundError(errno.ENOENT, "configuration file not found", name) from None
     try:
-        data = yaml.load(text, Loader=_ConfigLoader)  # a SafeLoader subclass
+        return yaml.load(text, Loader=_ConfigLoader)  # a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise ConfigError(f"is not valid YAML: {exc}", "", source=None, subject=name) from None
-    return config_from_dict(data, source=name)

@@ -49,25 +49,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-def _positive_int(value: str | None, option: str) -> int | None:
-    from flexarm_env.cli import UsageError
-
-    if value is None:
-        return None
-    try:
-        n = int(value)
-    except ValueError:
-        raise UsageError(f"{option} must be an integer >= 1, got {value!r}") from None
-    if n < 1:
-        raise UsageError(f"{option} must be an integer >= 1, got {value!r}")
-    return n
-
-
 def _options(args: argparse.Namespace) -> tuple[int | None, int | None, str, float]:
-    from flexarm_env.cli import UsageError
+    from flexarm_env.cli import UsageError, positive_int
 
-    elements = _positive_int(args.elements, "--elements")
-    count = _positive_int(args.count, "--count")
+    elements = positive_int(args.elements, "--elements")
+    count = positive_int(args.count, "--count")
     if args.joints not in JOINTS:
         raise UsageError(f"--joints must be one of {', '.join(JOINTS)}, got {args.joints!r}")
     try:

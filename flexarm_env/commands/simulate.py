@@ -4,7 +4,6 @@ and plots."""
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from typing import Any
@@ -70,42 +69,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-def _positive_float(value: str, option: str) -> float:
-    from flexarm_env.cli import UsageError
-
-    try:
-        x = float(value)
-    except ValueError:
-        raise UsageError(f"{option} must be a positive number, got {value!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise UsageError(f"{option} must be a positive number, got {value!r}")
-    return x
-
-
-def _positive_int(value: str | None, option: str) -> int | None:
-    from flexarm_env.cli import UsageError
-
-    if value is None:
-        return None
-    try:
-        n = int(value)
-    except ValueError:
-        raise UsageError(f"{option} must be an integer >= 1, got {value!r}") from None
-    if n < 1:
-        raise UsageError(f"{option} must be an integer >= 1, got {value!r}")
-    return n
-
-
 def _options(args: argparse.Namespace) -> dict[str, Any]:
     from flexarm_env.analysis.run import MODES
-    from flexarm_env.cli import UsageError
+    from flexarm_env.cli import UsageError, positive_float, positive_int
 
     opts = {
-        "duration": _positive_float(args.duration, "--duration"),
-        "elements": _positive_int(args.elements, "--elements"),
-        "rtol": _positive_float(args.rtol, "--rtol"),
-        "atol": _positive_float(args.atol, "--atol"),
-        "dt_out": _positive_float(args.dt_out, "--dt-out"),
+        "duration": positive_float(args.duration, "--duration"),
+        "elements": positive_int(args.elements, "--elements"),
+        "rtol": positive_float(args.rtol, "--rtol"),
+        "atol": positive_float(args.atol, "--atol"),
+        "dt_out": positive_float(args.dt_out, "--dt-out"),
     }
     if args.method not in METHODS:
         raise UsageError(f"--method must be one of {', '.join(METHODS)}, got {args.method!r}")

@@ -43,14 +43,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import yaml
-
 from flexarm_env.config import (
     CONFIG_DIR,
     ArmConfig,
     ConfigError,
     config_from_dict,
     dataclass_from_mapping,
+    read_yaml,
 )
 
 __all__ = [
@@ -241,21 +240,6 @@ def builtin_configs() -> list[str]:
     return sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
 
 
-def _read_yaml(name: str) -> Any:
-    # The project's loader (YAML 1.2 floats such as 7e10, duplicate keys rejected).
-    from flexarm_env.config import _ConfigLoader
-
-    try:
-        with open(name, encoding="utf-8") as stream:
-            text = stream.read()
-    except FileNotFoundError:
-        raise FileNotFoundError(errno.ENOENT, "configuration file not found", name) from None
-    try:
-        return yaml.load(text, Loader=_ConfigLoader)  # a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"is not valid YAML: {exc}", "", subject=name) from None
-
-
 def _resolve_path(config: str | os.PathLike[str]) -> str:
     text = os.fspath(config)
     looks_like_name = os.sep not in text and "/" not in text and not text.endswith(
@@ -298,7 +282,7 @@ def load_env_config(config: Any = None) -> tuple[ArmConfig, EnvSettings]:
     source = None
     if isinstance(config, (str, os.PathLike)):
         source = _resolve_path(config)
-        data = _read_yaml(source)
+        data = read_yaml(source)
     elif isinstance(config, Mapping):
         data = config
     else:
