@@ -407,13 +407,14 @@ def _cell(summary: dict[str, Any], key: str, scale: float) -> str:
 def markdown_table(results: dict[str, Any]) -> str:
     """The summary as a Markdown table (mean ± std over episodes)."""
     head = ["Policy"] + [f"{label} [{unit}]" if unit else label
-                         for _, label, unit, _ in METRICS]
+                         for _, label, unit, _ in METRICS] + ["Terminated", "Length"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label, entry in results["policies"].items():
         s = entry["summary"]
         cells = [f"`{label}`"] + [_cell(s, key, scale) for key, _, _, scale in METRICS]
         if s["settled_episodes"] < s["episodes"] and s["settled_episodes"] > 0:
             cells[3] += f" ({s['settled_episodes']}/{s['episodes']})"
+        cells += [f"{s['terminated_rate']:.2f}", f"{s['length_mean']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -424,7 +425,8 @@ def write_markdown(results: dict[str, Any], path: str) -> None:
             f"{results['seed'] + results['episodes'] - 1}, "
             f"{results['max_episode_steps']} steps of {results['control_period']} s.\n"
             "Mean ± std over episodes; settling time over the episodes that end in success "
-            "(their count in parentheses when not all do).\n\n"
+            "(their count in parentheses when not all do); Terminated: share of episodes "
+            "ended by the env's validity limits; Length: mean steps.\n\n"
             + markdown_table(results) + "\n")
     with open(path, "w", encoding="utf-8") as stream:
         stream.write(text)

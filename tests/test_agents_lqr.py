@@ -229,9 +229,9 @@ def test_lqr_settles_on_small_reach_moves(cls, config):
 
 #: Reduction of the RMS tip deflection by the full-state LQR against zero torque. Issue #5 asks
 #: for fivefold; the measured value on these episodes is 4.0 (4.2 on the tuning episodes):
-#: about a third of the zero-torque RMS is the first control period after the release, which
-#: no torque held over 10 ms can undo, and the free-joint arm is itself a fair absorber (its
-#: pinned modes are damped by the joint motion). See docs/results.md.
+#: the first control period after the release, which no torque held over 10 ms can undo,
+#: holds about a fifth of the zero-torque mean square, and the free-joint arm is itself a fair
+#: absorber (its joint motion damps the pinned modes). See docs/results.md.
 SUPPRESS_RATIO = 3.5
 #: What the output-feedback variant must at least reach (it must above all stay stable).
 SUPPRESS_RATIO_OUTPUT = 2.0  # measured 2.35: the filter starts without the rates
