@@ -235,7 +235,7 @@ def dlqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None
 
     >>> K, X, E = dlqr([[1.0]], [[1.0]], [[1.0]], [[1.0]])
     >>> round(float(X[0, 0]), 12), round(float(K[0, 0]), 12)
-    (1.618033988750, 0.61803398875)
+    (1.61803398875, 0.61803398875)
     """
     A = _matrix("A", A)
     n = A.shape[0]
@@ -380,7 +380,7 @@ def dlqe(A: Any, G: Any, C: Any, QN: Any, RN: Any
 
     >>> L, P, E = dlqe([[1.0]], [[1.0]], [[1.0]], [[1.0]], [[1.0]])
     >>> round(float(P[0, 0]), 12), round(float(L[0, 0]), 12)
-    (1.618033988750, 0.61803398875)
+    (1.61803398875, 0.61803398875)
     """
     A = _matrix("A", A)
     n = A.shape[0]

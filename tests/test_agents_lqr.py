@@ -235,3 +235,11 @@ def test_lqr_settles_on_small_reach_moves(cls, config):
 SUPPRESS_RATIO = 3.5
 #: What the output-feedback variant must at least reach (it must above all stay stable).
 SUPPRESS_RATIO_OUTPUT = 2.0  # measured 2.35: the filter starts without the rates
+
+
+def test_docstring_examples():
+    import doctest
+
+    import agents.lqr
+
+    assert doctest.testmod(agents.lqr).failed == 0
