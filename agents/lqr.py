@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from flexarm_env.config import ConfigError, dataclass_from_mapping
+from flexarm_env.config import CONFIG_DIR, ConfigError, dataclass_from_mapping
 
 __all__ = [
     "DEFAULT_CONFIG",
@@ -71,9 +71,9 @@ __all__ = [
     "zoh",
 ]
 
-#: The controller config shipped with the project.
-DEFAULT_CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                              "configs", "lqr.yaml")
+#: The controller config shipped with the project (``configs/lqr.yaml``, found installed or
+#: in a checkout through :data:`flexarm_env.config.CONFIG_DIR`).
+DEFAULT_CONFIG = os.path.join(str(CONFIG_DIR), "lqr.yaml")
 
 #: Tip quantities in the order of :func:`output_matrices` (as the env's ``DEFLECTION_LABELS``).
 TIP_QUANTITIES = ("inplane_1", "inplane_2", "outplane_1", "outplane_2", "twist_1", "twist_2")

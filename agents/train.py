@@ -60,9 +60,12 @@ __all__ = ["ALGOS", "RunPaths", "TrainingError", "build_parser", "load_hyperpara
 
 ALGOS = ("ppo", "sac")
 
-#: Hyperparameter files keyed by algorithm.
-CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                          "configs")
+def _config_dir() -> str:
+    """Where ``<algo>.yaml`` lives: :data:`flexarm_env.config.CONFIG_DIR` (installed or
+    checkout)."""
+    from flexarm_env.config import CONFIG_DIR
+
+    return str(CONFIG_DIR)
 
 #: Keys of the hyperparameter files that are not keywords of the SB3 algorithm.
 RUN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq",
@@ -127,7 +130,7 @@ def _read_yaml(path: str) -> Any:
 
 def load_hyperparams(algo: str, env_id: str, path: str | None = None) -> dict[str, Any]:
     """The hyperparameters of `env_id` in ``configs/<algo>.yaml`` (or `path`)."""
-    path = path or os.path.join(CONFIG_DIR, f"{algo}.yaml")
+    path = path or os.path.join(_config_dir(), f"{algo}.yaml")
     data = _read_yaml(path)
     if not isinstance(data, Mapping) or env_id not in data:
         known = ", ".join(map(str, data)) if isinstance(data, Mapping) else "none"
