@@ -197,6 +197,14 @@ def test_lqr_suppresses_vibration_against_zero_torque(suppress_runs):
     assert not any(r["terminated"] for r in suppress_runs["lqr"])
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 5 asks for fivefold; measured 4.0x on these episodes (see SUPPRESS_RATIO): the "
+    "first 10 ms after the release, which no held torque undoes, bound the reduction"))
+def test_lqr_suppresses_vibration_fivefold_as_issue_5_asks(suppress_runs):
+    zero, lqr = _rms(suppress_runs["zero"]), _rms(suppress_runs["lqr"])
+    assert zero / lqr >= 5.0, (zero, lqr)
+
+
 def test_output_feedback_lqr_stays_stable_and_suppresses(suppress_runs, env, config):
     rows = suppress_runs["lqr-output"]
     assert not any(r["terminated"] for r in rows)
