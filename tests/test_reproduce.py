@@ -4,12 +4,14 @@ docs/paper_reproduction.md says."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from flexarm_env.cli import main
+from flexarm_env.commands.reproduce import PALETTE, match_mode, prominent_peaks
 from flexarm_env.config import load_config
 from flexarm_env.dynamics.decoupled import DecoupledModel
 
@@ -19,9 +21,9 @@ ARTEFACTS = (
     "report.json", "table4.md", "fig19_joint_angles.png", "fig20_21_tip_y.png",
     "fig3_5_deflections.png", "fig3_5_energy.png", "fig7_tip_velocity.png",
     "fig8_13_tip_velocities.png", "fig14_ob.png", "fig15_tip_path.png",
-    "fig16_18_fft_inplane_gravity_100.png", "fig16_18_fft_inplane_gravity_full.png",
-    "fig16_18_fft_horizontal_100.png", "fig16_18_fft_horizontal_full.png",
+    "fig16_18_fft_full_paper.png", "fig16_18_fft_full_horizontal.png", "fig16_18_peaks.md",
 )
+DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +75,74 @@ def test_plane_and_out_of_plane(report) -> None:
     # The decoupled model's eq. 14 torque twists link 1 although every load is in plane.
     vel = rep["fig7_13"]["table3"]
     assert vel["coupled_peak"]["tipB_wx"] < 1e-10 < vel["decoupled_peak"]["tipB_wx"]
+
+
+def _peaks(entry):
+    return [(p["hz"], round(p["mode"]["mode_hz"], 1), p["mode"]["kind"]) for p in entry["peaks"]]
+
+
+def test_full_fe_spectra(report) -> None:
+    """Fig. 16-18 on the full FE model: the paper's window (100 samples at 1 kHz) is the same in
+    --quick and in the full run, so its peaks are the ones docs/paper_reproduction.md quotes."""
+    _, rep = report
+    sp = rep["fig16_18"]
+    paper, horiz = sp["paper"], sp["horizontal"]
+    for case in (paper, horiz):
+        assert case["nq"] == 52 and case["method"] == "DOP853"
+        assert case["energy_balance"]["relative"] < 1e-8
+        assert case["spectra"]["paper_100"]["X"]["samples"] == 100
+        assert case["spectra"]["paper_100"]["X"]["bin_hz"] == pytest.approx(10.0)
+    # The paper's loading is planar: only in-plane modes, tip Z exactly zero.
+    assert paper["planar"] and paper["excited_kinds"] == ["inplane"]
+    assert paper["spectra"]["paper_100"]["Z"]["peaks"] == []
+    assert _peaks(paper["spectra"]["paper_100"]["Y"]) == [
+        (10.0, 13.5, "inplane"), (210.0, 219.8, "inplane"), (250.0, 257.0, "inplane"),
+        (350.0, 357.9, "inplane")]
+    x = {p["hz"]: p["mode"] for p in paper["spectra"]["paper_100"]["X"]["peaks"]}
+    assert x[340.0]["aliased"] and x[340.0]["mode_hz"] == pytest.approx(645.0, abs=0.05)
+    assert x[490.0]["aliased"] and x[490.0]["mode_hz"] == pytest.approx(524.2, abs=0.05)
+    # Out-of-plane modes of the paper's Table 4 (39.6, 60.46 Hz), gravity in plane.
+    out = [m["hz"] for m in paper["modes"] if m["kind"] == "outplane"]
+    assert min(abs(f - 39.59) for f in out) < 0.01 and min(abs(f - 60.46) for f in out) < 0.01
+    # Out-of-plane load: Z rings in the out-of-plane modes.
+    assert not horiz["planar"]
+    assert _peaks(horiz["spectra"]["paper_100"]["Z"]) == [
+        (40.0, 39.0, "outplane"), (100.0, 96.6, "outplane"), (210.0, 207.6, "outplane"),
+        (300.0, 289.6, "outplane"), (360.0, 357.9, "inplane")]
+    z = {m["paper_hz"]: m for m in horiz["paper_peaks"]["paper_100"]["Z"]}
+    assert z[35.0]["found"] and z[350.0]["found"] and not z[56.0]["found"]
+    y300 = paper["paper_peaks"]["paper_100"]["Y"][2]
+    assert y300["paper_hz"] == 300.0 and not y300["found"]
+
+
+def test_spectrum_helpers() -> None:
+    dt = 1e-3
+    t = np.arange(1000) * dt
+    from flexarm_env.analysis.fft import amplitude_spectrum
+
+    f, a = amplitude_spectrum(np.sin(2 * np.pi * 50 * t) + 0.01 * np.sin(2 * np.pi * 700 * t),
+                              dt, window="hann")
+    assert [round(p[0]) for p in prominent_peaks(f, a)] == [50, 300]
+    modes, kinds = [50.0, 280.0, 700.0], ["inplane", "outplane", "inplane"]
+    m = match_mode(300.0, modes, kinds, 500.0, ("inplane",), bin_hz=1.0)
+    assert m["aliased"] and m["mode_hz"] == 700.0 and m["image_hz"] == pytest.approx(300.0)
+    m = match_mode(300.0, modes, kinds, 500.0, ("inplane", "outplane"), bin_hz=25.0)
+    assert not m["aliased"] and m["mode_hz"] == 280.0
+
+
+def test_committed_figures_small() -> None:
+    """The report shows every reproduction figure in docs/figures (fig*.png), each a palette
+    PNG under 150 KB."""
+    from PIL import Image
+
+    doc = (DOCS / "paper_reproduction.md").read_text()
+    shown = sorted(set(re.findall(r"\(figures/([\w.]+\.png)\)", doc)))
+    assert shown == sorted(p.name for p in (DOCS / "figures").glob("fig*.png"))
+    for name in shown:
+        path = DOCS / "figures" / name
+        assert path.stat().st_size < 150_000, name
+        with Image.open(path) as image:
+            assert image.mode == "P" and len(image.getcolors()) <= PALETTE, name
 
 
 def test_decoupled_model_plane_case_is_planar() -> None:

@@ -30,8 +30,10 @@ CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 #: Durations [s] and meshes of the runs: full and --quick.
 PLAN = {
-    False: {"t5": 4.5, "t5_el": 4, "t2": 1.0, "t2_el": 2, "vel": 1.0, "t3_el": 5, "path": 1.0},
-    True: {"t5": 1.2, "t5_el": 2, "t2": 0.4, "t2_el": 1, "vel": 0.1, "t3_el": 2, "path": 0.15},
+    False: {"t5": 4.5, "t5_el": 4, "t2": 1.0, "t2_el": 2, "vel": 1.0, "t3_el": 5, "path": 1.0,
+            "fft": 1.0},
+    True: {"t5": 1.2, "t5_el": 2, "t2": 0.4, "t2_el": 1, "vel": 0.1, "t3_el": 2, "path": 0.15,
+           "fft": 0.1},
 }
 
 
@@ -100,6 +102,244 @@ def _velocity_grid(tb, dcol, label: str):
     return fig
 
 
+#: The paper's dominant peaks of tip B's vibration (Fig. 16-18, NOTES.md), Hz.
+PAPER_FFT_PEAKS = {"X": (40.0, 70.0), "Y": (7.0, 70.0, 300.0), "Z": (35.0, 56.0, 350.0)}
+
+#: Output step of the full-FE runs of Fig. 16-18 [s] (4 kHz: the paper's 1 kHz window is every
+#: 4th sample) and the highest frequency the spectra show [Hz].
+FFT_DT = 2.5e-4
+FFT_FMAX = 1000.0
+
+#: Colours of the modal lines in the spectra, by deformation kind.
+KIND_COLOURS = {"inplane": "C3", "outplane": "C2", "torsion": "C4", "axial": "C5"}
+
+
+def linear_modes(model, state) -> tuple[Any, list[str]]:
+    """Natural frequencies [Hz] of ``model`` linearised at ``state`` with the joints free and
+    zero torque (the selection of :func:`~flexarm_env.analysis.run.modal_frequencies`), and
+    the dominant deformation kind of each mode: the elastic kind (axial, inplane, outplane,
+    torsion) holding the largest share of the mode's kinetic energy ``v^H M(q) v``, split by
+    coordinate blocks."""
+    import numpy as np
+
+    state = np.asarray(state, dtype=float)
+    A, _ = model.linearize(state, np.zeros(2))
+    lam, vec = np.linalg.eig(A)
+    tol = 1e-9 * max(1.0, float(np.abs(lam).max()))
+    keep = np.flatnonzero(lam.imag > tol)
+    keep = keep[np.argsort(lam.imag[keep])]
+    nq = model.nq
+    M = model.mass_matrix(state[:nq])
+    kinds = np.array(["joint", "joint", *model.mode_kinds[0], *model.mode_kinds[1]])
+    V = vec[:nq, keep]
+    share = np.real(np.conj(V) * (M @ V))
+    names = ("inplane", "outplane", "torsion", "axial")
+    per_kind = np.array([share[kinds == k].sum(axis=0) for k in names])
+    labels = [names[i] for i in np.argmax(per_kind, axis=0)]
+    return lam.imag[keep] / (2.0 * np.pi), labels
+
+
+def prominent_peaks(f, amp, count: int = 8, prominence: float = 0.5,
+                    fmax: float | None = None) -> list[tuple[float, float, float]]:
+    """The ``count`` most prominent local maxima of a spectrum on a log scale (prominence in
+    decades, so small high-frequency peaks count as much as large low ones), as
+    ``(frequency, amplitude, prominence)`` sorted by frequency; DC excluded."""
+    import numpy as np
+    from scipy.signal import find_peaks
+
+    f = np.asarray(f, dtype=float)
+    a = np.asarray(amp, dtype=float)
+    top = float(a[1:].max()) if a.size > 1 else 0.0
+    if top <= 0.0:
+        return []
+    la = np.log10(np.maximum(a, 1e-12 * top))
+    idx, props = find_peaks(la, prominence=prominence)
+    ok = (f[idx] > 0) & (f[idx] <= (np.inf if fmax is None else fmax))
+    idx, prom = idx[ok], props["prominences"][ok]
+    best = np.argsort(prom)[::-1][:count]
+    return sorted((float(f[idx[i]]), float(a[idx[i]]), float(prom[i])) for i in best)
+
+
+def match_mode(freq: float, modes_hz, kinds, nyquist: float, allowed: tuple[str, ...],
+               bin_hz: float = 0.0) -> dict[str, Any] | None:
+    """The mode of an ``allowed`` kind nearest ``freq``: a mode below ``nyquist`` when one lies
+    within ``bin_hz``, else the nearer of that and the nearest alias (a mode between
+    ``nyquist`` and ``2 nyquist`` folds to ``2 nyquist - f`` when sampled at ``2 nyquist``)."""
+    direct = alias = None
+    for fm, kind in zip(modes_hz, kinds, strict=True):
+        if kind not in allowed or fm >= 2.0 * nyquist:
+            continue
+        image = fm if fm <= nyquist else 2.0 * nyquist - fm
+        cand = {"mode_hz": float(fm), "kind": kind, "image_hz": float(image),
+                "aliased": bool(fm > nyquist)}
+        if cand["aliased"]:
+            if alias is None or abs(image - freq) < abs(alias["image_hz"] - freq):
+                alias = cand
+        elif direct is None or abs(image - freq) < abs(direct["image_hz"] - freq):
+            direct = cand
+    if direct is not None and (alias is None or abs(direct["image_hz"] - freq) <= bin_hz):
+        return direct
+    if direct is None:
+        return alias
+    return min((direct, alias), key=lambda c: abs(c["image_hz"] - freq))
+
+
+def spectrum_entry(signal, dt: float, modes_hz, kinds, allowed: tuple[str, ...],
+                   count: int = 8, fmax: float | None = None) -> dict[str, Any]:
+    """Spectrum summary of one window: samples, bin width, largest amplitude and the
+    ``count`` most prominent peaks up to ``fmax``, each matched to a mode
+    (:func:`match_mode`)."""
+    import numpy as np
+
+    from flexarm_env.analysis.fft import amplitude_spectrum
+
+    x = np.asarray(signal, dtype=float)
+    f, a = amplitude_spectrum(x, dt, detrend="linear", window="hann")
+    nyquist = 0.5 / dt
+    bin_hz = float(1.0 / (x.size * dt))
+    peaks = []
+    if np.ptp(x) > 0:
+        for fr, amp, prom in prominent_peaks(f, a, count=count, fmax=fmax):
+            peaks.append({"hz": fr, "amplitude_m": amp, "prominence_decades": prom,
+                          "mode": match_mode(fr, modes_hz, kinds, nyquist, allowed, bin_hz)})
+    return {"samples": int(x.size), "dt_s": dt, "bin_hz": bin_hz,
+            "peak_amplitude_m": float(a[1:].max()), "peaks": peaks}
+
+
+def paper_peak_matches(entry: dict[str, Any], axis: str) -> list[dict[str, Any]]:
+    """For each of the paper's peaks on ``axis``, our nearest prominent peak of ``entry``;
+    ``found`` when it lies within 1.5 bins or 10 % of the paper's frequency."""
+    out = []
+    for fp in PAPER_FFT_PEAKS[axis]:
+        peaks = entry["peaks"]
+        near = min(peaks, key=lambda p: abs(p["hz"] - fp)) if peaks else None
+        found = near is not None and abs(near["hz"] - fp) <= max(1.5 * entry["bin_hz"],
+                                                                  0.1 * fp)
+        out.append({"paper_hz": fp, "ours": near, "found": bool(found)})
+    return out
+
+
+def mode_drift(model, states, modes_hz, kinds, allowed: tuple[str, ...],
+               band: tuple[float, float] = (50.0, 500.0), samples: int = 11
+               ) -> list[dict[str, Any]]:
+    """How far the modes of ``allowed`` kinds in ``band`` (linearised at the first state) move
+    over the run: each one's nearest mode of its kind at ``samples`` states spread over
+    ``states``, lowest and highest."""
+    import numpy as np
+
+    idx = np.linspace(0, len(states) - 1, samples).round().astype(int)
+    later = [linear_modes(model, states[i]) for i in idx]
+    out = []
+    for f0, k0 in zip(modes_hz, kinds, strict=True):
+        if k0 not in allowed or not band[0] <= f0 <= band[1]:
+            continue
+        seen = []
+        for f, k in later:
+            same = np.array([fi for fi, ki in zip(f, k, strict=True) if ki == k0])
+            if same.size:
+                seen.append(float(same[np.argmin(np.abs(same - f0))]))
+        out.append({"mode_hz": float(f0), "kind": k0, "min_hz": min(seen), "max_hz": max(seen)})
+    return out
+
+
+def _spectrum_figure(vib, dt: float, windows, modes_hz, kinds, allowed: tuple[str, ...],
+                     title: str):
+    """Log-amplitude spectra of tip B's X, Y, Z vibration (rows) for each window (columns:
+    ``(label, samples, step)`` takes ``vib[:samples:step]``), the modes of ``allowed``
+    kinds marked, coloured by kind."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from flexarm_env.analysis.fft import amplitude_spectrum
+
+    fig = Figure(figsize=(10.0, 6.5), layout="constrained")
+    axes = fig.subplots(3, len(windows), squeeze=False)
+    for col, (wlabel, n, step) in enumerate(windows):
+        seg = vib[:n:step]
+        h = dt * step
+        fmax = min(0.5 / h, FFT_FMAX)
+        for row, axis in enumerate("XYZ"):
+            ax = axes[row][col]
+            x = seg[:, row]
+            for fm, kind in zip(modes_hz, kinds, strict=True):
+                if fm <= fmax and kind in allowed:
+                    ax.axvline(fm, color=KIND_COLOURS[kind], lw=0.6, alpha=0.7)
+            if np.ptp(x) > 0:
+                f, a = amplitude_spectrum(x, h, detrend="linear", window="hann")
+                keep = (f > 0) & (f <= fmax)
+                ax.semilogy(f[keep], 1e3 * a[keep], color="C0", lw=0.8)
+            else:
+                ax.text(0.5, 0.5, f"tip B's {axis} vibration is zero (planar motion)",
+                        transform=ax.transAxes, ha="center", va="center")
+                ax.set_yticks([])
+            ax.set_xlim(0, fmax)
+            ax.set_ylabel(f"{axis} [mm]", fontsize="small")
+            ax.tick_params(labelsize="small")
+            ax.grid(alpha=0.3)
+        axes[0][col].set_title(f"{wlabel} ({len(seg)} samples, "
+                               f"{1 / (len(seg) * h):.3g} Hz bins)", fontsize="small")
+        axes[-1][col].set_xlabel("frequency [Hz]")
+    handles = [axes[0][0].plot([], [], color=KIND_COLOURS[k], lw=2.0, label=f"{k} mode")[0]
+               for k in KIND_COLOURS if k in allowed and k in kinds]
+    axes[0][-1].legend(handles=handles, fontsize="x-small", loc="upper right",
+                       title="linearised at t = 0, joints free", title_fontsize="x-small")
+    fig.suptitle(title, fontsize="medium")
+    return fig
+
+
+#: Short names of the deformation kinds in the tables.
+SHORT_KIND = {"inplane": "in", "outplane": "out", "torsion": "tor", "axial": "ax"}
+
+
+def _peak_text(peak: dict[str, Any] | None) -> str:
+    """``"250 -> 257.0 in"``: a peak [Hz] and its mode [Hz] and kind (alias noted)."""
+    if peak is None:
+        return "none"
+    mode = peak["mode"]
+    if mode is None:
+        return f"{peak['hz']:.0f}"
+    alias = f" (alias at {mode['image_hz']:.0f})" if mode["aliased"] else ""
+    return f"{peak['hz']:.0f} -> {mode['mode_hz']:.1f} {SHORT_KIND[mode['kind']]}{alias}"
+
+
+def _peaks_md(spectra: dict[str, Any]) -> str:
+    """Markdown of the full-FE spectra: the paper's peaks against our nearest prominent peak
+    in each case and window, then every prominent peak with its mode, and the mode drift."""
+    cols = [(key, w) for key, sp in spectra.items() for w in sp["windows"]]
+    head = " | ".join(f"{key}, {spectra[key]['windows'][w]}" for key, w in cols)
+    lines = ["# Fig. 16-18 regenerated: full FE model of the Table 3 arm", "",
+             "Our nearest prominent peak [Hz] -> its mode [Hz] and kind; in parentheses when "
+             "it is more than 1.5 bins and 10 % away from the paper's peak.", "",
+             f"| axis | paper [Hz] | {head} |", "|:--|---:|" + ":--|" * len(cols)]
+    for axis in "XYZ":
+        for i, fp in enumerate(PAPER_FFT_PEAKS[axis]):
+            cells = []
+            for key, w in cols:
+                m = spectra[key]["paper_peaks"][w][axis][i]
+                text = _peak_text(m["ours"])
+                cells.append(text if m["found"] or m["ours"] is None else f"({text})")
+            lines.append(f"| {axis} | {fp:g} | " + " | ".join(cells) + " |")
+    for key, sp in spectra.items():
+        lines += ["", f"## {key}: {sp['label']}", "",
+                  f"{sp['duration_s']:g} s, {sp['nq']} coordinates, {sp['method']}, "
+                  f"{sp['wall_time_s']:.1f} s wall, energy balance "
+                  f"{sp['energy_balance']['relative']:.1e} of the peak energy; excited kinds: "
+                  + ", ".join(sp["excited_kinds"]) + ".", "",
+                  f"Most prominent peaks (8 at most a window and axis, up to {FFT_FMAX:g} Hz):",
+                  ""]
+        for w, wlabel in sp["windows"].items():
+            for axis in "XYZ":
+                peaks = sp["spectra"][w][axis]["peaks"]
+                text = "; ".join(_peak_text(p) for p in peaks) or "none (zero signal)"
+                lines.append(f"- {wlabel}, {axis}: {text}")
+        if sp["drift"]:
+            lines += ["", "Drift of the modes over the run (nearest mode of the same kind, "
+                      "linearised at 11 states):", ""]
+            lines += [f"- {d['mode_hz']:.1f} Hz {SHORT_KIND[d['kind']]}: {d['min_hz']:.1f} "
+                      f"to {d['max_hz']:.1f} Hz" for d in sp["drift"]]
+    return "\n".join(lines) + "\n"
+
+
 def table4(configs: Path) -> dict[str, Any]:
     """Table 4: the Table 3 arm, joints locked, theta2 = 0, axial on (docs/table4.md)."""
     from flexarm_env.config import load_config
@@ -142,7 +382,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
     import numpy as np
 
     from flexarm_env.analysis import plots
-    from flexarm_env.analysis.fft import amplitude_spectrum, find_peaks, match_peaks
+    from flexarm_env.analysis.fft import amplitude_spectrum, find_peaks
     from flexarm_env.analysis.run import (
         check_out_dir,
         energy_balance,
@@ -272,8 +512,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
         }
     report["fig7_13"] = vel
 
-    # ---------------------------------------------------------------- Fig. 14-18
-    say("Fig. 14-18 (OB, 3-D path, spectra)")
+    # ---------------------------------------------------------------- Fig. 14-15
+    say("Fig. 14-15 (OB, 3-D path, reduced model)")
     c3 = cfgs["table3"]
     cases = {
         "bending only (plane element)": c3.with_discretization(element="plane"),
@@ -313,33 +553,60 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
           files)
     report["fig14_15"] = ob
 
+
+    # ---------------------------------------------------------------- Fig. 16-18
+    say("Fig. 16-18 (spectra, full FE model, DOP853)")
+    step = int(round(1e-3 / FFT_DT))
+    fft_cases = {
+        "paper": ("bending-torsion, gravity in plane (paper)", c3, "config"),
+        "horizontal": ("bending-torsion, horizontal arm, gravity -Z, from static sag",
+                       c3.replace(gravity=(0.0, 0.0, -9.81)), "equilibrium"),
+    }
     spectra = {}
-    for label in ("bending-torsion, gravity in plane (paper)",
-                  "bending-torsion, horizontal arm, gravity -Z, from static sag"):
-        sc = runs[label]
+    for key, (label, cfg, start_at) in fft_cases.items():
+        sc = run_scenario(cfg, plan["fft"], modes="full", method="DOP853", dt_out=FFT_DT,
+                          start=start_at)
         tb = sc.table
+        states = sc.trajectory.states
+        modes_hz, kinds = linear_modes(sc.model, states[0])
+        planar = bool(np.abs(tb["tipB_z"]).max() < 1e-12 and np.abs(tb["twist1"]).max() < 1e-12)
+        allowed = tuple(k for k in (("inplane", "axial") if planar else KIND_COLOURS)
+                        if k in kinds)
         vib = tb.stack("tipB_x", "tipB_y", "tipB_z") - tb.stack(
             "tipB_rigid_x", "tipB_rigid_y", "tipB_rigid_z")
-        dt = float(tb["t"][1] - tb["t"][0])
-        entry = {"modal_hz": [float(v) for v in sc.modal_hz[:12]]}
-        for window, n in (("100 samples", 100), ("full run", len(tb))):
-            seg = vib[:n]
-            picks = {}
-            for i, axis in enumerate("XYZ"):
-                f, a = amplitude_spectrum(seg[:, i], dt, detrend="linear", window="hann")
-                peaks = match_peaks(find_peaks(f, a, count=3, min_relative=0.1), sc.modal_hz)
-                picks[axis] = [{"hz": p.frequency, "amplitude_m": p.amplitude,
-                                "nearest_mode_hz": p.mode_hz} for p in peaks]
-            entry[window] = picks
-        spectra[label] = entry
-        tag = "inplane_gravity" if "plane (paper)" in label else "horizontal"
-        for window, n in (("100", 100), ("full", len(tb))):
-            fig = plots.plot_spectrum(
-                {f"tip B {a} vibration": vib[:n, i] for i, a in enumerate("XYZ")}, dt,
-                sc.modal_hz, title=f"{label}, {n} samples (Fig. 16-18)",
-                modal_label="modal frequencies (linearised, joints free)")
-            _save(fig, out / f"fig16_18_fft_{tag}_{window}.png", files)
+        windows = {"paper_100": ("the paper's window, 100 samples at 1 kHz", 100 * step, step),
+                   "long": (f"{plan['fft']:g} s at {1e-3 / FFT_DT:g} kHz", len(tb), 1)}
+        entry: dict[str, Any] = {
+            "label": label, "duration_s": plan["fft"], "dt_out_s": FFT_DT,
+            "elements_per_link": sc.model.elements_per_link, "nq": sc.model.nq,
+            "method": "DOP853", "planar": planar, "excited_kinds": list(allowed),
+            "wall_time_s": sc.trajectory.wall_time, "nfev": sc.trajectory.nfev,
+            "energy_balance": energy_balance(tb),
+            "theta_range_rad": [[float(tb[n].min()), float(tb[n].max())]
+                                for n in ("theta1", "theta2")],
+            "modes": [{"hz": float(f), "kind": k}
+                      for f, k in zip(modes_hz, kinds, strict=True) if f <= FFT_FMAX],
+            "windows": {w: lab for w, (lab, _, _) in windows.items()}, "spectra": {},
+            "paper_peaks": {},
+        }
+        for wname, (_, n, stp) in windows.items():
+            seg = vib[:n:stp]
+            entry["spectra"][wname] = {
+                axis: spectrum_entry(seg[:, i], FFT_DT * stp, modes_hz, kinds, allowed,
+                                     fmax=FFT_FMAX) for i, axis in enumerate("XYZ")}
+            entry["paper_peaks"][wname] = {
+                axis: paper_peak_matches(entry["spectra"][wname][axis], axis)
+                for axis in "XYZ"}
+        entry["drift"] = mode_drift(sc.model, states, modes_hz, kinds, allowed)
+        spectra[key] = entry
+        fig = _spectrum_figure(
+            vib, FFT_DT, list(windows.values()), modes_hz, kinds,
+            allowed, f"Fig. 16-18, full FE model (Table 3, {sc.model.nq} coordinates): "
+                     f"{label}")
+        _save(fig, out / f"fig16_18_fft_full_{key}.png", files)
     report["fig16_18"] = spectra
+    (out / "fig16_18_peaks.md").write_text(_peaks_md(spectra))
+    files.append("fig16_18_peaks.md")
     report["files"] = files
     report["wall_time_s"] = time.perf_counter() - start
     with open(out / "report.json", "w", encoding="utf-8") as stream:
