@@ -13,25 +13,19 @@ Medians of ``--repeats`` runs; the real-time factor is simulated seconds per wal
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
 from pathlib import Path
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only cost
-
-import numpy as np  # noqa: E402
-
-from flexarm_env.config import load_config  # noqa: E402
-from flexarm_env.dynamics.integrate import FixedStepper, initial_state, simulate  # noqa: E402
-from flexarm_env.dynamics.model import FlexArmModel  # noqa: E402
+from _blas import add_threads_option, apply_threads
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 REDUCED = {"inplane": 2, "outplane": 1, "torsion": 1}
 
 
-def time_reference(model: FlexArmModel, duration: float, repeats: int, method: str
-                   ) -> tuple[float, int]:
+def time_reference(model, duration: float, repeats: int, method: str) -> tuple[float, int]:
+    from flexarm_env.dynamics.integrate import simulate
+
     walls, nfev = [], 0
     for _ in range(repeats):
         traj = simulate(model, duration, method=method, rtol=1e-6, atol=1e-9)
@@ -40,7 +34,10 @@ def time_reference(model: FlexArmModel, duration: float, repeats: int, method: s
     return statistics.median(walls) / duration, nfev
 
 
-def time_fixed_step(model: FlexArmModel, duration: float, repeats: int) -> tuple[float, int]:
+def time_fixed_step(model, duration: float, repeats: int) -> tuple[float, int]:
+    import numpy as np
+
+    from flexarm_env.dynamics.integrate import FixedStepper, initial_state
     stepper = FixedStepper(model, 0.01)
     steps = int(round(duration / 0.01))
     torque = np.array([[0.02, -0.01]])
@@ -61,7 +58,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--duration", type=float, default=0.5, help="simulated seconds a run")
     parser.add_argument("--repeats", type=int, default=3, help="runs a case (median)")
     parser.add_argument("--method", default="DOP853", help="solve_ivp method of the reference")
+    add_threads_option(parser)
     args = parser.parse_args(argv)
+    apply_threads(parser, args.threads)
+
+    from flexarm_env.config import load_config
+    from flexarm_env.dynamics.model import FlexArmModel
 
     print(f"{'case':44s} {'wall s / sim s':>15s} {'x real time':>12s}  notes")
     for name in ("paper_table3", "paper_table5"):

@@ -14,11 +14,11 @@ tens of times slower. ``--threads 0`` keeps the BLAS library's own default.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import sys
 import time
 from pathlib import Path
+
+from _blas import add_threads_option, apply_threads
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "paper_table3.yaml"
 
@@ -31,19 +31,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--repeats", type=int, default=7, help="runs per size (median)")
     parser.add_argument("--count", type=int, default=None, help="lowest modes only")
-    parser.add_argument(
-        "--threads", type=int, default=1, help="BLAS threads (0: the library default)"
-    )
+    add_threads_option(parser)
     args = parser.parse_args(argv)
     if args.repeats < 1 or any(n < 1 for n in args.elements):
         parser.error("--repeats and --elements must be >= 1")
-    if args.threads < 0:
-        parser.error("--threads must be >= 0")
-    if args.threads > 0:
-        if "numpy" in sys.modules:
-            parser.error("--threads must be set before numpy is imported")
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ[var] = str(args.threads)
+    apply_threads(parser, args.threads)
 
     from flexarm_env.config import load_config
     from flexarm_env.fem.modal import arm_modes

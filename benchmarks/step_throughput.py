@@ -23,10 +23,11 @@ add overhead. ``--threads 0`` keeps the library's default.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import time
+
+from _blas import add_threads_option, apply_threads
 
 
 def _rate(run, repeats: int) -> float:
@@ -129,19 +130,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-energy-info", action="store_true",
                         help="time the FlexArm envs with energy_info=False")
     parser.add_argument("--seed", type=int, default=0, help="seed of envs and actions")
-    parser.add_argument("--threads", type=int, default=1,
-                        help="BLAS threads (0: the library default)")
+    add_threads_option(parser)
     args = parser.parse_args(argv)
     if min(args.repeats, args.steps, args.acrobot_steps, args.batch_steps, *args.batch) < 1:
         parser.error("--repeats, --steps, --acrobot-steps, --batch-steps and --batch must be "
                      ">= 1")
-    if args.threads < 0:
-        parser.error("--threads must be >= 0")
-    if args.threads > 0:
-        if "numpy" in sys.modules:
-            parser.error("--threads must be set before numpy is imported")
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ[var] = str(args.threads)
+    apply_threads(parser, args.threads)
 
     import flexarm_env  # noqa: F401  (registers the ids)
     from flexarm_env.dynamics import kernel
