@@ -174,8 +174,10 @@ class FlexArmModel:
     Damping acts on the elastic coordinates only: ``D_i = (eta + beta) K_i + alpha M_uu,i`` for
     each link (Kelvin-Voigt ``eta``, Rayleigh ``alpha``, ``beta``); joint friction is not
     modelled. The mode basis of link 1 is computed with everything outboard of it (hub 2,
-    link 2, payload, straight) lumped rigidly at its tip, which makes a few modes represent the
-    coupled arm far better than free-tip modes would.
+    link 2, payload, straight arm) lumped rigidly at its tip. Link modes are clamped at the
+    hub: accurate while the joints are held or driven, slower to converge when both joints
+    run free (see ``tests/test_dynamics.py``, modal reduction on Table 5). The model is
+    linear-elastic in each floating frame, without geometric (centrifugal) stiffening.
     """
 
     def __init__(self, cfg: ArmConfig, *, elements_per_link: int | None = None,
