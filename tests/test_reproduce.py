@@ -21,6 +21,7 @@ ARTEFACTS = (
     "report.json", "table4.md", "fig19_joint_angles.png", "fig20_21_tip_y.png",
     "fig3_5_deflections.png", "fig3_5_energy.png", "fig7_tip_velocity.png",
     "fig8_13_tip_velocities.png", "fig14_ob.png", "fig15_tip_path.png",
+    "fig14_18_consistent.png", "fig15_consistent_path.png",
     "fig16_18_fft_full_paper.png", "fig16_18_fft_full_horizontal.png", "fig16_18_peaks.md",
 )
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -115,6 +116,29 @@ def test_full_fe_spectra(report) -> None:
     assert y300["paper_hz"] == 300.0 and not y300["found"]
 
 
+def test_consistent_arm(report) -> None:
+    """Fig. 14-18 on paper_table3_consistent.yaml beside paper_table3.yaml."""
+    _, rep = report
+    c = rep["consistent"]
+    modes = c["modes_pinned"]
+    # Same in-plane EI, 2.9 times lighter: in-plane modes up by sqrt(7850 / 2700).
+    ratio = modes["consistent"]["inplane"][0] / modes["paper"]["inplane"][0]
+    assert ratio == pytest.approx((7850 / 2700) ** 0.5, rel=0.01)
+    assert modes["paper"]["outplane"][0] == pytest.approx(2.07, abs=0.01)
+    assert modes["consistent"]["outplane"][0] == pytest.approx(45.8, abs=0.1)
+    runs = c["runs"]
+    for arm in ("paper", "consistent"):
+        planar = runs[f"{arm}, paper's loading"]
+        assert planar["tip_z_range_m"] < 1e-9 and planar["z_from_twist_share"] is None
+    hp, hc = runs["paper, horizontal arm"], runs["consistent, horizontal arm"]
+    assert hp["tip_z0_m"] < -0.09 and -1e-3 < hc["tip_z0_m"] < 0
+    assert hc["ob_error_peak_m"] < 0.1 * hp["ob_error_peak_m"]
+    # The torsion effect: link 1's twist makes a larger share of the out-of-plane motion.
+    assert hc["z_from_twist_share"] > 2 * hp["z_from_twist_share"]
+    assert hc["twist1_range_rad"] > 1e-6 and hc["tip_z_range_m"] > 1e-8
+    assert c["spectra_z_horizontal"]["consistent"]["Z"]["peaks"]
+
+
 def test_spectrum_helpers() -> None:
     dt = 1e-3
     t = np.arange(1000) * dt
@@ -158,3 +182,4 @@ def test_refuses_non_empty_out(tmp_path, capsys) -> None:
     (tmp_path / "x").write_text("keep")
     assert main(["reproduce", "--quick", "--out", str(tmp_path), "--quiet"]) == 2
     assert "not empty" in capsys.readouterr().err
+

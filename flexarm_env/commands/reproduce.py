@@ -185,10 +185,13 @@ def match_mode(freq: float, modes_hz, kinds, nyquist: float, allowed: tuple[str,
 
 
 def spectrum_entry(signal, dt: float, modes_hz, kinds, allowed: tuple[str, ...],
-                   count: int = 8, fmax: float | None = None) -> dict[str, Any]:
+                   count: int = 8, fmax: float | None = None,
+                   forcing_hz: float | None = None) -> dict[str, Any]:
     """Spectrum summary of one window: samples, bin width, largest amplitude and the
     ``count`` most prominent peaks up to ``fmax``, each matched to a mode
-    (:func:`match_mode`)."""
+    (:func:`match_mode`). With ``forcing_hz`` (a square wave's fundamental) a peak within one
+    bin of an odd harmonic is flagged ``harmonic``, where the bins are at most a quarter of the
+    fundamental wide (coarser bins all sit on harmonics)."""
     import numpy as np
 
     from flexarm_env.analysis.fft import amplitude_spectrum
@@ -200,8 +203,13 @@ def spectrum_entry(signal, dt: float, modes_hz, kinds, allowed: tuple[str, ...],
     peaks = []
     if np.ptp(x) > 0:
         for fr, amp, prom in prominent_peaks(f, a, count=count, fmax=fmax):
+            harmonic = None
+            if forcing_hz and bin_hz <= 0.25 * forcing_hz:
+                k = max(0, round((fr / forcing_hz - 1.0) / 2.0))
+                harmonic = bool(abs(fr - (2 * k + 1) * forcing_hz) <= bin_hz)
             peaks.append({"hz": fr, "amplitude_m": amp, "prominence_decades": prom,
-                          "mode": match_mode(fr, modes_hz, kinds, nyquist, allowed, bin_hz)})
+                          "mode": match_mode(fr, modes_hz, kinds, nyquist, allowed, bin_hz),
+                          "harmonic": harmonic})
     return {"samples": int(x.size), "dt_s": dt, "bin_hz": bin_hz,
             "peak_amplitude_m": float(a[1:].max()), "peaks": peaks}
 
@@ -296,10 +304,11 @@ def _peak_text(peak: dict[str, Any] | None) -> str:
     if peak is None:
         return "none"
     mode = peak["mode"]
+    hz = f"{peak['hz']:.0f}" + ("*" if peak.get("harmonic") else "")
     if mode is None:
-        return f"{peak['hz']:.0f}"
+        return hz
     alias = f" (alias at {mode['image_hz']:.0f})" if mode["aliased"] else ""
-    return f"{peak['hz']:.0f} -> {mode['mode_hz']:.1f} {SHORT_KIND[mode['kind']]}{alias}"
+    return f"{hz} -> {mode['mode_hz']:.1f} {SHORT_KIND[mode['kind']]}{alias}"
 
 
 def _peaks_md(spectra: dict[str, Any]) -> str:
@@ -309,7 +318,9 @@ def _peaks_md(spectra: dict[str, Any]) -> str:
     head = " | ".join(f"{key}, {spectra[key]['windows'][w]}" for key, w in cols)
     lines = ["# Fig. 16-18 regenerated: full FE model of the Table 3 arm", "",
              "Our nearest prominent peak [Hz] -> its mode [Hz] and kind; in parentheses when "
-             "it is more than 1.5 bins and 10 % away from the paper's peak.", "",
+             "it is more than 1.5 bins and 10 % away from the paper's peak; * when it lies on "
+             "an odd harmonic of the square-wave torques (forced response; flagged only in "
+             "windows with bins a quarter of the fundamental or finer).", "",
              f"| axis | paper [Hz] | {head} |", "|:--|---:|" + ":--|" * len(cols)]
     for axis in "XYZ":
         for i, fp in enumerate(PAPER_FFT_PEAKS[axis]):
@@ -338,6 +349,139 @@ def _peaks_md(spectra: dict[str, Any]) -> str:
             lines += [f"- {d['mode_hz']:.1f} Hz {SHORT_KIND[d['kind']]}: {d['min_hz']:.1f} "
                       f"to {d['max_hz']:.1f} Hz" for d in sp["drift"]]
     return "\n".join(lines) + "\n"
+
+
+def _modes_by_kind(cfg, elements: int, count: int = 3) -> dict[str, list[float]]:
+    """Lowest ``count`` natural frequencies [Hz] of each kind, joints free (pinned),
+    theta2 = 0, no gravity, full FE model of ``elements`` a link."""
+    from flexarm_env.fem.modal import arm_modes
+
+    res = arm_modes(cfg, "pinned", 0.0, elements_per_link=elements, count=40)
+    out: dict[str, list[float]] = {}
+    for f, label in zip(res.frequencies_hz, res.labels, strict=True):
+        kind = label.split()[0]
+        if kind != "rigid" and len(out.setdefault(kind, [])) < count:
+            out[kind].append(float(f))
+    return out
+
+
+def _twist_z(tb, length2: float):
+    """Out-of-plane displacement of tip B that link 1's tip twist alone gives:
+    ``L2 sin(theta2) phi1`` (link 2 rotated about link 1's axis)."""
+    import numpy as np
+
+    return length2 * np.sin(tb["theta2"]) * tb["twist1"]
+
+
+def _torsion_metrics(sc) -> dict[str, float]:
+    """OB, static sag, out-of-plane range of tip B and the part of it link 1's twist makes."""
+    import numpy as np
+
+    from flexarm_env.analysis.run import energy_balance
+
+    tb = sc.table
+    z = tb["tipB_z"] - tb["tipB_z"][0]
+    zt = _twist_z(tb, sc.config.links[1].length)
+    zr = float(np.ptp(z))
+    out_of_plane = zr > 1e-9  # 1 nm: round-off grows to 1e-11 m in the planar runs
+    return {
+        "ob_min_m": float(tb["ob_flex"].min()),
+        "ob_error_peak_m": float(np.abs(tb["ob_error"]).max()),
+        "tip_z0_m": float(tb["tipB_z"][0]),
+        "tip_z_range_m": zr,
+        "twist1_range_rad": float(np.ptp(tb["twist1"])),
+        "twist1_peak_rad": float(np.abs(tb["twist1"]).max()),
+        "z_from_twist_range_m": float(np.ptp(zt)),
+        # Shares of round-off mean nothing: None when the arm stays in its plane.
+        "z_from_twist_share": float(np.ptp(zt) / zr) if out_of_plane else None,
+        "z_twist_correlation": (float(np.corrcoef(z, zt)[0, 1])
+                                if out_of_plane and np.ptp(zt) > 0 else None),
+        "theta2_range_rad": float(np.ptp(tb["theta2"])),
+        "theta2_start_end_rad": [float(tb["theta2"][0]), float(tb["theta2"][-1])],
+        "theta2_min_max_rad": [float(tb["theta2"].min()), float(tb["theta2"].max())],
+        # |twist1| peak in each 0.1 s of the run: how round-off grows in a planar run.
+        "twist1_peak_per_0_1s_rad": [
+            float(np.abs(tb["twist1"][(tb["t"] > t0 - 1e-9) & (tb["t"] < t0 + 0.1 + 1e-9)]).max())
+            for t0 in np.arange(0.0, tb["t"][-1] - 1e-9, 0.1)],
+        "energy_balance_relative": energy_balance(tb)["relative"],
+        "wall_time_s": sc.trajectory.wall_time,
+    }
+
+
+def _consistent_figure(runs, spectra_z):
+    """Fig. 14-18 on the consistent arm beside the paper's: the |OB| error (flexible - rigid)
+    under the paper's loading and for the horizontal arm, tip B's out-of-plane motion
+    (with the part link 1's twist makes), link 1's twist and the spectrum of tip B's Z
+    vibration (Fig. 16-18) with each model's modes."""
+    from matplotlib.figure import Figure
+
+    from flexarm_env.analysis.fft import amplitude_spectrum
+
+    fig = Figure(figsize=(10.0, 8.5), layout="constrained")
+    (a, b), (c, d), (e, g) = fig.subplots(3, 2)
+    style = {"paper": ("C0", "paper_table3.yaml (EIy = EIz)"),
+             "consistent": ("C1", "paper_table3_consistent.yaml")}
+    for arm, (colour, label) in style.items():
+        tb = runs[arm, "paper's loading"].table
+        a.plot(tb["t"], 1e3 * tb["ob_error"], color=colour, lw=0.9, label=label)
+        sc = runs[arm, "horizontal arm"]
+        tb = sc.table
+        b.plot(tb["t"], 1e3 * tb["ob_error"], color=colour, lw=0.9, label=label)
+        c.plot(tb["t"], 1e6 * (tb["tipB_z"] - tb["tipB_z"][0]), color=colour, lw=0.9,
+               label=f"tip B, {label}")
+        c.plot(tb["t"], 1e6 * _twist_z(tb, sc.config.links[1].length), "--", color=colour,
+               lw=0.8, label="from link 1's twist, L2 sin(theta2) phi1")
+        d.plot(tb["t"], 1e3 * tb["twist1"], color=colour, lw=0.9, label=label)
+    a.set(ylabel="|OB| flexible - rigid [mm]",
+          title="paper's loading (gravity in plane): |OB| error (Fig. 14)")
+    b.set(ylabel="|OB| flexible - rigid [mm]", title="horizontal arm: |OB| error")
+    c.set(xlabel="t [s]", ylabel="Z - Z(0) [um]",
+          title="horizontal arm: tip B out of plane (Fig. 15)")
+    d.set(xlabel="t [s]", ylabel="twist [mrad]", title="horizontal arm: link 1 tip twist")
+    for ax, arm in ((e, "paper"), (g, "consistent")):
+        tb = runs[arm, "horizontal arm"].table
+        dt = float(tb["t"][1] - tb["t"][0])
+        fmax = 0.5 / dt
+        for m in spectra_z[arm]["modes"]:
+            ax.axvline(m["hz"], color=KIND_COLOURS[m["kind"]], lw=0.7, alpha=0.7)
+        f, amp = amplitude_spectrum(tb["tipB_z"] - tb["tipB_rigid_z"], dt, detrend="linear",
+                                    window="hann")
+        keep = (f > 0) & (f <= fmax)
+        ax.semilogy(f[keep], 1e6 * amp[keep], color=style[arm][0], lw=0.8, label=style[arm][1])
+        for k, colour in KIND_COLOURS.items():
+            if any(m["kind"] == k for m in spectra_z[arm]["modes"]):
+                ax.plot([], [], color=colour, lw=2.0, label=f"{k} mode")
+        ax.set(xlabel="frequency [Hz]", ylabel="Z amplitude [um]", xlim=(0, fmax),
+               title=f"horizontal arm: tip B's Z spectrum, {1 / (len(tb) * dt):.2g} Hz bins")
+    for ax in (a, b, c, d):
+        ax.sharex(a)
+    for ax in (a, b, c, d, e, g):
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize="small")
+        ax.legend(fontsize="x-small")
+    fig.suptitle("Table 3 arm, the paper's and the physically consistent configuration "
+                 "(reduced model)", fontsize="medium")
+    return fig
+
+
+def _consistent_path(runs):
+    """3-D path of tip B, horizontal arm, both configurations, Z relative to the start."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 5.5), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    for arm, colour in (("paper", "C0"), ("consistent", "C1")):
+        tb = runs[arm, "horizontal arm"].table
+        z0 = tb["tipB_z"][0]
+        ax.plot(tb["tipB_x"], tb["tipB_y"], 1e6 * (tb["tipB_z"] - z0), color=colour, lw=0.8,
+                label=f"{arm} config (static sag Z(0) = {1e3 * z0:.3g} mm)")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_zlabel("Z - Z(0) [um]")
+    ax.ticklabel_format(useOffset=False)
+    ax.set_title("horizontal arm, gravity -Z: 3-D path of tip B (Fig. 15)", fontsize="medium")
+    ax.legend(fontsize="small")
+    return fig
 
 
 def table4(configs: Path) -> dict[str, Any]:
@@ -553,6 +697,46 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
           files)
     report["fig14_15"] = ob
 
+    # ---------------------------------------------------------------- Fig. 14-18, consistent
+    say("Fig. 14-18 on paper_table3_consistent.yaml (reduced model)")
+    cc = load_config(configs / "paper_table3_consistent.yaml")
+    arms = {"paper": c3, "consistent": cc}
+    loads = {"paper's loading": ("config", None),
+             "horizontal arm": ("equilibrium", (0.0, 0.0, -9.81))}
+    cons_runs: dict[tuple[str, str], Any] = {}
+    for load, (start_at, grav) in loads.items():
+        for arm, cfg in arms.items():
+            if arm == "paper":  # already run above
+                key = ("bending-torsion, gravity in plane (paper)" if grav is None else
+                       "bending-torsion, horizontal arm, gravity -Z, from static sag")
+                cons_runs[arm, load] = runs[key]
+                continue
+            cfg = cfg if grav is None else cfg.replace(gravity=grav)
+            cons_runs[arm, load] = run_scenario(cfg, plan["path"], elements=plan["t3_el"],
+                                                modes="reduced", start=start_at)
+    # The square-wave torques' fundamental: peaks on its odd harmonics are forced response.
+    periods = {tq.period for tq in c3.torques if tq.kind == "square"}
+    forcing_hz = 1.0 / periods.pop() if len(periods) == 1 else None
+    spectra_z = {}
+    for arm in arms:
+        sc = cons_runs[arm, "horizontal arm"]
+        tb = sc.table
+        f_hz, kinds = linear_modes(sc.model, sc.trajectory.states[0])
+        dt = float(tb["t"][1] - tb["t"][0])
+        spectra_z[arm] = {
+            "modes": [{"hz": float(f), "kind": k} for f, k in zip(f_hz, kinds, strict=True)
+                      if f <= 0.5 / dt],
+            "Z": spectrum_entry(tb["tipB_z"] - tb["tipB_rigid_z"], dt, f_hz, kinds,
+                                tuple(KIND_COLOURS), forcing_hz=forcing_hz)}
+    report["consistent"] = {
+        "modes_pinned": {arm: _modes_by_kind(cfg, plan["t3_el"]) for arm, cfg in arms.items()},
+        "runs": {f"{arm}, {load}": _torsion_metrics(sc) for (arm, load), sc in
+                 cons_runs.items()},
+        "spectra_z_horizontal": spectra_z,
+    }
+    _save(_consistent_figure(cons_runs, spectra_z), out / "fig14_18_consistent.png", files)
+    _save(_consistent_path(cons_runs), out / "fig15_consistent_path.png", files)
+
 
     # ---------------------------------------------------------------- Fig. 16-18
     say("Fig. 16-18 (spectra, full FE model, DOP853)")
@@ -581,7 +765,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
             "elements_per_link": sc.model.elements_per_link, "nq": sc.model.nq,
             "method": "DOP853", "planar": planar, "excited_kinds": list(allowed),
             "wall_time_s": sc.trajectory.wall_time, "nfev": sc.trajectory.nfev,
-            "energy_balance": energy_balance(tb),
+            "energy_balance": energy_balance(tb), "forcing_hz": forcing_hz,
             "theta_range_rad": [[float(tb[n].min()), float(tb[n].max())]
                                 for n in ("theta1", "theta2")],
             "modes": [{"hz": float(f), "kind": k}
@@ -593,7 +777,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
             seg = vib[:n:stp]
             entry["spectra"][wname] = {
                 axis: spectrum_entry(seg[:, i], FFT_DT * stp, modes_hz, kinds, allowed,
-                                     fmax=FFT_FMAX) for i, axis in enumerate("XYZ")}
+                                     fmax=FFT_FMAX, forcing_hz=forcing_hz)
+                for i, axis in enumerate("XYZ")}
             entry["paper_peaks"][wname] = {
                 axis: paper_peak_matches(entry["spectra"][wname][axis], axis)
                 for axis in "XYZ"}
