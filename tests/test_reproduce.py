@@ -183,3 +183,64 @@ def test_refuses_non_empty_out(tmp_path, capsys) -> None:
     assert main(["reproduce", "--quick", "--out", str(tmp_path), "--quiet"]) == 2
     assert "not empty" in capsys.readouterr().err
 
+
+def _e(x: float) -> str:
+    """``7.5e-7``: one decimal, exponent without a leading zero (as the report writes it)."""
+    return f"{x:.1e}".replace("e-0", "e-").replace("e+0", "e+")
+
+
+def _doc_numbers(rep):
+    """(text the report must contain, what it is) for the numbers docs/paper_reproduction.md
+    quotes from a full run."""
+    sp = rep["fig16_18"]
+    c = rep["consistent"]
+    runs = c["runs"]
+    hp, hc = runs["paper, horizontal arm"], runs["consistent, horizontal arm"]
+    pc = runs["consistent, paper's loading"]
+    m = c["modes_pinned"]
+    paper_theta = sp["paper"]["theta_range_rad"]
+    return [
+        (_e(sp["paper"]["energy_balance"]["relative"]), "full-FE balance, paper"),
+        (_e(sp["horizontal"]["energy_balance"]["relative"]), "full-FE balance, horiz"),
+        (f"theta1 reaches {paper_theta[0][0]:.2f} rad", "paper case theta1"),
+        (f"from {paper_theta[1][0]:.2f} to {paper_theta[1][1]:.2f} rad", "theta2 swing"),
+        (", ".join(f"{f:.1f}" for f in m["paper"]["inplane"]), "paper in-plane modes"),
+        (", ".join(f"{f:.1f}" for f in m["consistent"]["inplane"]), "consistent in-plane"),
+        (f"{m['consistent']['outplane'][0]:.1f}, {m['consistent']['outplane'][1]:.0f}, "
+         f"{m['consistent']['outplane'][2]:.0f}", "consistent out-of-plane modes"),
+        (f"{m['consistent']['torsion'][0]:.1f}, {m['consistent']['torsion'][1]:.0f}, "
+         f"{m['consistent']['torsion'][2]:.0f}", "consistent torsion modes"),
+        (f"| {1e3 * runs['paper, paper' + chr(39) + 's loading']['ob_error_peak_m']:.1f} mm | "
+         f"{1e3 * pc['ob_error_peak_m']:.1f} mm |", "OB error, paper's loading"),
+        (f"{_e(pc['tip_z_range_m'])} m / {_e(pc['twist1_range_rad'])} rad", "planar residue"),
+        (f"| {-1e3 * hp['tip_z0_m']:.1f} mm | {-1e3 * hc['tip_z0_m']:.3f} mm |", "sag"),
+        (f"| {1e3 * hp['ob_error_peak_m']:.2f} mm | {1e3 * hc['ob_error_peak_m']:.3f} mm |",
+         "OB error, horizontal"),
+        (f"| {hp['theta2_range_rad']:.3f} rad | {hc['theta2_range_rad']:.3f} rad |", "theta2"),
+        (f"| {1e3 * hp['twist1_range_rad']:.3f} mrad | {1e3 * hc['twist1_range_rad']:.3f} mrad |",
+         "twist range"),
+        (f"| {1e6 * hp['tip_z_range_m']:.1f} um | {1e6 * hc['tip_z_range_m']:.1f} um |",
+         "out-of-plane range"),
+        (f"| {100 * hp['z_from_twist_share']:.0f} % ({hp['z_twist_correlation']:.2f}) | "
+         f"{100 * hc['z_from_twist_share']:.0f} % ({hc['z_twist_correlation']:.2f}) |",
+         "twist share"),
+        (f"theta2 drifts from 0 to {hc['theta2_start_end_rad'][1]:.3f} rad", "theta2 drift"),
+        (_e(hc["energy_balance_relative"]), "consistent horizontal balance"),
+    ]
+
+
+@pytest.mark.slow
+def test_full_run_matches_the_report(tmp_path) -> None:
+    """The full ``flexarm reproduce`` (about 2-3 minutes): the numbers and the Fig. 16-18 peak
+    table that docs/paper_reproduction.md quotes are the ones it prints."""
+    out = tmp_path / "full"
+    assert main(["reproduce", "--out", str(out), "--quiet"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    doc = (DOCS / "paper_reproduction.md").read_text()
+    for text, what in _doc_numbers(rep):
+        assert text in doc, f"{what}: {text!r} not in the report"
+    rows = [line for line in (out / "fig16_18_peaks.md").read_text().splitlines()
+            if re.match(r"\| [XYZ] \| ", line)]
+    assert len(rows) == 8
+    for row in rows:
+        assert row in doc, row
