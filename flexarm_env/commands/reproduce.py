@@ -1,7 +1,7 @@
 """``flexarm reproduce``: regenerate the paper's tables and figures from ``configs/``.
 
-Writes ``report.json`` (the key numbers), ``table4.md`` and one PNG an item into ``--out``;
-``docs/paper_reproduction.md`` discusses them beside the paper's numbers.
+Writes ``report.json`` (the key numbers), ``table4.md``, ``fig16_18_peaks.md`` and one PNG an
+item into ``--out``; ``docs/paper_reproduction.md`` discusses them beside the paper's numbers.
 """
 
 from __future__ import annotations
@@ -14,9 +14,12 @@ from typing import Any
 
 DESCRIPTION = """\
 Regenerate the paper's tables and figures (Table 4, Table 5 / Fig. 19-21, Fig. 3-5, Fig. 7-13
-with the paper's decoupled load model beside the coupled one, Fig. 14-15, Fig. 16-18) from the
-configs in configs/, into DIR: report.json with the key numbers, table4.md and PNG figures.
---quick shortens every run (under a minute) for tests; the figures are then previews.
+with the paper's decoupled load model beside the coupled one, Fig. 14-15, Fig. 14-18 on
+paper_table3_consistent.yaml, Fig. 16-18 on the full FE model) from the configs in configs/,
+into DIR: report.json with the key numbers, table4.md, fig16_18_peaks.md and PNG figures.
+The full run takes a few minutes (the full-FE spectra most of it). --quick shortens every run
+(under a minute; the full-FE runs last the paper's 0.1 s window) for tests; the figures are
+then previews.
 """
 
 #: Paper values (NOTES.md).
