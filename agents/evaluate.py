@@ -57,6 +57,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.cliutils import OneLineErrorParser
+
 __all__ = ["METRICS", "PolicySpec", "evaluate", "main", "parse_policy", "run_episodes"]
 
 #: Policy names accepted by ``--policy`` (``ppo`` and ``sac`` take ``:PATH``).
@@ -495,15 +497,9 @@ def plot_metrics(results: dict[str, Any], path: str) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports errors in one line."""
-
-    def error(self, message: str):  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = OneLineErrorParser(
         prog="python -m agents.evaluate",
         description="Evaluate LQR, PD, zero torque and SB3 agents on the same seeded "
                     "FlexArm episodes; write results.json, results.md and plots.",

@@ -55,6 +55,8 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from agents.cliutils import OneLineErrorParser
+
 __all__ = ["ALGOS", "RunPaths", "TrainingError", "build_parser", "load_hyperparams", "main",
            "resolve_config", "train"]
 
@@ -524,13 +526,9 @@ def _append_timing(path: str, record: dict[str, Any]) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = OneLineErrorParser(
         prog="python -m agents.train",
         description="Train PPO or SAC (Stable-Baselines3) on a FlexArm environment with "
                     "hyperparameters from configs/<algo>.yaml.",

@@ -34,18 +34,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexarm_env.fem import elements as el
-from flexarm_env.fem.link import DEFORMATION_KINDS, KIND_OF_DOF
+from flexarm_env.fem.link import DEFORMATION_KINDS, KIND_OF_DOF, _frozen
 
 __all__ = ["JOINT1", "JOINT2", "ArmAssembly", "assemble_arm"]
 
 JOINT1 = ("clamped", "pinned")
 JOINT2 = ("rigid", "pinned")
-
-
-def _frozen(a: NDArray[Any]) -> NDArray[Any]:
-    a = np.ascontiguousarray(a)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
