@@ -87,17 +87,23 @@ def stable_substeps(model: FlexArmModel, dt: float, omega_h: float = DEFAULT_OME
     return max(1, math.ceil(dt * max_frequency(model) / omega_h))
 
 
+def _rk4(f: Callable[[float, np.ndarray], np.ndarray], t: float, y: np.ndarray, h: float
+         ) -> np.ndarray:
+    """One classical Runge-Kutta step of ``y' = f(t, y)`` from ``t`` to ``t + h``."""
+    k1 = f(t, y)
+    k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = f(t + h, y + h * k3)
+    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
 def rk4_step(model: FlexArmModel, state: np.ndarray, torque: np.ndarray, dt: float,
              substeps: int = 1) -> np.ndarray:
     """Advance ``state`` (nx,) or (B, nx) by ``dt`` with the torque held constant."""
     h = dt / substeps
     x = np.asarray(state, dtype=float)
     for _ in range(substeps):
-        k1 = model.rhs(x, torque)
-        k2 = model.rhs(x + 0.5 * h * k1, torque)
-        k3 = model.rhs(x + 0.5 * h * k2, torque)
-        k4 = model.rhs(x + h * k3, torque)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x = _rk4(lambda t, y: model.rhs(y, torque), 0.0, x, h)
     return x
 
 
@@ -143,12 +149,7 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
         for i in range(1, n_out):
             t = t_eval[i - 1]
             for j in range(steps):
-                tj = t + j * h
-                k1 = aug_rhs(tj, y)
-                k2 = aug_rhs(tj + 0.5 * h, y + 0.5 * h * k1)
-                k3 = aug_rhs(tj + 0.5 * h, y + 0.5 * h * k2)
-                k4 = aug_rhs(tj + h, y + h * k3)
-                y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                y = _rk4(aug_rhs, t + j * h, y, h)
             nfev += 4 * steps
             ys[i] = y
             if not np.all(np.isfinite(y)):
