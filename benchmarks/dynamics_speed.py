@@ -34,23 +34,59 @@ def time_reference(model, duration: float, repeats: int, method: str) -> tuple[f
     return statistics.median(walls) / duration, nfev
 
 
-def time_fixed_step(model, duration: float, repeats: int) -> tuple[float, int]:
+def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, float, int, float]]:
+    """Time the fixed-step path at the library's substeps (``omega h <= 0.5`` at rest) and at
+    the environments' rule (:func:`flexarm_env.envs.core.auto_substeps`: ``omega h <= 1.8``
+    for the fastest mode over elbow angles, at least the former), each with its accuracy.
+
+    Returns ``(label, wall s per simulated s, substeps, error)`` rows, the error being the
+    largest tip-deflection difference from a DOP853 run of the same model (rtol 1e-11) over
+    ``duration``, relative to the peak deflection.
+    """
     import numpy as np
 
-    from flexarm_env.dynamics.integrate import FixedStepper, initial_state
-    stepper = FixedStepper(model, 0.01)
-    steps = int(round(duration / 0.01))
+    from flexarm_env.dynamics.integrate import (
+        FixedStepper,
+        initial_state,
+        simulate,
+        stable_substeps,
+    )
+    from flexarm_env.dynamics.kinematics import tip_deflections
+    from flexarm_env.envs.core import (
+        QuasiStaticShape,
+        auto_substeps,
+        max_frequency_over_elbow_angles,
+    )
+
+    dt = 0.01
+    steps = int(round(duration / dt))
     torque = np.array([[0.02, -0.01]])
     x0 = initial_state(model)[None]
-    stepper.step(x0, torque)  # compile / warm up
-    walls = []
-    for _ in range(repeats):
-        x = x0
-        start = time.perf_counter()
-        for _ in range(steps):
-            x = stepper.step(x, torque)
-        walls.append(time.perf_counter() - start)
-    return statistics.median(walls) / duration, stepper.substeps
+    ref = simulate(model, steps * dt, x0=x0[0], torque=lambda t: torque[0], method="DOP853",
+                   rtol=1e-11, atol=1e-13, dt_out=dt)
+
+    def deflections(states):
+        d = tip_deflections(model, states[:, : model.nq])
+        return np.stack(d.inplane + d.outplane, axis=1)
+
+    d_ref = deflections(ref.states)
+    omega_max = max_frequency_over_elbow_angles(model, QuasiStaticShape(model))
+    rows = []
+    for label, substeps in (("library substeps", stable_substeps(model, dt)),
+                            ("env substeps", auto_substeps(model, dt, omega_max))):
+        stepper = FixedStepper(model, dt, substeps=substeps)
+        stepper.step(x0, torque)  # compile / warm up
+        walls = []
+        for _ in range(repeats):
+            x, states = x0, [x0[0]]
+            start = time.perf_counter()
+            for _ in range(steps):
+                x = stepper.step(x, torque)
+                states.append(x[0])
+            walls.append(time.perf_counter() - start)
+        error = np.abs(deflections(np.array(states)) - d_ref).max() / np.abs(d_ref).max()
+        rows.append((label, statistics.median(walls) / duration, substeps, float(error)))
+    return rows
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -75,9 +111,12 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{label:44s} {per_s:15.4g} {1 / per_s:12.3g}"
                   f"  nq={model.nq}, nfev={nfev}")
         model = FlexArmModel(cfg, modes=REDUCED)
-        per_s, substeps = time_fixed_step(model, args.duration, args.repeats)
-        print(f"{name + ' reduced, RK4 fixed step, 1 arm':44s} {per_s:15.4g} {1 / per_s:12.3g}"
-              f"  nq={model.nq}, {substeps} substeps / 10 ms")
+        for label, per_s, substeps, error in fixed_step_cases(model, args.duration,
+                                                              args.repeats):
+            case = f"{name} reduced, RK4, {label}"
+            print(f"{case:44s} {per_s:15.4g} {1 / per_s:12.3g}"
+                  f"  nq={model.nq}, {substeps} substeps / 10 ms, deflection error"
+                  f" {error:.1e} of peak")
 
 
 if __name__ == "__main__":

@@ -35,6 +35,7 @@ __all__ = [
     "RESET_OPTIONS",
     "FlexArmCore",
     "auto_substeps",
+    "max_frequency_over_elbow_angles",
     "Measurements",
     "QuasiStaticShape",
     "default_torque_limits",
@@ -188,7 +189,7 @@ class QuasiStaticShape:
         return np.concatenate([theta, self.elastic(theta)], axis=1)
 
 
-def _max_frequency(model: FlexArmModel, static: QuasiStaticShape) -> float:
+def max_frequency_over_elbow_angles(model: FlexArmModel, static: QuasiStaticShape) -> float:
     """Highest natural angular frequency [rad/s] of the model linearised at rest (free joints)
     over elbow angles in ``[0, pi]``."""
     omega = 0.0
@@ -206,9 +207,10 @@ def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) 
     The larger of :func:`~flexarm_env.dynamics.integrate.stable_substeps` (``omega h <= 0.5``
     for the fastest mode at ``q = 0``: phase and amplitude errors ~1e-5 a step) and the count
     keeping ``omega_max h <= 1.8`` (:data:`SUBSTEP_OMEGA_H`, inside RK4's stability limit 2.83)
-    for `omega_max`, the fastest mode over elbow angles (:func:`_max_frequency`). A reduced
-    model can have a stiff mode at some elbow angles that the straight arm lacks (the default
-    arm's reaches 689 Hz at ``theta2 = 90`` deg); the second rule keeps it stable.
+    for `omega_max`, the fastest mode over elbow angles
+    (:func:`max_frequency_over_elbow_angles`). A reduced model can have a stiff mode at some
+    elbow angles that the straight arm lacks (the default arm's reaches 689 Hz at
+    ``theta2 = 90`` deg); the second rule keeps it stable.
     """
     return max(stable_substeps(model, control_period),
                math.ceil(control_period * omega_max / SUBSTEP_OMEGA_H))
@@ -228,7 +230,7 @@ class _Physics:
 def _physics(arm: ArmConfig, control_period: float, substeps: int | None) -> _Physics:
     model = FlexArmModel(arm)
     static = QuasiStaticShape(model)
-    omega = _max_frequency(model, static)
+    omega = max_frequency_over_elbow_angles(model, static)
     if substeps is None:
         substeps = auto_substeps(model, control_period, omega)
     stepper = FixedStepper(model, control_period, substeps=substeps)
