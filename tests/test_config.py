@@ -544,7 +544,8 @@ BAD = [
     ),
     ("discretization.modes", {"axial": 1}, ["discretization.modes.axial", "axial: false", "got 1"]),
     ("discretization.modes", {"inplane": 5}, ["discretization.modes.inplane", "<= 4", "got 5"]),
-    ("discretization.modes", {"torsion": 3}, ["discretization.modes.torsion", "<= 2"]),
+    ("discretization.modes", {"inplane": 2, "outplane": 2, "torsion": 3},
+     ["discretization.modes.torsion", "<= 2"]),
     ("discretization.modes", {"bending": 3}, ["discretization.modes.bending", "inplane"]),
     # torques
     ("torques[0].kind", "sawtooth", ["torques[0].kind", "'sawtooth'", "'half_sine'"]),
@@ -624,7 +625,7 @@ def test_plane_element_ignores_out_of_plane_mode_counts() -> None:
 
 def test_axial_modes_need_axial_dofs() -> None:
     cfg = config_from_dict(_edit("discretization.axial", True))
-    cfg = cfg.with_discretization(modes={"inplane": 2, "axial": 1})
+    cfg = cfg.with_discretization(modes={"inplane": 2, "outplane": 2, "axial": 1})
     assert cfg.discretization.modes.axial == 1
     with pytest.raises(ConfigError, match=r"^discretization\.modes\.axial must be 0"):
         cfg.with_discretization(axial=False)
@@ -676,7 +677,7 @@ def test_defaults() -> None:
     assert cfg.discretization == Discretization("space", 5, False, None)
     assert cfg.torques == (TorqueProfile(), TorqueProfile())
     assert cfg.initial == InitialState((0.0, 0.0), (0.0, 0.0))
-    assert ModalReduction() == ModalReduction(inplane=2, outplane=2, torsion=1, axial=0)
+    assert ModalReduction() == ModalReduction(inplane=5, outplane=5, torsion=1, axial=0)
 
 
 # --------------------------------------------------------------------------------------------

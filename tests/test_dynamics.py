@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from flexarm_env.config import config_from_dict, config_to_dict, load_config
+from flexarm_env.config import ModalReduction, config_from_dict, config_to_dict, load_config
 from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.integrate import FixedStepper, simulate
 from flexarm_env.dynamics.kinematics import (
@@ -23,7 +23,7 @@ from flexarm_env.dynamics.kinematics import (
     tip_deflections,
     tip_position,
 )
-from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.dynamics.model import DEFORMATION_KINDS, FlexArmModel
 from flexarm_env.fem.modal import arm_modes
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -363,9 +363,11 @@ def table5_full_deflections():
     return cfg, np.stack([defl.inplane[0], defl.inplane[1]])
 
 
-def _reduction_errors(cfg, reference, inplane_modes):
-    """Max tip-deflection error of each link over 5 s, relative to its peak."""
-    model = FlexArmModel(cfg, modes={"inplane": inplane_modes})
+def _reduction_errors(cfg, reference, modes):
+    """Max tip-deflection error of each link over 5 s, relative to its peak, with ``modes``
+    (a count of in-plane modes, or a dict of counts by kind)."""
+    modes = {"inplane": modes} if isinstance(modes, int) else modes
+    model = FlexArmModel(cfg, modes=modes)
     traj = simulate(model, 5.0, method="DOP853", rtol=1e-9, atol=1e-11, dt_out=2e-3)
     defl = tip_deflections(model, traj.states[:, : model.nq])
     got = np.stack([defl.inplane[0], defl.inplane[1]])
@@ -373,24 +375,31 @@ def _reduction_errors(cfg, reference, inplane_modes):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 3 asks for 1% with the default modes; measured 3.6% (link 1) and 20% (link 2): "
-    "the error sits at the ~36 Hz free-joint mode, which the clamped (hub-frame) link modes "
-    "represent poorly when both joints run free (tau2 = 0 throughout, tau1 = 0 after 1 s)"))
 def test_modal_reduction_tracks_the_full_model_on_table5(table5_full_deflections):
-    """Default modes (2 in-plane a link): tip deflections within 1% of their peak over 5 s."""
+    """Issue 3: with the default modes (``ModalReduction()``: 5 in-plane a link on this plane
+    arm) the tip deflections stay within 1 % of their peak of the full model's over 5 s.
+
+    The 1 % is the issue's criterion. Measured: 0.11 % (link 1) and 0.37 % (link 2); the
+    next-smaller count, 4, gives 1.8 % on link 2 and fails it.
+    """
     cfg, reference = table5_full_deflections
-    assert np.all(_reduction_errors(cfg, reference, 2) < 0.01)
+    defaults = ModalReduction()
+    modes = {kind: getattr(defaults, kind) for kind in DEFORMATION_KINDS}
+    assert np.all(_reduction_errors(cfg, reference, modes) < 0.01)
 
 
 @pytest.mark.slow
 def test_modal_reduction_converges_with_the_number_of_modes(table5_full_deflections):
-    """Measured (link 1, link 2): 1 mode 9.5%, 26%; 2: 3.6%, 20%; 3: 1.2%, 6.3%; 4: 0.46%, 1.8%
-    of the peak deflection over 5 s. Assert the monotone decrease and the 4-mode level."""
+    """Measured (link 1, link 2): 1 mode 9.5 %, 26 %; 2: 3.6 %, 20 %; 3: 1.2 %, 6.3 %;
+    4: 0.46 %, 1.8 % of the peak deflection over 5 s (5, the default: 0.11 %, 0.37 %, in the
+    test above). Assert the monotone decrease, and the 4-mode level with about 2x (link 1)
+    and 1.4x (link 2) margin: below 1 % and 2.5 %, the latter above the 1 % criterion, which
+    is why the default keeps 5."""
     cfg, reference = table5_full_deflections
     errors = np.array([_reduction_errors(cfg, reference, k) for k in (1, 2, 3, 4)])
     assert np.all(np.diff(errors, axis=0) < 0)
     assert errors[-1, 0] < 0.01 and errors[-1, 1] < 0.025
+    assert errors[-1, 1] > 0.01
 
 
 # ----------------------------------------------------------------------------- fixed step

@@ -36,6 +36,7 @@ __all__ = [
     "COLUMNS",
     "METHODS",
     "MODES",
+    "REDUCED",
     "OutputTable",
     "Scenario",
     "build_model",
@@ -53,9 +54,15 @@ __all__ = [
 #: Integration methods of :func:`flexarm_env.dynamics.integrate.simulate`.
 METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA", "rk4")
 
-#: ``--modes`` choices: the config's discretization.modes, the full FE model, or the default
-#: :class:`~flexarm_env.config.ModalReduction` (2 in-plane, 2 out-of-plane, 1 torsion mode).
+#: ``--modes`` choices: the config's discretization.modes, the full FE model, or the fast
+#: reduced model :data:`REDUCED`.
 MODES = ("config", "full", "reduced")
+
+#: ``--modes reduced``: 2 in-plane, 2 out-of-plane, 1 torsion mode a link. Fewer than the
+#: accuracy default ``ModalReduction()`` (5, 5, 1), whose docstring gives the cost of both on
+#: Table 5 (this one: 3.6 % and 20 % tip-deflection error, 28 rather than 149 RK4 substeps a
+#: 10 ms period); it also fits a 1-element mesh.
+REDUCED = ModalReduction(inplane=2, outplane=2, torsion=1, axial=0)
 
 #: Columns of :func:`output_table`: name, unit, description. SI units, angles in rad.
 COLUMNS: tuple[tuple[str, str, str], ...] = (
@@ -171,7 +178,7 @@ def build_model(cfg: ArmConfig, *, elements: int | None = None, modes: str = "co
     if modes == "full":
         changes["modes"] = None
     elif modes == "reduced":
-        changes["modes"] = ModalReduction()
+        changes["modes"] = REDUCED
     resolved = cfg.with_discretization(**changes) if changes else cfg
     return FlexArmModel(resolved), resolved
 

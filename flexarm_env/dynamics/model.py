@@ -149,7 +149,8 @@ def modal_basis(K: np.ndarray, M: np.ndarray, dof_kinds: tuple[str, ...],
             continue
         idx = [j for j, lab in enumerate(labels) if lab == kind][:want]
         if len(idx) < want:
-            raise ValueError(f"the mesh has only {len(idx)} {kind} modes, {want} requested")
+            raise ValueError(f"the mesh has only {len(idx)} {kind} modes, {want} requested "
+                             f"(use a finer mesh or fewer {kind} modes)")
         chosen.extend(idx)
     chosen.sort()
     return shapes[:, chosen], tuple(labels[j] for j in chosen), np.asarray(freqs)[chosen]
@@ -175,9 +176,12 @@ class FlexArmModel:
     each link (Kelvin-Voigt ``eta``, Rayleigh ``alpha``, ``beta``); joint friction is not
     modelled. The mode basis of link 1 is computed with everything outboard of it (hub 2,
     link 2, payload, straight arm) lumped rigidly at its tip. Link modes are clamped at the
-    hub: accurate while the joints are held or driven, slower to converge when both joints
-    run free (see ``tests/test_dynamics.py``, modal reduction on Table 5). The model is
-    linear-elastic in each floating frame, without geometric (centrifugal) stiffening.
+    hub: they converge slowly to the modes of the arm with its joints free (torque-driven),
+    so the default :class:`~flexarm_env.config.ModalReduction` keeps 5 bending modes of each
+    kind, the fewest that track the full model within 1 % on Table 5 over 5 s (measured
+    errors and the cost in frequency and RK4 substeps in its docstring and in
+    ``tests/test_dynamics.py``). The model is linear-elastic in each floating frame, without
+    geometric (centrifugal) stiffening.
     """
 
     def __init__(self, cfg: ArmConfig, *, elements_per_link: int | None = None,
