@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-import flexarm_env  # noqa: F401  (registers the ids)
+import flexarm_env  # registers the ids
+from flexarm_env.config import read_yaml
 from flexarm_env.envs.flexarm import FlexArm2BTEnv
+from flexarm_env.envs.settings import CONFIG_DIR
 from flexarm_env.envs.vector import FlexArm2BTVectorEnv
 
 # Short episodes and a low link-rate limit, so that a few steps see both autoreset causes.
@@ -27,7 +29,12 @@ def single_trajectories(env_id, seeds, actions, **kwargs):
     autoreset semantics (the step after an episode ends resets and ignores the action)."""
     out = []
     for i, seed in enumerate(seeds):
-        env = gym.make(env_id, max_episode_steps=kwargs["max_episode_steps"],
+        # gym.make's max_episode_steps sets only the TimeLimit; the env's own (the horizon its
+        # termination charge counts to) comes from the config's env section
+        steps = kwargs["max_episode_steps"]
+        config = read_yaml(CONFIG_DIR / f"{flexarm_env.ENV_IDS[env_id]}.yaml")
+        config["env"]["max_episode_steps"] = steps
+        env = gym.make(env_id, max_episode_steps=steps, config=config,
                        **{k: v for k, v in kwargs.items() if k != "max_episode_steps"})
         obs, info = env.reset(seed=seed)
         rec = {"obs": [obs], "reward": [], "terminated": [], "truncated": [],

@@ -527,10 +527,17 @@ class FlexArmCore:
         raw *= self._inv_scale
         return raw
 
-    def reward(self, m: Measurements, actions: np.ndarray, terminated: np.ndarray
-               ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Rewards ``(B,)`` and their terms (each ``(B,)``, summing to the reward)."""
+    def reward(self, m: Measurements, actions: np.ndarray, terminated: np.ndarray,
+               elapsed_steps: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Rewards ``(B,)`` and their terms (each ``(B,)``, summing to the reward).
+
+        ``elapsed_steps (B,)``: steps of the episode so far, this one included. A termination
+        pays ``termination_penalty`` plus the tip cost of this step for each remaining step of
+        ``max_episode_steps``, as if the tip stayed where it is: ending an episode early never
+        costs less than holding the tip still there.
+        """
         s = self.settings
+        remaining = np.maximum(s.max_episode_steps - np.asarray(elapsed_steps), 0)
         relative = (m.deflection - m.static_deflection) * self._deflection_inv_scale
         rates = m.deflection_rate * self._rate_inv_scale
         terms = {
@@ -538,7 +545,9 @@ class FlexArmCore:
             "reward_deflection": -s.deflection_weight * np.einsum("Bi,Bi->B", relative, relative),
             "reward_rate": -s.rate_weight * np.einsum("Bi,Bi->B", rates, rates),
             "reward_control": -s.control_weight * np.einsum("Bi,Bi->B", actions, actions),
-            "reward_termination": -s.termination_penalty * terminated,
+            "reward_termination": np.where(
+                terminated, -(s.termination_penalty + remaining * s.tip_weight * m.tip_error),
+                0.0),
         }
         reward = (terms["reward_tip"] + terms["reward_deflection"] + terms["reward_rate"]
                   + terms["reward_control"] + terms["reward_termination"])

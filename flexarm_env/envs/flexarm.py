@@ -126,14 +126,20 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     ``d_dot`` their rates, each divided by its observation scale, and ``a`` the clipped action:
 
     ``reward = - tip_weight * e - deflection_weight * |d|^2 - rate_weight * |d_dot|^2
-    - control_weight * |a|^2 - termination_penalty * terminated``
+    - control_weight * |a|^2 - terminated * (termination_penalty + n_left * tip_weight * e)``
 
     with defaults ``tip_weight = 1``, ``deflection_weight = 0.1``, ``rate_weight = 0.01``,
-    ``control_weight = 0.01`` and ``termination_penalty = 100`` (paid once, by the step that
-    ends the episode on a physical limit; every other term is a cost, so without it ending
-    early would pay). The five terms are ``info["reward_tip"]``, ``info["reward_deflection"]``,
-    ``info["reward_rate"]``, ``info["reward_control"]`` and ``info["reward_termination"]``; they
-    sum to the reward.
+    ``control_weight = 0.01`` and ``termination_penalty = 100``. The last term is paid once, by
+    the step that ends the episode on a physical limit: the penalty plus the tip cost of the
+    ``n_left`` steps of ``max_episode_steps`` the episode will not take, as if the tip stayed
+    where it ended. Every other term is a cost, so without it ending early would pay; with it a
+    termination costs more than the tip cost of holding still for the rest of the episode.
+    ``n_left`` counts to the env's own ``max_episode_steps`` setting (300, the registered
+    TimeLimit's); ``gym.make(..., max_episode_steps=N)`` changes only the TimeLimit wrapper, so
+    give the env the same horizon through its config's ``env.max_episode_steps`` (the batched
+    env's ``max_episode_steps`` sets both). The five terms are ``info["reward_tip"]``,
+    ``info["reward_deflection"]``, ``info["reward_rate"]``, ``info["reward_control"]`` and
+    ``info["reward_termination"]``; they sum to the reward.
 
     ## Starting State
 
@@ -270,6 +276,7 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         self._target_theta = np.zeros((1, 2))
         self._target_tip = self.core.target_tips(self._target_theta)
         self._time = 0.0
+        self._steps = 0
         self._renderer = None
 
     # ------------------------------------------------------------------ gymnasium API
@@ -281,6 +288,7 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         self._target_theta = target[None]
         self._target_tip = self.core.target_tips(self._target_theta)
         self._time = 0.0
+        self._steps = 0
         m = self.core.measure(self._state, self._target_theta, self._target_tip)
         observation = self.core.observation(m)[0]
         info = self._info(m, None, np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1, bool),
@@ -296,11 +304,12 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         state, diverged = self.core.advance(self._state, a)
         self._state = state
         self._time += self.dt
+        self._steps += 1
         m = self.core.measure(state, self._target_theta, self._target_tip)
         observation = self.core.observation(m)[0]
         out_of_range = self.core.out_of_range(m)
         terminated = out_of_range | diverged
-        reward, terms = self.core.reward(m, a, terminated)
+        reward, terms = self.core.reward(m, a, terminated, np.array([self._steps]))
         info = self._info(m, terms, a * self.torque_limits, terminated, diverged, out_of_range)
         if self.render_mode == "human":
             self.render()
@@ -382,6 +391,7 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
             "target_theta": self._target_theta.copy(),
             "target_tip": self._target_tip.copy(),
             "time": self._time,
+            "steps": self._steps,
             "np_random": self._np_random,
             "np_random_seed": self._np_random_seed,
         }
@@ -395,5 +405,6 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
             self._target_theta = dynamic["target_theta"]
             self._target_tip = dynamic["target_tip"]
             self._time = dynamic["time"]
+            self._steps = dynamic["steps"]
             self._np_random = dynamic["np_random"]
             self._np_random_seed = dynamic["np_random_seed"]

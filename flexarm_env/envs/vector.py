@@ -221,7 +221,7 @@ class FlexArm2BTVectorEnv(VectorEnv):
             terminated[reset_rows] = False
             truncated[reset_rows] = False
             out_of_range[reset_rows] = False
-        rewards, terms = self.core.reward(m, a, terminated)
+        rewards, terms = self.core.reward(m, a, terminated, self._steps)
         if len(reset_rows):
             rewards[reset_rows] = 0.0
         info = self._info(m, terms, a * self.torque_limits, terminated, diverged, out_of_range,
