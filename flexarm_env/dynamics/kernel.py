@@ -3,8 +3,14 @@
 The same equations as :class:`~flexarm_env.dynamics.model.FlexArmModel` (which stays the
 reference implementation: vectorised numpy, complex-step capable), written as scalar loops for
 one arm at a time so that a whole control period of a batch of arms is a single compiled call.
-``tests/test_kernel.py`` checks the two agree to round-off. When numba is not importable, or
+``tests/test_dynamics.py`` checks the two agree to round-off. When numba is not importable, or
 ``FLEXARM_NO_NUMBA=1`` is set, :func:`available` is False and callers fall back to numpy.
+
+Speed notes: every array a compiled function binds (argument, tuple item, view) costs an
+atomic reference-count increment and decrement, so the per-arm hot path keeps 3-vectors in
+float tuples, indexes the workspace instead of slicing it, and skips the structural zeros of
+``Sab`` (stored row-compressed by :func:`pack`) and of the link-2 Jacobian. The per-arm
+helpers are inlined into :func:`_rhs`, the one compiled call made per right-hand side.
 """
 
 from __future__ import annotations
@@ -32,48 +38,55 @@ def available() -> bool:
     return _NUMBA
 
 
-@njit(cache=True)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+# Planes of the (7, 3, 3) workspace ``mat``.
+_R2, _W, _J, _A, _SK, _RT, _Q = 0, 1, 2, 3, 4, 5, 6
 
 
 @njit(cache=True)
-def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b, Z, Zu, Y, s,
-          vec, mat):
-    """Fill ``M_b`` (6+n, 6+n), ``r_b = f_grav - h_vp`` (6+n) and ``s = int r dm`` (3,).
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
-    ``Z, Zu, Y`` (3, 3, >= n), ``vec`` (>= 12, 3) and ``mat`` (>= 5, 3, 3) are workspace.
+
+@njit(cache=True)
+def _set(t, i, v):
+    """The 3-tuple ``t`` with item ``i`` replaced by ``v``."""
+    return (v if i == 0 else t[0], v if i == 1 else t[1], v if i == 2 else t[2])
+
+
+@njit(cache=True, inline="always")
+def _body(body, q, u, V, Om, g, M_b, r_b, Z, Zu, Y, mat):
+    """Fill ``M_b`` (6+n, 6+n), ``r_b = f_grav - h_vp`` (6+n); return ``s = int r dm``.
+
+    ``V, Om, g`` are 3-tuples; ``Z, Zu, Y`` (3, 3, >= n) and ``mat`` (>= 5, 3, 3) are workspace.
     """
+    mass, c0, C1, E0, D, S_ptr, S_idx, S_val, I_rot, P, M_uu = body
     n = q.shape[0]
     for a in range(3):
         for b in range(3):
             for k in range(n):
+                row = (3 * a + b) * n + k
                 zq = 0.0
                 zu = 0.0
-                for m in range(n):
-                    w = Sab[a, b, k, m]
-                    zq += w * q[m]
-                    zu += w * u[m]
+                for p in range(S_ptr[row], S_ptr[row + 1]):
+                    w = S_val[p]
+                    zq += w * q[S_idx[p]]
+                    zu += w * u[S_idx[p]]
                 Z[a, b, k] = zq
                 Zu[a, b, k] = zu
     for a in range(3):
         for b in range(3):
             for k in range(n):
                 Y[a, b, k] = D[a, b, k] + Z[b, a, k]
-    Su = vec[0]
+    s = (0.0, 0.0, 0.0)
+    Su = (0.0, 0.0, 0.0)
     for a in range(3):
         acc = c0[a]
         acc_u = 0.0
         for k in range(n):
             acc += C1[a, k] * q[k]
             acc_u += C1[a, k] * u[k]
-        s[a] = acc
-        Su[a] = acc_u
-    R2 = mat[0]
-    W = mat[1]
-    J = mat[2]
+        s = _set(s, a, acc)
+        Su = _set(Su, a, acc_u)
     for a in range(3):
         for c in range(3):
             acc = E0[a, c]
@@ -81,13 +94,13 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b, Z,
             for k in range(n):
                 acc += (D[c, a, k] + Y[a, c, k]) * q[k]
                 acc_w += Y[a, c, k] * u[k]
-            R2[a, c] = acc
-            W[a, c] = acc_w
-    tr = R2[0, 0] + R2[1, 1] + R2[2, 2]
+            mat[_R2, a, c] = acc
+            mat[_W, a, c] = acc_w
+    tr = mat[_R2, 0, 0] + mat[_R2, 1, 1] + mat[_R2, 2, 2]
     for a in range(3):
         for b in range(3):
-            J[a, b] = -R2[a, b]
-        J[a, a] += tr
+            mat[_J, a, b] = -mat[_R2, a, b]
+        mat[_J, a, a] += tr
 
     # Mass matrix over (V, Omega, u).
     nb = 6 + n
@@ -105,7 +118,7 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b, Z,
     for a in range(3):
         for b in range(3):
             M_b[3 + a, b] = M_b[b, 3 + a]
-            M_b[3 + a, 3 + b] = J[a, b] + I_rot[a, b]
+            M_b[3 + a, 3 + b] = mat[_J, a, b] + I_rot[a, b]
     for k in range(n):
         for a in range(3):
             M_b[a, 6 + k] = C1[a, k]
@@ -123,41 +136,38 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b, Z,
             M_b[6 + k, 6 + m] = M_uu[k, m]
 
     # Velocity products (Kane) and gravity.
-    OxV, Oxs, OxOxs, OxSu = vec[1], vec[2], vec[3], vec[4]
-    JOm, OxJOm, sxOxV, sxg = vec[5], vec[6], vec[7], vec[8]
-    _cross(Om, V, OxV)
-    _cross(Om, s, Oxs)
-    _cross(Om, Oxs, OxOxs)
-    _cross(Om, Su, OxSu)
+    OxV = _cross(Om, V)
+    Oxs = _cross(Om, s)
+    OxOxs = _cross(Om, Oxs)
+    OxSu = _cross(Om, Su)
+    JOm = (0.0, 0.0, 0.0)
     for a in range(3):
         acc = 0.0
         for b in range(3):
-            acc += (J[a, b] + I_rot[a, b]) * Om[b]
+            acc += (mat[_J, a, b] + I_rot[a, b]) * Om[b]
         for k in range(n):
             acc += P[a, k] * u[k]
-        JOm[a] = acc
-    _cross(Om, JOm, OxJOm)
-    _cross(s, OxV, sxOxV)
-    _cross(s, g, sxg)
-    trW = W[0, 0] + W[1, 1] + W[2, 2]
+        JOm = _set(JOm, a, acc)
+    OxJOm = _cross(Om, JOm)
+    sxOxV = _cross(s, OxV)
+    sxg = _cross(s, g)
+    trW = mat[_W, 0, 0] + mat[_W, 1, 1] + mat[_W, 2, 2]
     for a in range(3):
-        WtOm = W[0, a] * Om[0] + W[1, a] * Om[1] + W[2, a] * Om[2]
+        WtOm = mat[_W, 0, a] * Om[0] + mat[_W, 1, a] * Om[1] + mat[_W, 2, a] * Om[2]
         r_b[a] = mass * g[a] - (mass * OxV[a] + OxOxs[a] + 2.0 * OxSu[a])
         r_b[3 + a] = sxg[a] - (sxOxV[a] + OxJOm[a] + 2.0 * (Om[a] * trW - WtOm))
     om2 = Om[0] * Om[0] + Om[1] * Om[1] + Om[2] * Om[2]
-    A = mat[3]
     for a in range(3):
         for b in range(3):
-            A[a, b] = Om[a] * Om[b]
-        A[a, a] -= om2
-    Sk = mat[4]
-    Sk[0, 0] = Sk[1, 1] = Sk[2, 2] = 0.0
-    Sk[0, 1] = -Om[2]
-    Sk[0, 2] = Om[1]
-    Sk[1, 0] = Om[2]
-    Sk[1, 2] = -Om[0]
-    Sk[2, 0] = -Om[1]
-    Sk[2, 1] = Om[0]
+            mat[_A, a, b] = Om[a] * Om[b]
+        mat[_A, a, a] -= om2
+    mat[_SK, 0, 0] = mat[_SK, 1, 1] = mat[_SK, 2, 2] = 0.0
+    mat[_SK, 0, 1] = -Om[2]
+    mat[_SK, 0, 2] = Om[1]
+    mat[_SK, 1, 0] = Om[2]
+    mat[_SK, 1, 2] = -Om[0]
+    mat[_SK, 2, 0] = -Om[1]
+    mat[_SK, 2, 1] = Om[0]
     for k in range(n):
         acc = 0.0
         grav = 0.0
@@ -165,8 +175,9 @@ def _body(mass, c0, C1, E0, D, Sab, I_rot, P, M_uu, q, u, V, Om, g, M_b, r_b, Z,
             acc += OxV[a] * C1[a, k]
             grav += g[a] * C1[a, k]
             for b in range(3):
-                acc += A[a, b] * Y[b, a, k] + 2.0 * Sk[a, b] * Zu[a, b, k]
+                acc += mat[_A, a, b] * Y[b, a, k] + 2.0 * mat[_SK, a, b] * Zu[a, b, k]
         r_b[6 + k] = grav - acc
+    return s
 
 
 @njit(cache=True)
@@ -175,26 +186,26 @@ def workspace(n1, n2):
     nq = 2 + n1 + n2
     nmax = max(n1, n2, 1)
     return (np.empty((3, 3, nmax)), np.empty((3, 3, nmax)), np.empty((3, 3, nmax)),
-            np.empty((16, 3)), np.empty((8, 3, 3)),
+            np.empty((7, 3, 3)),
             np.empty((6 + n1, 6 + n1)), np.empty(6 + n1),
             np.empty((6 + n2, 6 + n2)), np.empty(6 + n2),
-            np.empty((nq, nq)), np.empty(nq), np.empty((6 + n2, nq)), np.empty((6 + n2, nq)),
-            np.empty((3, max(n1, 1))), np.empty((3, max(n1, 1))), np.empty(6 + n2))
+            np.empty((nq, nq)), np.empty(nq), np.empty((6, 2 + n1)), np.empty((6 + n2, nq)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _assemble(x, tau, params, ws):
     """Fill ``ws``'s ``M`` (nq, nq) and ``f`` (nq) so that ``M qdd = f`` for one arm; return
     the gravity potential energy."""
     (n1, n2, b1, b2, Ta, Tpsi, a0, grav, Kmat, Dmat) = params
-    (Z, Zu, Y, vec, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ, QtTa, RET, kappa) = ws
+    (Z, Zu, Y, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ) = ws
     nq = 2 + n1 + n2
+    nf = 2 + n1  # coordinates that move link 2's frame: theta1, theta2, link 1's
     q = x[:nq]
     qd = x[nq:]
-    q1 = q[2:2 + n1]
-    q2 = q[2 + n1:]
-    qd1 = qd[2:2 + n1]
-    qd2 = qd[2 + n1:]
+    q1 = q[2:nf]
+    q2 = q[nf:]
+    qd1 = qd[2:nf]
+    qd2 = qd[nf:]
     dth1 = qd[0]
     dth2 = qd[1]
     for i in range(nq):
@@ -207,21 +218,10 @@ def _assemble(x, tau, params, ws):
     f[1] += tau[1]
 
     c1, s1 = np.cos(q[0]), np.sin(q[0])
-    g1 = vec[9]
-    g1[0] = c1 * grav[0] + s1 * grav[1]
-    g1[1] = -s1 * grav[0] + c1 * grav[1]
-    g1[2] = grav[2]
+    g1 = (c1 * grav[0] + s1 * grav[1], -s1 * grav[0] + c1 * grav[1], grav[2])
 
     # Link 1: V = 0, Omega = dtheta1 e3; quasi-velocity rows 5 and 6.. map to q rows 0 and 2..
-    Om1 = vec[10]
-    V1 = vec[11]
-    for r in range(3):
-        Om1[r] = 0.0
-        V1[r] = 0.0
-    Om1[2] = dth1
-    s_b = vec[12]
-    _body(b1[0], b1[1], b1[2], b1[3], b1[4], b1[5], b1[6], b1[7], b1[8], q1, qd1, V1, Om1,
-          g1, Mb1, rb1, Z, Zu, Y, s_b, vec, mat)
+    s_b = _body(b1, q1, qd1, (0.0, 0.0, 0.0), (0.0, 0.0, dth1), g1, Mb1, rb1, Z, Zu, Y, mat)
     v_grav = -(g1[0] * s_b[0] + g1[1] * s_b[1] + g1[2] * s_b[2])
     f[0] += rb1[5]
     M[0, 0] += Mb1[5, 5]
@@ -253,16 +253,6 @@ def _assemble(x, tau, params, ws):
     cx, sx = np.cos(px), np.sin(px)
     cy, sy = np.cos(py), np.sin(py)
     cz, sz = np.cos(pz), np.sin(pz)
-    E = mat[5]
-    E[0, 0] = 1.0
-    E[0, 1] = 0.0
-    E[0, 2] = -sy
-    E[1, 0] = 0.0
-    E[1, 1] = cx
-    E[1, 2] = sx * cy
-    E[2, 0] = 0.0
-    E[2, 1] = -sx
-    E[2, 2] = cx * cy
     # Body angular velocity of Rt = Rz Ry Rx and its velocity-product rate.
     wtx = pdx - sy * pdz
     wty = cx * pdy + sx * cy * pdz
@@ -271,7 +261,8 @@ def _assemble(x, tau, params, ws):
     kty = (-sx * pdy + cx * cy * pdz) * pdx - sx * sy * pdz * pdy
     ktz = (-cx * pdy - sx * cy * pdz) * pdx - cx * sy * pdz * pdy
     # Q = Rt Rz(theta2).
-    Rt = mat[6]
+    Rt = mat[_RT]
+    Q = mat[_Q]
     Rt[0, 0] = cz * cy
     Rt[0, 1] = cz * sy * sx - sz * cx
     Rt[0, 2] = cz * sy * cx + sz * sx
@@ -282,7 +273,6 @@ def _assemble(x, tau, params, ws):
     Rt[2, 1] = cy * sx
     Rt[2, 2] = cy * cx
     c2, s2 = np.cos(q[1]), np.sin(q[1])
-    Q = mat[7]
     for r in range(3):
         Q[r, 0] = Rt[r, 0] * c2 + Rt[r, 1] * s2
         Q[r, 1] = -Rt[r, 0] * s2 + Rt[r, 1] * c2
@@ -291,35 +281,31 @@ def _assemble(x, tau, params, ws):
     vx = -dth1 * ay + adx
     vy = dth1 * ax + ady
     vz = adz
-    V2 = vec[13]
-    Om2 = vec[14]
+    V2 = (0.0, 0.0, 0.0)
+    g2 = (0.0, 0.0, 0.0)
     for r in range(3):
-        V2[r] = Q[0, r] * vx + Q[1, r] * vy + Q[2, r] * vz
+        V2 = _set(V2, r, Q[0, r] * vx + Q[1, r] * vy + Q[2, r] * vz)
+        g2 = _set(g2, r, Q[0, r] * g1[0] + Q[1, r] * g1[1] + Q[2, r] * g1[2])
     # omega_t2 = Rz2^T omega_t; omega_Q = omega_t2 + dtheta2 e3; Om2 = Q^T e3 dtheta1 + omega_Q.
     w2x = c2 * wtx + s2 * wty
     w2y = -s2 * wtx + c2 * wty
     w2z = wtz
     oqx, oqy, oqz = w2x, w2y, w2z + dth2
     e3x, e3y, e3z = Q[2, 0] * dth1, Q[2, 1] * dth1, Q[2, 2] * dth1
-    Om2[0] = e3x + oqx
-    Om2[1] = e3y + oqy
-    Om2[2] = e3z + oqz
+    Om2 = (e3x + oqx, e3y + oqy, e3z + oqz)
     # kappa_V = -omega_Q x V2 + Q^T ((dtheta1 e3) x ad)
     ux, uy, uz = -dth1 * ady, dth1 * adx, 0.0
-    kappa[0] = -(oqy * V2[2] - oqz * V2[1]) + Q[0, 0] * ux + Q[1, 0] * uy + Q[2, 0] * uz
-    kappa[1] = -(oqz * V2[0] - oqx * V2[2]) + Q[0, 1] * ux + Q[1, 1] * uy + Q[2, 1] * uz
-    kappa[2] = -(oqx * V2[1] - oqy * V2[0]) + Q[0, 2] * ux + Q[1, 2] * uy + Q[2, 2] * uz
-    # kappa_O = -omega_Q x (Q^T e3 dtheta1) - (dtheta2 e3) x omega_t2 + Rz2^T kappa_t
-    kappa[3] = -(oqy * e3z - oqz * e3y) + dth2 * w2y + c2 * ktx + s2 * kty
-    kappa[4] = -(oqz * e3x - oqx * e3z) - dth2 * w2x - s2 * ktx + c2 * kty
-    kappa[5] = -(oqx * e3y - oqy * e3x) + ktz
-    for k in range(n2):
-        kappa[6 + k] = 0.0
+    kappa = (
+        -(oqy * V2[2] - oqz * V2[1]) + Q[0, 0] * ux + Q[1, 0] * uy + Q[2, 0] * uz,
+        -(oqz * V2[0] - oqx * V2[2]) + Q[0, 1] * ux + Q[1, 1] * uy + Q[2, 1] * uz,
+        -(oqx * V2[1] - oqy * V2[0]) + Q[0, 2] * ux + Q[1, 2] * uy + Q[2, 2] * uz,
+        # kappa_O = -omega_Q x (Q^T e3 dtheta1) - (dtheta2 e3) x omega_t2 + Rz2^T kappa_t
+        -(oqy * e3z - oqz * e3y) + dth2 * w2y + c2 * ktx + s2 * kty,
+        -(oqz * e3x - oqx * e3z) - dth2 * w2x - s2 * ktx + c2 * kty,
+        -(oqx * e3y - oqy * e3x) + ktz)
 
-    # Jacobian of (V2, Omega2, u2) with respect to qd.
-    for i in range(6 + n2):
-        for j in range(nq):
-            J2[i, j] = 0.0
+    # Jacobian of (V2, Omega2) with respect to the frame rates qd[:nf]; that of u2 is the
+    # identity on qd[nf:] and is applied implicitly below.
     for k in range(n1):
         t0, t1, t2 = Ta[0, k], Ta[1, k], Ta[2, k]
         e0 = Tpsi[0, k] - sy * Tpsi[2, k]
@@ -333,14 +319,10 @@ def _assemble(x, tau, params, ws):
     for r in range(3):
         J2[r, 0] = -Q[0, r] * ay + Q[1, r] * ax
         J2[3 + r, 0] = Q[2, r]
+        J2[r, 1] = 0.0
+        J2[3 + r, 1] = 0.0
     J2[5, 1] = 1.0
-    for k in range(n2):
-        J2[6 + k, 2 + n1 + k] = 1.0
-    g2 = vec[15]
-    for r in range(3):
-        g2[r] = Q[0, r] * g1[0] + Q[1, r] * g1[1] + Q[2, r] * g1[2]
-    _body(b2[0], b2[1], b2[2], b2[3], b2[4], b2[5], b2[6], b2[7], b2[8], q2, qd2, V2, Om2,
-          g2, Mb2, rb2, Z, Zu, Y, s_b, vec, mat)
+    s_b = _body(b2, q2, qd2, V2, Om2, g2, Mb2, rb2, Z, Zu, Y, mat)
     v_grav -= (g2[0] * s_b[0] + g2[1] * s_b[1] + g2[2] * s_b[2]
                + b2[0] * (g1[0] * ax + g1[1] * ay + g1[2] * az))
     nb = 6 + n2
@@ -349,40 +331,39 @@ def _assemble(x, tau, params, ws):
         for j in range(6):
             acc += Mb2[i, j] * kappa[j]
         rb2[i] -= acc
-    # M += J2^T Mb2 J2 and f += J2^T rb2; the columns of J2 that are nonzero: 0, 1, 2..2+n1
-    # from the frame rows, and the identity block on link 2's coordinates.
+    # M += J2^T Mb2 J2 and f += J2^T rb2 with J2 = [[J2_frame, 0], [0, I]].
     for i in range(nb):
-        for j in range(nq):
+        for j in range(nf):
             acc = 0.0
             for r in range(6):
                 acc += Mb2[i, r] * J2[r, j]
-            if j >= 2 + n1:
-                acc += Mb2[i, 6 + j - 2 - n1]
             MJ[i, j] = acc
-    for i in range(nq):
+        for k in range(n2):
+            MJ[i, nf + k] = Mb2[i, 6 + k]
+    for i in range(nf):
         acc = 0.0
         for r in range(6):
             acc += J2[r, i] * rb2[r]
-        if i >= 2 + n1:
-            acc += rb2[6 + i - 2 - n1]
         f[i] += acc
         for j in range(nq):
             acc = 0.0
             for r in range(6):
                 acc += J2[r, i] * MJ[r, j]
-            if i >= 2 + n1:
-                acc += MJ[6 + i - 2 - n1, j]
             M[i, j] += acc
+    for k in range(n2):
+        f[nf + k] += rb2[6 + k]
+        for j in range(nq):
+            M[nf + k, j] += MJ[6 + k, j]
 
     return v_grav
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def accelerations(x, tau, params, qdd, ws):
     """``qdd`` of one arm (state ``x``, torques ``tau``) into ``qdd``; ``params`` from
     :func:`pack`, ``ws`` from :func:`workspace`."""
     _assemble(x, tau, params, ws)
-    M, f = ws[9], ws[10]
+    M, f = ws[8], ws[9]
     nq = f.shape[0]
     # Cholesky solve M qdd = f in place (M is symmetric positive definite).
     for j in range(nq):
@@ -474,7 +455,7 @@ def energies_batch(states, params):
     for b in range(batch):
         x = states[b]
         v_grav = _assemble(x, tau, params, ws)
-        M = ws[9]
+        M = ws[8]
         kinetic = 0.0
         elastic = 0.0
         for i in range(nq):
@@ -488,12 +469,19 @@ def energies_batch(states, params):
 
 
 def pack(model) -> tuple:
-    """The model's arrays in the layout :func:`accelerations` expects (contiguous float64)."""
+    """The model's arrays in the layout :func:`accelerations` expects: contiguous float64,
+    except ``Sab``, stored as the nonzeros of its ``(9 n, n)`` reshape in compressed-row form
+    (int64 row pointers and column indices, float64 values)."""
     def body(inv):
         c = np.ascontiguousarray
+        n = int(inv.n)
+        S = np.asarray(inv.Sab, float).reshape(9 * n, n)
+        nonzero = S != 0.0
+        S_ptr = np.concatenate(([0], np.cumsum(nonzero.sum(axis=1)))).astype(np.int64)
+        S_idx = c(np.nonzero(nonzero)[1], np.int64)
         return (float(inv.mass), c(inv.c0, float), c(inv.C1, float), c(inv.E0, float),
-                c(inv.D, float), c(inv.Sab, float), c(inv.I_rot, float), c(inv.P, float),
-                c(inv.M_uu, float))
+                c(inv.D, float), S_ptr, S_idx, c(S[nonzero]), c(inv.I_rot, float),
+                c(inv.P, float), c(inv.M_uu, float))
     b1, b2 = model.bodies
     return (int(b1.n), int(b2.n), body(b1), body(b2),
             np.ascontiguousarray(b1.tip_displacement, float),
