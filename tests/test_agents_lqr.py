@@ -198,8 +198,8 @@ def test_lqr_suppresses_vibration_against_zero_torque(suppress_runs):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 5 asks for fivefold; measured 4.0x on these episodes (see SUPPRESS_RATIO): the "
-    "first 10 ms after the release, which no held torque undoes, bound the reduction"))
+    "issue 5 asks for fivefold; measured 4.0x on these episodes (see SUPPRESS_RATIO and "
+    "docs/results.md, which says what is known about why)"))
 def test_lqr_suppresses_vibration_fivefold_as_issue_5_asks(suppress_runs):
     zero, lqr = _rms(suppress_runs["zero"]), _rms(suppress_runs["lqr"])
     assert zero / lqr >= 5.0, (zero, lqr)
@@ -237,8 +237,9 @@ def test_lqr_settles_on_small_reach_moves(cls, config):
 
 #: Reduction of the RMS tip deflection by the full-state LQR against zero torque. Issue #5 asks
 #: for fivefold; the measured value on these episodes is 4.0 (4.2 on the tuning episodes):
-#: the first control period after the release, which no torque held over 10 ms can undo,
-#: holds about a fifth of the zero-torque mean square, and the free-joint arm is itself a fair
+#: the first control period after the release holds about a fifth of the zero-torque mean
+#: square (a saturated elbow torque could cut that period's share; LQR's linear feedback
+#: does not), and the free-joint arm is itself a fair
 #: absorber (its joint motion damps the pinned modes). See docs/results.md.
 SUPPRESS_RATIO = 3.5
 #: What the output-feedback variant must at least reach (it must above all stay stable).
