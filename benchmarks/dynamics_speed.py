@@ -3,8 +3,11 @@
 Prints, for the Table 3 arm (space frame, bending-torsion, as the paper states it) and the
 Table 5 arm (plane frame): the full FE model at 5 and 10 elements a link on the reference path
 (``solve_ivp``; DOP853 by default, which beats Radau on these undamped models because their
-kHz element modes are excited and must be resolved by any method), and the modally reduced
-model on the fixed-step RK4 path the environments use (one arm, 10 ms control periods).
+kHz element modes are excited and must be resolved by any method), and two modally reduced
+models on the fixed-step RK4 path the environments use (one arm, 10 ms control periods): the
+accuracy default ``ModalReduction()`` (5 in-plane, 5 out-of-plane, 1 torsion mode a link) and
+the fast ``flexarm simulate --modes reduced`` model (2, 2, 1); and the default env arm
+(``configs/flexarm2bt_v0.yaml``, its own 2, 1, 1 modes, damped) on the same path.
 Medians of ``--repeats`` runs; the real-time factor is simulated seconds per wall second.
 
     python benchmarks/dynamics_speed.py [--duration 0.5] [--repeats 3] [--method Radau]
@@ -20,7 +23,6 @@ from pathlib import Path
 from _blas import add_threads_option, apply_threads
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-REDUCED = {"inplane": 2, "outplane": 1, "torsion": 1}
 
 
 def time_reference(model, duration: float, repeats: int, method: str) -> tuple[float, int]:
@@ -89,6 +91,15 @@ def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, fl
     return rows
 
 
+def print_fixed_step(name: str, model, args) -> None:
+    """One row per substep rule of :func:`fixed_step_cases`."""
+    for label, per_s, substeps, error in fixed_step_cases(model, args.duration, args.repeats):
+        case = f"{name}, RK4, {label}"
+        print(f"{case:60s} {per_s:15.4g} {1 / per_s:12.3g}"
+              f"  nq={model.nq}, {substeps} substeps / 10 ms, deflection error"
+              f" {error:.1e} of peak")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=0.5, help="simulated seconds a run")
@@ -98,25 +109,27 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     apply_threads(parser, args.threads)
 
-    from flexarm_env.config import load_config
+    from flexarm_env.analysis.run import REDUCED
+    from flexarm_env.config import ModalReduction, load_config
     from flexarm_env.dynamics.model import FlexArmModel
+    from flexarm_env.envs.settings import load_env_config
 
-    print(f"{'case':44s} {'wall s / sim s':>15s} {'x real time':>12s}  notes")
+    reductions = {"default 5,5,1 modes": ModalReduction(), "fast 2,2,1 modes": REDUCED}
+
+    print(f"{'case':60s} {'wall s / sim s':>15s} {'x real time':>12s}  notes")
     for name in ("paper_table3", "paper_table5"):
         cfg = load_config(CONFIGS / f"{name}.yaml")
         for n in (5, 10):
             model = FlexArmModel(cfg, elements_per_link=n, modes=None)
             per_s, nfev = time_reference(model, args.duration, args.repeats, args.method)
             label = f"{name} full, {n} el/link, {args.method}"
-            print(f"{label:44s} {per_s:15.4g} {1 / per_s:12.3g}"
+            print(f"{label:60s} {per_s:15.4g} {1 / per_s:12.3g}"
                   f"  nq={model.nq}, nfev={nfev}")
-        model = FlexArmModel(cfg, modes=REDUCED)
-        for label, per_s, substeps, error in fixed_step_cases(model, args.duration,
-                                                              args.repeats):
-            case = f"{name} reduced, RK4, {label}"
-            print(f"{case:44s} {per_s:15.4g} {1 / per_s:12.3g}"
-                  f"  nq={model.nq}, {substeps} substeps / 10 ms, deflection error"
-                  f" {error:.1e} of peak")
+        for reduction, modes in reductions.items():
+            model = FlexArmModel(cfg.with_discretization(modes=modes))
+            print_fixed_step(f"{name} {reduction}", model, args)
+    arm, _ = load_env_config()
+    print_fixed_step("flexarm2bt_v0 (env arm, its modes)", FlexArmModel(arm), args)
 
 
 if __name__ == "__main__":

@@ -88,12 +88,13 @@ def _breakdown(env, repeats: int) -> dict[str, float]:
     action = np.zeros((1, 2))
     m = core.measure(state, target, target_tip)
     flags = np.zeros(1, dtype=bool)
-    _, terms = core.reward(m, action, flags)
+    elapsed = np.ones(1, dtype=int)
+    _, terms = core.reward(m, action, flags, elapsed)
     parts = {
         "physics (FixedStepper.step)": lambda: core.stepper.step(state, action * u.torque_limits),
         "measure (kinematics)": lambda: core.measure(state, target, target_tip),
         "observation + reward + limits": lambda: (core.observation(m),
-                                                  core.reward(m, action, flags),
+                                                  core.reward(m, action, flags, elapsed),
                                                   core.out_of_range(m)),
         "energies (model.energies)": lambda: core.model.energies(state),
         "info (with energies if on)": lambda: core.info(m, terms, action, flags, flags, flags,

@@ -27,8 +27,11 @@ from flexarm_env.dynamics.model import FlexArmModel
 
 TorqueFunction = Callable[[float], np.ndarray]
 
-#: Default ``omega_max * h`` of the fixed-step scheme (RK4 is stable up to 2.83; at 0.5 its
-#: per-step amplitude error on the fastest mode is ~1e-5 and its phase error ~1e-5 rad).
+#: Default ``omega_max * h`` of the fixed-step scheme (RK4 is stable up to 2.83). At 0.5 its
+#: per-step errors on the fastest mode are 1.1e-4 in amplitude and 2.4e-4 rad in phase (from
+#: RK4's amplification factor), so an undamped, strongly excited fastest mode drifts in phase
+#: over long runs: ``benchmarks/dynamics_speed.py`` prints the resulting tip-deflection error.
+#: Halving ``omega_h`` cuts it about 16-fold.
 DEFAULT_OMEGA_H = 0.5
 
 

@@ -205,8 +205,9 @@ def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) 
     """RK4 substeps a control period: accurate at rest stretched out and stable everywhere.
 
     The larger of :func:`~flexarm_env.dynamics.integrate.stable_substeps` (``omega h <= 0.5``
-    for the fastest mode at ``q = 0``: phase and amplitude errors ~1e-5 a step) and the count
-    keeping ``omega_max h <= 1.8`` (:data:`SUBSTEP_OMEGA_H`, inside RK4's stability limit 2.83)
+    for the fastest mode at ``q = 0``: phase and amplitude errors 2.4e-4 and 1.1e-4 a step,
+    which the default arm's damping keeps from accumulating) and the count keeping
+    ``omega_max h <= 1.8`` (:data:`SUBSTEP_OMEGA_H`, inside RK4's stability limit 2.83)
     for `omega_max`, the fastest mode over elbow angles
     (:func:`max_frequency_over_elbow_angles`). A reduced model can have a stiff mode at some
     elbow angles that the straight arm lacks (the default arm's reaches 689 Hz at
