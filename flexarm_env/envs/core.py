@@ -535,7 +535,7 @@ class FlexArmCore:
         ``elapsed_steps (B,)``: steps of the episode so far, this one included. A termination
         pays ``termination_penalty`` plus the tip cost of this step for each remaining step of
         ``max_episode_steps``, as if the tip stayed where it is: ending an episode early never
-        costs less than holding the tip still there.
+        costs less than the tip cost of holding the tip still there.
         """
         s = self.settings
         remaining = np.maximum(s.max_episode_steps - np.asarray(elapsed_steps), 0)
