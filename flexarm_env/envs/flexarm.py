@@ -275,7 +275,6 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         self._state: np.ndarray | None = None
         self._target_theta = np.zeros((1, 2))
         self._target_tip = self.core.target_tips(self._target_theta)
-        self._time = 0.0
         self._steps = 0
         self._renderer = None
 
@@ -287,7 +286,6 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         self._state = state[None]
         self._target_theta = target[None]
         self._target_tip = self.core.target_tips(self._target_theta)
-        self._time = 0.0
         self._steps = 0
         m = self.core.measure(self._state, self._target_theta, self._target_tip)
         observation = self.core.observation(m)[0]
@@ -303,7 +301,6 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         a = self.core.check_actions(action, (2,))[None]
         state, diverged = self.core.advance(self._state, a)
         self._state = state
-        self._time += self.dt
         self._steps += 1
         m = self.core.measure(state, self._target_theta, self._target_tip)
         observation = self.core.observation(m)[0]
@@ -317,7 +314,7 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
 
     def _info(self, m, terms, torques, terminated, diverged, out_of_range) -> dict[str, Any]:
         info = self.core.info(m, terms or {}, torques, terminated, diverged, out_of_range,
-                              np.array([self._time]))
+                              np.array([self._steps * self.dt]))
         return unbatch_info(info)
 
     def render(self):
@@ -335,7 +332,8 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
 
             self._renderer = ArmRenderer(self.model, human=self.render_mode == "human",
                                          fps=self.metadata["render_fps"])
-        frame = self._renderer.draw(self._state[0], self._target_tip[0], self._time)
+        frame = self._renderer.draw(self._state[0], self._target_tip[0],
+                                     self._steps * self.dt)
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self):
@@ -390,7 +388,6 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
             "state": None if self._state is None else self._state.copy(),
             "target_theta": self._target_theta.copy(),
             "target_tip": self._target_tip.copy(),
-            "time": self._time,
             "steps": self._steps,
             "np_random": self._np_random,
             "np_random_seed": self._np_random_seed,
@@ -404,7 +401,6 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
             self._state = dynamic["state"]
             self._target_theta = dynamic["target_theta"]
             self._target_tip = dynamic["target_tip"]
-            self._time = dynamic["time"]
             self._steps = dynamic["steps"]
             self._np_random = dynamic["np_random"]
             self._np_random_seed = dynamic["np_random_seed"]

@@ -130,7 +130,6 @@ class FlexArm2BTVectorEnv(VectorEnv):
         self._target_theta = np.zeros((n, 2))
         self._target_tip = self.core.target_tips(self._target_theta)
         self._steps = np.zeros(n, dtype=np.int64)
-        self._time = np.zeros(n)
         self._needs_reset = np.zeros(n, dtype=bool)
         self._was_reset = False
         self._renderer = None
@@ -186,7 +185,6 @@ class FlexArm2BTVectorEnv(VectorEnv):
                                                                        options)
         self._target_tip[rows] = self.core.target_tips(self._target_theta[rows])
         self._steps[rows] = 0
-        self._time[rows] = 0.0
 
     # ------------------------------------------------------------------ step
     def step(self, actions):
@@ -204,7 +202,6 @@ class FlexArm2BTVectorEnv(VectorEnv):
         states, diverged = self.core.advance(self._states, a)
         self._states = states
         self._steps += 1
-        self._time += self.dt
         reset_rows = np.flatnonzero(autoreset)
         if len(reset_rows):
             self._reset_rows(reset_rows, self._default_options)
@@ -241,7 +238,7 @@ class FlexArm2BTVectorEnv(VectorEnv):
             observations[rows] = self.core.observation(m_new)
             fresh = self.core.info(m_new, {}, np.zeros((len(rows), 2)),
                                    np.zeros(len(rows), bool), np.zeros(len(rows), bool),
-                                   np.zeros(len(rows), bool), self._time[rows])
+                                   np.zeros(len(rows), bool), self._steps[rows] * self.dt)
             info = {key: value.copy() for key, value in info.items()}
             for key, value in fresh.items():
                 info[key][rows] = value
@@ -255,7 +252,7 @@ class FlexArm2BTVectorEnv(VectorEnv):
 
     def _info(self, m, terms, torques, terminated, diverged, out_of_range, rows_reset):
         info = self.core.info(m, terms or {}, torques, terminated, diverged, out_of_range,
-                              self._time.copy())
+                              self._steps * self.dt)
         out: dict[str, Any] = {}
         for key, value in info.items():
             out[key] = value
@@ -275,7 +272,8 @@ class FlexArm2BTVectorEnv(VectorEnv):
             from flexarm_env.envs.render import ArmRenderer
 
             self._renderer = ArmRenderer(self.model)
-        return tuple(self._renderer.draw(self._states[i], self._target_tip[i], self._time[i])
+        return tuple(self._renderer.draw(self._states[i], self._target_tip[i],
+                                         self._steps[i] * self.dt)
                      for i in range(self.num_envs))
 
     def close_extras(self, **kwargs: Any) -> None:
