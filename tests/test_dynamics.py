@@ -23,7 +23,7 @@ from flexarm_env.dynamics.kinematics import (
     tip_deflections,
     tip_position,
 )
-from flexarm_env.dynamics.model import DEFORMATION_KINDS, FlexArmModel
+from flexarm_env.dynamics.model import FlexArmModel
 from flexarm_env.fem.modal import arm_modes
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -365,7 +365,7 @@ def table5_full_deflections():
 
 def _reduction_errors(cfg, reference, modes):
     """Max tip-deflection error of each link over 5 s, relative to its peak, with ``modes``
-    (a count of in-plane modes, or a dict of counts by kind)."""
+    (a count of in-plane modes, or :class:`FlexArmModel`'s ``modes``)."""
     modes = {"inplane": modes} if isinstance(modes, int) else modes
     model = FlexArmModel(cfg, modes=modes)
     traj = simulate(model, 5.0, method="DOP853", rtol=1e-9, atol=1e-11, dt_out=2e-3)
@@ -383,9 +383,8 @@ def test_modal_reduction_tracks_the_full_model_on_table5(table5_full_deflections
     next-smaller count, 4, gives 1.8 % on link 2 and fails it.
     """
     cfg, reference = table5_full_deflections
-    defaults = ModalReduction()
-    modes = {kind: getattr(defaults, kind) for kind in DEFORMATION_KINDS}
-    assert np.all(_reduction_errors(cfg, reference, modes) < 0.01)
+    defaults = cfg.with_discretization(modes=ModalReduction())
+    assert np.all(_reduction_errors(defaults, reference, "config") < 0.01)
 
 
 @pytest.mark.slow
