@@ -12,6 +12,8 @@ import scipy.signal
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.baselines import PDPolicy, ZeroPolicy
+from agents.bound import OpenLoopPolicy, optimal_suppression
+from agents.envutils import privileged_state
 from agents.evaluate import run_episodes
 from agents.lqr import (
     ControllerConfig,
@@ -197,12 +199,56 @@ def test_lqr_suppresses_vibration_against_zero_torque(suppress_runs):
     assert not any(r["terminated"] for r in suppress_runs["lqr"])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 5 asks for fivefold; measured 4.0x on these episodes (see SUPPRESS_RATIO and "
-    "docs/results.md, which says what is known about why)"))
-def test_lqr_suppresses_vibration_fivefold_as_issue_5_asks(suppress_runs):
-    zero, lqr = _rms(suppress_runs["zero"]), _rms(suppress_runs["lqr"])
-    assert zero / lqr >= 5.0, (zero, lqr)
+@pytest.fixture(scope="module")
+def suppress_optimum(config):
+    """The torque-limited optimum (agents/bound.py) of each of suppress_runs' episodes, and its
+    torques replayed on the nonlinear env."""
+    venv = gym.make_vec("FlexArm2BT-v0", num_envs=8, vectorization_mode="vector_entry_point",
+                        task="suppress")
+    venv.reset(seed=0)
+    states, targets = privileged_state(venv)
+    u = venv.unwrapped
+    limits = np.asarray(u.torque_limits, dtype=float)
+    weights = config.weights_for("suppress")
+    plans = [optimal_suppression(u.model, design_lqr(u.model, th, u.dt, limits, weights), x,
+                                 limits, int(u.max_episode_steps))
+             for x, th in zip(states, targets, strict=True)]
+    rows, _ = run_episodes(OpenLoopPolicy(np.stack([p.actions for p in plans])), venv, seed=0)
+    venv.close()
+    return plans, rows
+
+
+def test_fivefold_suppression_is_beyond_any_torque_limited_controller(suppress_runs,
+                                                                      suppress_optimum):
+    """Issue 5 asked LQR for a fivefold cut; no controller within the torque limits reaches it.
+
+    The bound is the optimum over every torque sequence on the linearised model, knowing the
+    initial state and the future (measured 4.55x on these episodes, 4.35x when its torques
+    run on the nonlinear env). The linearisation is checked against the nonlinear runs.
+    """
+    plans, replay = suppress_optimum
+    bound = math.sqrt(sum(p.free_mean_square for p in plans)
+                      / sum(p.mean_square for p in plans))
+    assert all(p.status in (1, 2, 3) for p in plans)
+    # Linearised zero-torque response against the nonlinear one (measured 0.3 % apart) and the
+    # optimum's predicted RMS against its nonlinear replay (measured 1.5 %).
+    zero = _rms(suppress_runs["zero"])
+    assert math.sqrt(np.mean([p.free_mean_square for p in plans])) == pytest.approx(
+        zero, rel=0.02)
+    assert math.sqrt(np.mean([p.mean_square for p in plans])) == pytest.approx(
+        _rms(replay), rel=0.05)
+    assert not any(r["terminated"] for r in replay)
+    assert bound < 5.0 and zero / _rms(replay) < 5.0, (bound, zero / _rms(replay))
+
+
+def test_lqr_gets_most_of_the_reduction_the_torque_limits_allow(suppress_runs,
+                                                                suppress_optimum):
+    _, replay = suppress_optimum
+    zero = _rms(suppress_runs["zero"])
+    lqr, best = zero / _rms(suppress_runs["lqr"]), zero / _rms(replay)
+    # Measured: LQR 3.99x, the replayed optimum 4.35x (LQR at 92 % of it). A feedback law
+    # cannot beat the optimum by more than the linearisation error.
+    assert 0.88 * best <= lqr <= 1.05 * best, (lqr, best)
 
 
 def test_output_feedback_lqr_stays_stable_and_suppresses(suppress_runs, env, config):
@@ -235,12 +281,10 @@ def test_lqr_settles_on_small_reach_moves(cls, config):
     env.close()
 
 
-#: Reduction of the RMS tip deflection by the full-state LQR against zero torque. Issue #5 asks
-#: for fivefold; the measured value on these episodes is 4.0 (4.2 on the tuning episodes):
-#: the first control period after the release holds about a fifth of the zero-torque mean
-#: square (a saturated elbow torque could cut that period's share; LQR's linear feedback
-#: does not), and the free-joint arm is itself a fair
-#: absorber (its joint motion damps the pinned modes). See docs/results.md.
+#: Reduction of the RMS tip deflection by the full-state LQR against zero torque (measured
+#: 3.99x on these episodes). Issue #5 asked for fivefold, which no controller within the torque
+#: limits reaches here (the torque-limited optimum is 4.35x, see
+#: test_fivefold_suppression_is_beyond_any_torque_limited_controller and docs/results.md).
 SUPPRESS_RATIO = 3.5
 #: What the output-feedback variant must at least reach (it must above all stay stable).
 SUPPRESS_RATIO_OUTPUT = 2.0  # measured 2.35: the filter starts without the rates

@@ -1,0 +1,164 @@
+"""The best vibration suppression any torque-limited controller can reach: a constrained bound.
+
+On ``suppress`` the arm starts at rest at joint angles ``theta`` with a known elastic state and
+the torque is held over each control period. On the zero-order-hold linearisation about that
+rest state (the one :func:`agents.lqr.design_lqr` uses), the four tip deflections minus their
+quasi-static values -- the quantity behind :mod:`agents.evaluate`'s ``rms_tip_deflection`` --
+are an affine function of the whole torque sequence,
+
+``y[k+1] = Cm Ad^(k+1) dx0 + sum_{j<=k} Cm Ad^(k-j) Bd dtau[j]``,  ``k = 0 .. H-1``,
+
+so minimising ``sum_k |y[k+1]|^2`` over every torque sequence within the torque limits is a
+bounded linear least-squares problem (:func:`scipy.optimize.lsq_linear`, method ``bvls``, which
+solves it exactly). Its optimum knows the initial state and the whole future, so no policy --
+feedback, learned or planned, causal or not -- does better on the linearised model: the
+ratio of the zero-torque RMS deflection to the optimum's is an upper bound on the reduction any
+controller achieves (up to the linearisation error, measured by running the optimal torques
+on the nonlinear env through :class:`OpenLoopPolicy`).
+
+Only the public model API is used: :meth:`FlexArmModel.linearize` through
+:func:`agents.lqr.design_lqr`, :meth:`FlexArmModel.static_equilibrium` and
+:func:`agents.lqr.output_matrices`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from agents.lqr import LQRSolution, output_matrices
+
+__all__ = ["OpenLoopPolicy", "OptimalSuppression", "deflection_metric_map",
+           "optimal_suppression", "prediction_matrices"]
+
+
+def deflection_metric_map(model: Any, theta: Any, step: float = 1e-6) -> np.ndarray:
+    """``Cm (4, nx)``: the linear map from a state deviation about the rest state at `theta`
+    to the four tip deflections (in-plane link 1, 2, out-of-plane link 1, 2) minus their
+    quasi-static values at the *current* joint angles.
+
+    The quasi-static shape moves with the joints, so ``Cm = [C - dS/dtheta, C]`` on the
+    coordinates (``dS/dtheta`` by central differences of
+    :meth:`FlexArmModel.static_equilibrium`) and the rates.
+    """
+    th = np.asarray(theta, dtype=float).reshape(2)
+    nq = model.layout.nq
+    q_star = model.static_equilibrium(th)
+    maps = output_matrices(model, q_star)
+    C = np.vstack([maps["inplane"], maps["outplane"]])  # (4, nx), coordinates block only
+    plus = model.static_equilibrium(th[None] + step * np.eye(2))
+    minus = model.static_equilibrium(th[None] - step * np.eye(2))
+    dq_static = (plus - minus).T / (2.0 * step)  # (nq, 2)
+    Cm = C.copy()
+    Cm[:, :2] -= C[:, :nq] @ dq_static
+    return Cm
+
+
+def prediction_matrices(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, horizon: int
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """``F (H, p, nx)`` and ``G (H p, H m)`` with ``y[k+1] = F[k] dx0 + (G u)[k]`` for
+    ``dx[k+1] = Ad dx[k] + Bd u[k]``, ``y = C dx`` and ``u`` stacked step by step."""
+    if horizon < 1:
+        raise ValueError(f"horizon must be at least 1 step, got {horizon}")
+    nx = Ad.shape[0]
+    p, m = C.shape[0], Bd.shape[1]
+    F = np.empty((horizon, p, nx))
+    CA = C.copy()  # C Ad^k
+    markov = np.empty((horizon, p, m))  # C Ad^k Bd
+    for k in range(horizon):
+        markov[k] = CA @ Bd
+        CA = CA @ Ad
+        F[k] = CA
+    lag = np.arange(horizon)[:, None] - np.arange(horizon)[None, :]
+    G = np.where((lag >= 0)[:, :, None, None], markov[np.maximum(lag, 0)], 0.0)
+    return F, G.transpose(0, 2, 1, 3).reshape(horizon * p, horizon * m)
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalSuppression:
+    """The torque-limited optimum of one episode (see :func:`optimal_suppression`).
+
+    Attributes
+    ----------
+    actions : ndarray (H, 2)
+        Normalised env actions (torque / torque limit), within [-1, 1].
+    deflection : ndarray (H, 4)
+        Predicted metric deflections [m] after each step under `actions`.
+    free_deflection : ndarray (H, 4)
+        The same under zero torque.
+    status : int
+        :func:`scipy.optimize.lsq_linear`'s status (1 or 3: converged).
+    """
+
+    actions: np.ndarray
+    deflection: np.ndarray
+    free_deflection: np.ndarray
+    status: int
+
+    @property
+    def mean_square(self) -> float:
+        """Mean over the steps of ``|y|^2`` under the optimal torques [m^2]."""
+        return float(np.mean(np.sum(self.deflection**2, axis=1)))
+
+    @property
+    def free_mean_square(self) -> float:
+        """Mean over the steps of ``|y|^2`` under zero torque [m^2]."""
+        return float(np.mean(np.sum(self.free_deflection**2, axis=1)))
+
+    @property
+    def ratio(self) -> float:
+        """Zero-torque RMS over optimal RMS: no controller reduces this episode's more."""
+        return math.sqrt(self.free_mean_square / self.mean_square)
+
+
+def optimal_suppression(model: Any, lqr: LQRSolution, state: Any, torque_limits: Any,
+                        horizon: int) -> OptimalSuppression:
+    """Torques within the limits that minimise the linearised RMS tip deflection over
+    `horizon` steps from `state`, about `lqr`'s operating point and discretisation.
+
+    Zero torque is the free arm (the joints unactuated), as in the env: the deviation from the
+    holding torque ``tau*`` is ``tau - tau*`` with ``|tau| <= torque_limits``.
+    """
+    limits = np.asarray(torque_limits, dtype=float).reshape(2)
+    point = lqr.point
+    dx0 = np.asarray(state, dtype=float) - point.state
+    dx0[:2] = np.remainder(dx0[:2] + np.pi, 2.0 * np.pi) - np.pi
+    Cm = deflection_metric_map(model, point.theta)
+    F, G = prediction_matrices(lqr.Ad, lqr.Bd, Cm, horizon)
+    # Variables: actions a (normalised); dtau = limits * a - tau*.
+    hold = point.torque / limits
+    Ga = G * np.tile(limits, horizon)[None, :]
+    offset = np.einsum("kpx,x->kp", F, dx0).reshape(-1) - Ga @ np.tile(hold, horizon)
+    free = offset  # a = 0: zero torque
+    # Scale to mm so the solver's tolerances see order-one numbers.
+    sol = lsq_linear(1e3 * Ga, -1e3 * offset, bounds=(-1.0, 1.0), method="bvls",
+                     tol=1e-12)
+    actions = sol.x.reshape(horizon, 2)
+    y = (Ga @ sol.x + offset).reshape(horizon, -1)
+    return OptimalSuppression(actions=actions, deflection=y,
+                              free_deflection=free.reshape(horizon, -1),
+                              status=int(sol.status))
+
+
+class OpenLoopPolicy:
+    """Replays fixed action sequences ``(B, H, 2)``, one per arm of a batched env, with SB3's
+    ``predict``; the step count restarts at ``episode_start`` and the last action is held
+    after ``H`` steps."""
+
+    def __init__(self, actions: Any):
+        self.actions = np.asarray(actions, dtype=np.float32)
+        if self.actions.ndim != 3 or self.actions.shape[2] != 2:
+            raise ValueError(f"actions must have shape (B, H, 2), got {self.actions.shape}")
+        self._step = 0
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        if episode_start is not None and np.any(episode_start):
+            self._step = 0
+        k = min(self._step, self.actions.shape[1] - 1)
+        self._step += 1
+        return self.actions[:, k].copy(), state
