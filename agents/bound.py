@@ -14,7 +14,8 @@ solves it exactly). Its optimum knows the initial state and the whole future, so
 feedback, learned or planned, causal or not -- does better on the linearised model: the
 ratio of the zero-torque RMS deflection to the optimum's is an upper bound on the reduction any
 controller achieves (up to the linearisation error, measured by running the optimal torques
-on the nonlinear env through :class:`OpenLoopPolicy`).
+on the nonlinear env: :class:`OptimalSuppressionPolicy`, ``python -m agents.evaluate --policy
+optimal --task suppress``).
 
 Only the public model API is used: :meth:`FlexArmModel.linearize` through
 :func:`agents.lqr.design_lqr`, :meth:`FlexArmModel.static_equilibrium` and
@@ -30,10 +31,10 @@ from typing import Any
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from agents.lqr import LQRSolution, output_matrices
+from agents.lqr import LQRSolution, design_lqr, output_matrices
 
-__all__ = ["OpenLoopPolicy", "OptimalSuppression", "deflection_metric_map",
-           "optimal_suppression", "prediction_matrices"]
+__all__ = ["OptimalSuppression", "OptimalSuppressionPolicy",
+           "deflection_metric_map", "optimal_suppression", "prediction_matrices"]
 
 
 def deflection_metric_map(model: Any, theta: Any, step: float = 1e-6) -> np.ndarray:
@@ -144,21 +145,73 @@ def optimal_suppression(model: Any, lqr: LQRSolution, state: Any, torque_limits:
                               status=int(sol.status))
 
 
-class OpenLoopPolicy:
-    """Replays fixed action sequences ``(B, H, 2)``, one per arm of a batched env, with SB3's
-    ``predict``; the step count restarts at ``episode_start`` and the last action is held
-    after ``H`` steps."""
+class OptimalSuppressionPolicy:
+    """The torque-limited optimum as a ``predict`` policy: a reference line, not a controller.
 
-    def __init__(self, actions: Any):
-        self.actions = np.asarray(actions, dtype=np.float32)
-        if self.actions.ndim != 3 or self.actions.shape[2] != 2:
-            raise ValueError(f"actions must have shape (B, H, 2), got {self.actions.shape}")
-        self._step = 0
+    **Privileged and non-causal**: at each arm's episode start it reads the full model state
+    and plans the whole episode's torques (:func:`optimal_suppression`, horizon
+    `horizon` steps, on the linearisation about the arm's starting joint angles), then
+    replays them open loop. It is only meaningful on ``suppress``, where the arm starts at
+    rest and the linearisation holds; nothing reduces the linearised RMS tip deflection more.
+
+    Parameters
+    ----------
+    model, dt, torque_limits
+        As :class:`agents.lqr.FullStateLQR`.
+    horizon : int
+        Steps planned (the env's episode length).
+    state_source : callable
+        ``() -> (states (B, nx), target_theta (B, 2))`` (:meth:`from_env` provides one).
+    """
+
+    def __init__(self, model: Any, dt: float, torque_limits: Any, horizon: int,
+                 state_source: Any):
+        self.model = model
+        self.dt = float(dt)
+        self.torque_limits = np.asarray(torque_limits, dtype=float).reshape(2)
+        self.horizon = int(horizon)
+        self.state_source = state_source
+        self._plans: list[np.ndarray] = []
+        self._steps = np.zeros(0, dtype=int)
+
+    @classmethod
+    def from_env(cls, env: Any) -> OptimalSuppressionPolicy:
+        """Build one for a FlexArm env on ``suppress`` (raises ValueError on another task)."""
+        from agents import envutils
+
+        spec = envutils.env_spec(env)
+        if spec.task != "suppress":
+            raise ValueError(f"the optimal-suppression bound is defined on task 'suppress' "
+                             f"only (the arm starts at rest, so the linearisation holds); "
+                             f"this env's task is {spec.task!r}")
+        return cls(spec.model, spec.dt, spec.torque_limits, spec.max_episode_steps,
+                   state_source=lambda: envutils.privileged_state(env))
+
+    def plan(self, state: Any) -> OptimalSuppression:
+        """The optimum of one arm from `state` (nx,), linearised at rest at its joint angles."""
+        x = np.asarray(state, dtype=float)
+        lqr = design_lqr(self.model, x[:2], self.dt, self.torque_limits)
+        return optimal_suppression(self.model, lqr, state, self.torque_limits, self.horizon)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        if episode_start is not None and np.any(episode_start):
-            self._step = 0
-        k = min(self._step, self.actions.shape[1] - 1)
-        self._step += 1
-        return self.actions[:, k].copy(), state
+        """Actions of the plans; arms flagged in `episode_start` (all on the first call) are
+        planned anew from their current state."""
+        states, _ = self.state_source()
+        batch = states.shape[0]
+        if len(self._plans) != batch:
+            self._plans = [np.zeros((1, 2))] * batch
+            self._steps = np.zeros(batch, dtype=int)
+            episode_start = np.ones(batch, dtype=bool)
+        starts = (np.zeros(batch, dtype=bool) if episode_start is None
+                  else np.broadcast_to(np.asarray(episode_start, dtype=bool), (batch,)))
+        actions = np.empty((batch, 2), dtype=np.float32)
+        for i in range(batch):
+            if starts[i]:
+                self._plans[i] = self.plan(states[i]).actions
+                self._steps[i] = 0
+            plan = self._plans[i]
+            actions[i] = plan[min(self._steps[i], plan.shape[0] - 1)]
+            self._steps[i] += 1
+        single = np.ndim(observation) == 1
+        return (actions[0] if single else actions), state

@@ -57,6 +57,8 @@ class EnvSpec:
         ``observations (B, p) -> target joint angles (B, 2)``, from the joint angles and the
         observed angle errors to the target.
     task : str
+    max_episode_steps : int
+        Steps of a full episode (the batched env's own, else the settings').
     """
 
     model: Any
@@ -66,6 +68,7 @@ class EnvSpec:
     observe: Callable[[np.ndarray, np.ndarray], np.ndarray]
     target_from_observation: Callable[[np.ndarray], np.ndarray]
     task: str
+    max_episode_steps: int
 
 
 def env_spec(env: Any) -> EnvSpec:
@@ -99,7 +102,9 @@ def env_spec(env: Any) -> EnvSpec:
                    torque_limits=np.asarray(base.torque_limits, dtype=float).reshape(2),
                    observation_scale=scale, observe=observe,
                    target_from_observation=target_from_observation,
-                   task=str(base.settings.task))
+                   task=str(base.settings.task),
+                   max_episode_steps=int(getattr(base, "max_episode_steps",
+                                                 base.settings.max_episode_steps)))
 
 
 def privileged_state(env: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -15,6 +15,10 @@ Policies
     ``lqr-output``   the same gain on a steady-state Kalman filter of the observations
     ``zero``         zero torque
     ``pd``           joint PD with gravity compensation (:mod:`agents.baselines`)
+    ``optimal``      ``suppress`` only: the torque-limited optimum of each episode, planned
+                     from its initial state on the linearised model (privileged and
+                     non-causal, :mod:`agents.bound`): the least RMS tip deflection any
+                     controller within the torque limits can reach, a reference line
     ``ppo:PATH``, ``sac:PATH``
                      an SB3 model: a ``.zip`` file, or a training run folder (its
                      ``best_model.zip`` if there is one, else ``model.zip``); the
@@ -62,7 +66,7 @@ from agents.cliutils import OneLineErrorParser
 __all__ = ["METRICS", "PolicySpec", "evaluate", "main", "parse_policy", "run_episodes"]
 
 #: Policy names accepted by ``--policy`` (``ppo`` and ``sac`` take ``:PATH``).
-BUILTIN_POLICIES = ("lqr", "lqr-output", "zero", "pd")
+BUILTIN_POLICIES = ("lqr", "lqr-output", "zero", "pd", "optimal")
 MODEL_POLICIES = ("ppo", "sac")
 
 #: Per-episode metrics summarised as mean and std: (key, label, unit, scale for the table).
@@ -221,6 +225,13 @@ def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str,
         return ZeroPolicy()
     if spec.kind == "pd":
         return PDPolicy.from_env(venv, controller_config)
+    if spec.kind == "optimal":
+        from agents.bound import OptimalSuppressionPolicy
+
+        try:
+            return OptimalSuppressionPolicy.from_env(venv)
+        except ValueError as exc:
+            raise UserError(f"policy 'optimal': {exc}") from None
     return load_sb3_agent(spec, env_id, env_kwargs, venv.single_observation_space,
                           deterministic)
 
@@ -501,13 +512,16 @@ def plot_metrics(results: dict[str, Any], path: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineErrorParser(
         prog="python -m agents.evaluate",
-        description="Evaluate LQR, PD, zero torque and SB3 agents on the same seeded "
-                    "FlexArm episodes; write results.json, results.md and plots.",
+        description="Evaluate LQR, PD, zero torque, the suppress optimum and SB3 agents on "
+                    "the same seeded FlexArm episodes; write results.json, results.md and "
+                    "plots.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="policies: lqr (full-state LQR, privileged), lqr-output (LQR + Kalman filter "
-               "on the observations), zero, pd, ppo:PATH, sac:PATH (a .zip or a training "
-               "run folder)\nexample: python -m agents.evaluate --policy lqr zero "
-               "ppo:runs/ppo --task reach --episodes 50 --out results/reach")
+               "on the observations), zero, pd, optimal (suppress only: the torque-limited "
+               "optimum planned from the initial state, a privileged non-causal reference), "
+               "ppo:PATH, sac:PATH (a .zip or a training run folder)\nexample: python -m "
+               "agents.evaluate --policy lqr zero ppo:runs/ppo --task reach --episodes 50 "
+               "--out results/reach")
     parser.add_argument("--policy", action="extend", nargs="+", required=True,
                         metavar="POLICY", help="policies to evaluate (repeatable)")
     parser.add_argument("--env", default="FlexArm2BT-v0", help="env id (default %(default)s)")

@@ -10,7 +10,7 @@ import pytest
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.bound import (
-    OpenLoopPolicy,
+    OptimalSuppressionPolicy,
     deflection_metric_map,
     optimal_suppression,
     prediction_matrices,
@@ -150,15 +150,26 @@ def test_the_optimum_satisfies_the_kkt_conditions(arm, episode):
     assert np.all(grad[a <= -1.0 + 1e-9] >= -1e-6 * scale)
 
 
-def test_open_loop_policy_replays_and_restarts():
-    actions = np.arange(12, dtype=float).reshape(2, 3, 2) / 12.0
-    policy = OpenLoopPolicy(actions)
-    first, _ = policy.predict(None, episode_start=np.array([True, True]))
-    np.testing.assert_array_equal(first, actions[:, 0].astype(np.float32))
-    for _ in range(4):
-        last, _ = policy.predict(None, episode_start=np.array([False, False]))
-    np.testing.assert_array_equal(last, actions[:, 2].astype(np.float32))
-    again, _ = policy.predict(None, episode_start=np.array([True, False]))
-    np.testing.assert_array_equal(again, actions[:, 0].astype(np.float32))
-    with pytest.raises(ValueError, match=r"shape \(B, H, 2\)"):
-        OpenLoopPolicy(np.zeros((3, 2)))
+def test_policy_replays_its_plan_and_replans_at_episode_start(arm):
+    venv = gym.make_vec("FlexArm2BT-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        task="suppress")
+    obs, _ = venv.reset(seed=4)
+    policy = OptimalSuppressionPolicy.from_env(venv)
+    policy.horizon = 5
+    states, _ = privileged_state(venv)
+    plans = [policy.plan(x).actions for x in states]
+    for k in range(7):  # past the horizon the last action is held
+        actions, _ = policy.predict(obs, episode_start=np.array([k == 0, k == 0]))
+        expected = np.stack([p[min(k, 4)] for p in plans]).astype(np.float32)
+        np.testing.assert_array_equal(actions, expected)
+        obs, *_ = venv.step(actions)
+    # Arm 1 starts a new episode: only it is replanned, from its current state.
+    states, _ = privileged_state(venv)
+    fresh = policy.plan(states[1]).actions
+    actions, _ = policy.predict(obs, episode_start=np.array([False, True]))
+    np.testing.assert_array_equal(actions[0], plans[0][4].astype(np.float32))
+    np.testing.assert_array_equal(actions[1], fresh[0].astype(np.float32))
+    venv.close()
+    reach = gym.make("FlexArm2BT-v0", task="reach")
+    with pytest.raises(ValueError, match="defined on task 'suppress' only"):
+        OptimalSuppressionPolicy.from_env(reach)

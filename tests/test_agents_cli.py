@@ -193,6 +193,8 @@ def test_evaluate_bad_input_is_one_line_and_overwrites_nothing(tmp_path):
                        *EVAL, "--out", out), "not found")
     one_line_error(run("agents.evaluate", "--policy", "ppo", *EVAL, "--out", out),
                    "needs a model path")
+    one_line_error(run("agents.evaluate", "--policy", "optimal", *EVAL, "--task", "reach",
+                       "--out", out, "--force"), "defined on task 'suppress' only")
     one_line_error(run("agents.evaluate", "--policy", "zero", "--env", "Nope-v0", *EVAL,
                        "--out", out), "unknown env id 'Nope-v0'")
     one_line_error(run("agents.evaluate", "--policy", "zero", *EVAL, "--out", out),
@@ -208,6 +210,7 @@ def test_evaluate_help():
     proc = run("agents.evaluate", "--help")
     assert proc.returncode == 0
     for word in ("--policy", "--task", "--episodes", "--seed", "--out", "lqr-output", "pd",
+                 "optimal",
                  "ppo:PATH", "sac:PATH"):
         assert word in proc.stdout
 

@@ -12,7 +12,7 @@ import scipy.signal
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.baselines import PDPolicy, ZeroPolicy
-from agents.bound import OpenLoopPolicy, optimal_suppression
+from agents.bound import OptimalSuppressionPolicy
 from agents.envutils import privileged_state
 from agents.evaluate import run_episodes
 from agents.lqr import (
@@ -206,14 +206,10 @@ def suppress_optimum(config):
     venv = gym.make_vec("FlexArm2BT-v0", num_envs=8, vectorization_mode="vector_entry_point",
                         task="suppress")
     venv.reset(seed=0)
-    states, targets = privileged_state(venv)
-    u = venv.unwrapped
-    limits = np.asarray(u.torque_limits, dtype=float)
-    weights = config.weights_for("suppress")
-    plans = [optimal_suppression(u.model, design_lqr(u.model, th, u.dt, limits, weights), x,
-                                 limits, int(u.max_episode_steps))
-             for x, th in zip(states, targets, strict=True)]
-    rows, _ = run_episodes(OpenLoopPolicy(np.stack([p.actions for p in plans])), venv, seed=0)
+    states, _ = privileged_state(venv)
+    policy = OptimalSuppressionPolicy.from_env(venv)
+    plans = [policy.plan(x) for x in states]
+    rows, _ = run_episodes(policy, venv, seed=0)
     venv.close()
     return plans, rows
 
