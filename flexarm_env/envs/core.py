@@ -25,7 +25,7 @@ from gymnasium import spaces
 
 from flexarm_env.config import ArmConfig
 from flexarm_env.dynamics.integrate import FixedStepper, stable_substeps
-from flexarm_env.dynamics.kinematics import rigid_tip_position, tip_deflections, tip_position
+from flexarm_env.dynamics.kinematics import tip_deflections, tip_motion, tip_position
 from flexarm_env.dynamics.model import FlexArmModel
 from flexarm_env.envs.settings import EnvSettings
 
@@ -493,17 +493,11 @@ class FlexArmCore:
 
     def _measure(self, states, target_theta, target_tip) -> Measurements:
         nq = self.layout.nq
-        q, qd = states[:, :nq], states[:, nq:]
-        h = _TIP_VELOCITY_STEP
-        batch = states.shape[0]
-        tips = tip_position(self.model, np.concatenate([q, q + h * qd, q - h * qd]))
-        tip = tips[:batch]
-        tip_velocity = (tips[batch: 2 * batch] - tips[2 * batch:]) / (2.0 * h)
+        tip, tip_velocity, rigid = tip_motion(self.model, states, _TIP_VELOCITY_STEP)
         linear = states @ self._C_state.T
-        theta = q[:, :2]
-        rigid = rigid_tip_position(self.model, theta)
+        theta = states[:, :2]
         return Measurements(
-            state=states, theta=theta, theta_dot=qd[:, :2], deflection=linear[:, :6],
+            state=states, theta=theta, theta_dot=states[:, nq:nq + 2], deflection=linear[:, :6],
             deflection_rate=linear[:, 6:], static_deflection=self.static.deflections(theta),
             tip=tip, tip_velocity=tip_velocity, rigid_tip=rigid, target_theta=target_theta,
             target_tip=target_tip, ob=_norms(tip), ob_rigid=_norms(rigid),
