@@ -10,12 +10,13 @@ are an affine function of the whole torque sequence,
 
 so minimising ``sum_k |y[k+1]|^2`` over every torque sequence within the torque limits is a
 bounded linear least-squares problem (:func:`scipy.optimize.lsq_linear`, method ``bvls``, which
-solves it exactly). Its optimum knows the initial state and the whole future, so no policy --
-feedback, learned or planned, causal or not -- does better on the linearised model: the
-ratio of the zero-torque RMS deflection to the optimum's is an upper bound on the reduction any
-controller achieves (up to the linearisation error, measured by running the optimal torques
-on the nonlinear env: :class:`OptimalSuppressionPolicy`, ``python -m agents.evaluate --policy
-optimal --task suppress``).
+solves it exactly). The system is deterministic, so a plan made from the initial state is as
+good as any feedback: no policy -- feedback, learned or planned -- gives a smaller RMS of this
+episode on the linearised model, and the ratio of the zero-torque RMS deflection to the
+optimum's bounds the reduction any controller within the torque limits achieves (up to the
+linearisation error). The bound is also reached: :class:`OptimalSuppressionPolicy` runs the
+optimal torques on the nonlinear env (``python -m agents.evaluate --policy optimal --task
+suppress``), which measures that error.
 
 Only the public model API is used: :meth:`FlexArmModel.linearize` through
 :func:`agents.lqr.design_lqr`, :meth:`FlexArmModel.static_equilibrium` and
@@ -146,13 +147,14 @@ def optimal_suppression(model: Any, lqr: LQRSolution, state: Any, torque_limits:
 
 
 class OptimalSuppressionPolicy:
-    """The torque-limited optimum as a ``predict`` policy: a reference line, not a controller.
+    """The torque-limited optimum as a ``predict`` policy: optimal open-loop control.
 
-    **Privileged and non-causal**: at each arm's episode start it reads the full model state
-    and plans the whole episode's torques (:func:`optimal_suppression`, horizon
-    `horizon` steps, on the linearisation about the arm's starting joint angles), then
-    replays them open loop. It is only meaningful on ``suppress``, where the arm starts at
-    rest and the linearisation holds; nothing reduces the linearised RMS tip deflection more.
+    **Privileged**: at each arm's episode start it reads the full model state and plans the
+    whole episode's torques (:func:`optimal_suppression`, `horizon` steps, on the
+    linearisation about the arm's starting joint angles), then replays them open loop; it
+    also knows the episode length. It is only meaningful on ``suppress``, where the arm starts
+    at rest and the linearisation holds; nothing reduces the linearised RMS tip deflection
+    more. Open loop, it does not correct the linearisation error (feedback would).
 
     Parameters
     ----------

@@ -16,9 +16,10 @@ Policies
     ``zero``         zero torque
     ``pd``           joint PD with gravity compensation (:mod:`agents.baselines`)
     ``optimal``      ``suppress`` only: the torque-limited optimum of each episode, planned
-                     from its initial state on the linearised model (privileged and
-                     non-causal, :mod:`agents.bound`): the least RMS tip deflection any
-                     controller within the torque limits can reach, a reference line
+                     from its initial state on the linearised model and run open loop
+                     (privileged, :mod:`agents.bound`): the least RMS tip deflection any
+                     controller within the torque limits can reach, up to the
+                     linearisation error
     ``ppo:PATH``, ``sac:PATH``
                      an SB3 model: a ``.zip`` file, or a training run folder (its
                      ``best_model.zip`` if there is one, else ``model.zip``); the
@@ -518,7 +519,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="policies: lqr (full-state LQR, privileged), lqr-output (LQR + Kalman filter "
                "on the observations), zero, pd, optimal (suppress only: the torque-limited "
-               "optimum planned from the initial state, a privileged non-causal reference), "
+               "optimum planned from the initial state, privileged), "
                "ppo:PATH, sac:PATH (a .zip or a training run folder)\nexample: python -m "
                "agents.evaluate --policy lqr zero ppo:runs/ppo --task reach --episodes 50 "
                "--out results/reach")

@@ -214,27 +214,36 @@ def suppress_optimum(config):
     return plans, rows
 
 
+def _mean_rms(rows):
+    return float(np.mean([r["rms_tip_deflection"] for r in rows]))
+
+
 def test_fivefold_suppression_is_beyond_any_torque_limited_controller(suppress_runs,
                                                                       suppress_optimum):
-    """Issue 5 asked LQR for a fivefold cut; no controller within the torque limits reaches it.
+    """Issue 5 asked LQR for a fivefold cut. On these episodes no controller within the torque
+    limits reaches it over the episodes' mean square (as ``_rms``); over their mean RMS (as the
+    evaluation table) only the exact optimum does, on the linearised model.
 
-    The bound is the optimum over every torque sequence on the linearised model, knowing the
-    initial state and the future (measured 4.55x on these episodes, 4.35x when its torques
-    run on the nonlinear env). The linearisation is checked against the nonlinear runs.
+    The optimum over every torque sequence on the linearised model, planned from the initial
+    state (the system is deterministic, so no feedback does better), measured: 4.55x (mean
+    square) and 5.01x (mean RMS) on the linearised model, 4.35x and 4.83x when its torques run
+    open loop on the nonlinear env. The linearisation is checked against the nonlinear runs.
     """
     plans, replay = suppress_optimum
-    bound = math.sqrt(sum(p.free_mean_square for p in plans)
-                      / sum(p.mean_square for p in plans))
     assert all(p.status in (1, 2, 3) for p in plans)
+    zero = suppress_runs["zero"]
     # Linearised zero-torque response against the nonlinear one (measured 0.3 % apart) and the
-    # optimum's predicted RMS against its nonlinear replay (measured 1.5 %).
-    zero = _rms(suppress_runs["zero"])
+    # optimum's predicted RMS against its nonlinear replay (measured 4.3 %: the plan saturates
+    # the elbow, the largest joint motion of any policy here).
     assert math.sqrt(np.mean([p.free_mean_square for p in plans])) == pytest.approx(
-        zero, rel=0.02)
+        _rms(zero), rel=0.02)
     assert math.sqrt(np.mean([p.mean_square for p in plans])) == pytest.approx(
-        _rms(replay), rel=0.05)
+        _rms(replay), rel=0.08)
     assert not any(r["terminated"] for r in replay)
-    assert bound < 5.0 and zero / _rms(replay) < 5.0, (bound, zero / _rms(replay))
+    linear = math.sqrt(sum(p.free_mean_square for p in plans)
+                       / sum(p.mean_square for p in plans))
+    assert linear < 5.0 and _rms(zero) / _rms(replay) < 5.0
+    assert _mean_rms(zero) / _mean_rms(replay) < 5.0
 
 
 def test_lqr_gets_most_of_the_reduction_the_torque_limits_allow(suppress_runs,
