@@ -6,6 +6,8 @@ Modules (nothing heavy is imported here; each is loaded on use):
   :class:`~agents.lqr.FullStateLQR` (privileged full state) and
   :class:`~agents.lqr.OutputFeedbackLQR` (steady-state Kalman filter on the observations).
 - :mod:`agents.baselines` -- zero torque and joint PD.
+- :mod:`agents.bound` -- the torque-limited optimum of a ``suppress`` episode (bounded least
+  squares on the linearised model): the least RMS tip deflection any controller can reach.
 - :mod:`agents.train` -- ``python -m agents.train``: PPO / SAC with Stable-Baselines3.
 - :mod:`agents.evaluate` -- ``python -m agents.evaluate``: every policy on the same seeded
   episodes, ``results.json``, ``results.md`` and plots.
