@@ -9,8 +9,8 @@ environment step needs, numpy's per-call overhead would cost ten times the arith
 
 from __future__ import annotations
 
+import functools
 import math
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -128,20 +128,14 @@ def _tip_motion(states, h, n1, Ta, Tpsi, a0, Tb, L1, L2):
     return out
 
 
-_ARGS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
+@functools.lru_cache(maxsize=16)
 def _args(model: FlexArmModel) -> tuple:
     """``(n1, Ta, Tpsi, a0, Tb, L1, L2)`` of `model` for the compiled loops (built once)."""
-    args = _ARGS.get(model)
-    if args is None:
-        b1, b2 = model.bodies
-        c = np.ascontiguousarray
-        L1, L2 = (float(link.length) for link in model.config.links)
-        args = (int(b1.n), c(b1.tip_displacement, float), c(b1.tip_rotation, float),
-                np.array([L1, 0.0, 0.0]), c(b2.tip_displacement, float), L1, L2)
-        _ARGS[model] = args
-    return args
+    b1, b2 = model.bodies
+    c = np.ascontiguousarray
+    L1, L2 = (float(link.length) for link in model.config.links)
+    return (int(b1.n), c(b1.tip_displacement, float), c(b1.tip_rotation, float),
+            np.array([L1, 0.0, 0.0]), c(b2.tip_displacement, float), L1, L2)
 
 
 def tip_position(model: FlexArmModel, q: np.ndarray) -> np.ndarray:
@@ -152,9 +146,9 @@ def tip_position(model: FlexArmModel, q: np.ndarray) -> np.ndarray:
     return tip[0] if single else tip
 
 
-def tip_motion(model: FlexArmModel, states: np.ndarray, step: float
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Tip B, its velocity and the rigid-arm tip ``(B, 3)`` each, for states ``(B, nx)``.
+def tip_motion(model: FlexArmModel, states: np.ndarray, step: float) -> np.ndarray:
+    """``(B, 3, 3)`` for states ``(B, nx)``: ``[:, 0]`` tip B, ``[:, 1]`` its velocity,
+    ``[:, 2]`` the rigid-arm tip.
 
     The velocity is the central difference of :func:`tip_position` along ``qd``:
     ``(tip(q + step qd) - tip(q - step qd)) / (2 step)``. One compiled pass over the rows.
@@ -162,7 +156,7 @@ def tip_motion(model: FlexArmModel, states: np.ndarray, step: float
     n1, Ta, Tpsi, a0, Tb, L1, L2 = _args(model)
     out = _tip_motion(np.ascontiguousarray(states, dtype=float), float(step), n1, Ta, Tpsi, a0,
                       Tb, L1, L2)
-    return out[:, 0:3], out[:, 3:6], out[:, 6:9]
+    return out.reshape(-1, 3, 3)
 
 
 def rigid_tip_position(model: FlexArmModel, theta: np.ndarray) -> np.ndarray:

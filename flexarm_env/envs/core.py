@@ -25,6 +25,7 @@ from gymnasium import spaces
 
 from flexarm_env.config import ArmConfig
 from flexarm_env.dynamics.integrate import FixedStepper, stable_substeps
+from flexarm_env.dynamics.kernel import njit
 from flexarm_env.dynamics.kinematics import tip_deflections, tip_motion, tip_position
 from flexarm_env.dynamics.model import FlexArmModel
 from flexarm_env.envs.settings import EnvSettings
@@ -83,6 +84,27 @@ def _norms(v: np.ndarray) -> np.ndarray:
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angles wrapped to ``[-pi, pi)``."""
     return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
+
+
+_wrap_scalar = njit(cache=True)(wrap_angle)
+
+
+@njit(cache=True)
+def _interpolate_rows(tables, angle, step, points):
+    """Rows of ``tables (points, k)`` (a grid from -pi, `step` apart) interpolated linearly at
+    the wrapped angles ``angle (B,)``: ``(B, k)``, NaN rows for NaN angles."""
+    out = np.empty((angle.shape[0], tables.shape[1]))
+    for b in range(angle.shape[0]):
+        u = (_wrap_scalar(angle[b]) + np.pi) / step
+        if not u >= 0.0:
+            out[b, :] = np.nan
+            continue
+        i = min(int(u), points - 2)
+        w = u - i
+        for j in range(tables.shape[1]):
+            lower = tables[i, j]
+            out[b, j] = lower + w * (tables[i + 1, j] - lower)
+    return out
 
 
 def default_torque_limits(model: FlexArmModel, move_time: float = 1.0,
@@ -162,11 +184,7 @@ class QuasiStaticShape:
         return model.static_equilibrium(theta)[:, 2:]
 
     def _interpolate(self, tables: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        u = (wrap_angle(theta[:, 1]) + np.pi) / self._step
-        i = np.minimum(u.astype(np.intp), self.points - 2)  # u >= 0
-        w = (u - i)[:, None]
-        lower = tables[i]
-        values = lower + w * (tables[i + 1] - lower)  # (B, k * n)
+        values = _interpolate_rows(tables, theta[:, 1], self._step, self.points)  # (B, k * n)
         if not self._superposed:
             return values
         n = values.shape[1] // 3
@@ -249,9 +267,11 @@ class Measurements:
     deflection, deflection_rate : (B, 6) tip quantities of :data:`DEFLECTION_LABELS` and rates
     static_deflection : (B, 6) the same for the quasi-static shape at the current angles
     tip, tip_velocity : (B, 3) flexible tip B [m] and its velocity [m/s]
+    tip_speed : (B,) ``|tip_velocity|`` [m/s]
     rigid_tip : (B, 3) tip of the rigid arm at the same joint angles [m]
     target_theta : (B, 2); target_tip : (B, 3)
-    ob, ob_rigid : (B,) ``|OB|`` of the flexible and the rigid arm [m]
+    target_offset : (B, 3) ``target_tip - tip`` [m]
+    ob, ob_rigid : (B,) ``|OB|`` of the flexible and the rigid arm [m]; ob_error : ``ob - ob_rigid``
     tip_error : (B,) distance from tip B to the target [m]
     """
 
@@ -263,12 +283,14 @@ class Measurements:
     static_deflection: np.ndarray
     tip: np.ndarray
     tip_velocity: np.ndarray
+    tip_speed: np.ndarray
     rigid_tip: np.ndarray
     target_theta: np.ndarray
     target_tip: np.ndarray
+    target_offset: np.ndarray
     ob: np.ndarray
     ob_rigid: np.ndarray
-
+    ob_error: np.ndarray
     tip_error: np.ndarray
 
 
@@ -465,7 +487,7 @@ class FlexArmCore:
                              f"{actions!r}") from None
         if a.shape != shape:
             raise ValueError(f"action must have shape {shape}, got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             where = [tuple(int(j) for j in i) for i in np.argwhere(~np.isfinite(a))[:4]]
             shown = a.tolist() if a.size <= 8 else "..."
             raise ValueError(f"action contains NaN or infinite entries at index "
@@ -479,7 +501,10 @@ class FlexArmCore:
         A row whose new state is not finite keeps its old state and is flagged ``diverged``.
         """
         with np.errstate(all="ignore"):
-            new = self.stepper.step(states, actions * self.torque_limits)
+            return self._advance(states, actions)
+
+    def _advance(self, states, actions):
+        new = self.stepper.step(states, actions * self.torque_limits)
         diverged = ~np.isfinite(new).all(axis=1)
         if diverged.any():
             new[diverged] = states[diverged]
@@ -493,34 +518,40 @@ class FlexArmCore:
 
     def _measure(self, states, target_theta, target_tip) -> Measurements:
         nq = self.layout.nq
-        tip, tip_velocity, rigid = tip_motion(self.model, states, _TIP_VELOCITY_STEP)
+        points = tip_motion(self.model, states, _TIP_VELOCITY_STEP)  # (B, 3, 3)
+        lengths = np.sqrt(np.einsum("Bki,Bki->Bk", points, points))  # as _norms, row by row
+        tip, rigid = points[:, 0], points[:, 2]
+        ob, ob_rigid = lengths[:, 0], lengths[:, 2]
+        offset = target_tip - tip
         linear = states @ self._C_state.T
         theta = states[:, :2]
         return Measurements(
             state=states, theta=theta, theta_dot=states[:, nq:nq + 2], deflection=linear[:, :6],
             deflection_rate=linear[:, 6:], static_deflection=self.static.deflections(theta),
-            tip=tip, tip_velocity=tip_velocity, rigid_tip=rigid, target_theta=target_theta,
-            target_tip=target_tip, ob=_norms(tip), ob_rigid=_norms(rigid),
-            tip_error=_norms(target_tip - tip))
+            tip=tip, tip_velocity=points[:, 1], tip_speed=lengths[:, 1], rigid_tip=rigid,
+            target_theta=target_theta, target_tip=target_tip, target_offset=offset, ob=ob,
+            ob_rigid=ob_rigid, ob_error=ob - ob_rigid, tip_error=_norms(offset))
 
     def observation(self, m: Measurements) -> np.ndarray:
         """Scaled, clipped float32 observations ``(B, 27)`` (:data:`OBSERVATION_LABELS`)."""
-        theta = m.theta
         with np.errstate(all="ignore"):
-            raw = self._raw_observation(m, theta)
+            return self._observation(m)
+
+    def _observation(self, m: Measurements) -> np.ndarray:
+        raw = np.empty((m.theta.shape[0], len(OBSERVATION_LABELS)))
+        np.cos(m.theta, out=raw[:, 0:4:2])
+        np.sin(m.theta, out=raw[:, 1:4:2])
+        raw[:, 4:6] = m.theta_dot
+        raw[:, 6:12] = m.deflection
+        raw[:, 12:18] = m.deflection_rate
+        raw[:, 18] = m.ob_error
+        np.subtract(m.tip, m.rigid_tip, out=raw[:, 19:22])
+        raw[:, 22:25] = m.target_offset
+        raw[:, 25:27] = wrap_angle(m.target_theta - m.theta)
+        raw *= self._inv_scale
         raw[np.isnan(raw)] = 0.0  # never NaN, even for an absurd state
         np.minimum(np.maximum(raw, self._obs_low, out=raw), self._obs_high, out=raw)
         return raw.astype(np.float32)
-
-    def _raw_observation(self, m: Measurements, theta: np.ndarray) -> np.ndarray:
-        raw = np.concatenate([
-            np.cos(theta[:, :1]), np.sin(theta[:, :1]), np.cos(theta[:, 1:]), np.sin(theta[:, 1:]),
-            m.theta_dot, m.deflection, m.deflection_rate,
-            (m.ob - m.ob_rigid)[:, None], m.tip - m.rigid_tip, m.target_tip - m.tip,
-            wrap_angle(m.target_theta - theta),
-        ], axis=1)
-        raw *= self._inv_scale
-        return raw
 
     def reward(self, m: Measurements, actions: np.ndarray, terminated: np.ndarray,
                elapsed_steps: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -532,17 +563,25 @@ class FlexArmCore:
         costs less than the tip cost of holding the tip still there.
         """
         s = self.settings
-        remaining = np.maximum(s.max_episode_steps - np.asarray(elapsed_steps), 0)
-        relative = (m.deflection - m.static_deflection) * self._deflection_inv_scale
-        rates = m.deflection_rate * self._rate_inv_scale
+        scaled = np.empty((m.deflection.shape[0], 2, 6))  # relative deflections, rates
+        relative = np.subtract(m.deflection, m.static_deflection, out=scaled[:, 0])
+        relative *= self._deflection_inv_scale
+        np.multiply(m.deflection_rate, self._rate_inv_scale, out=scaled[:, 1])
+        squares = np.einsum("Bki,Bki->Bk", scaled, scaled)
+        terminated = np.asarray(terminated)
+        if terminated.any():
+            remaining = np.maximum(s.max_episode_steps - np.asarray(elapsed_steps), 0)
+            termination = np.where(
+                terminated, -(s.termination_penalty + remaining * s.tip_weight * m.tip_error),
+                0.0)
+        else:
+            termination = np.zeros(terminated.shape)
         terms = {
             "reward_tip": -s.tip_weight * m.tip_error,
-            "reward_deflection": -s.deflection_weight * np.einsum("Bi,Bi->B", relative, relative),
-            "reward_rate": -s.rate_weight * np.einsum("Bi,Bi->B", rates, rates),
+            "reward_deflection": -s.deflection_weight * squares[:, 0],
+            "reward_rate": -s.rate_weight * squares[:, 1],
             "reward_control": -s.control_weight * np.einsum("Bi,Bi->B", actions, actions),
-            "reward_termination": np.where(
-                terminated, -(s.termination_penalty + remaining * s.tip_weight * m.tip_error),
-                0.0),
+            "reward_termination": termination,
         }
         reward = (terms["reward_tip"] + terms["reward_deflection"] + terms["reward_rate"]
                   + terms["reward_control"] + terms["reward_termination"])
@@ -550,7 +589,7 @@ class FlexArmCore:
 
     def out_of_range(self, m: Measurements) -> np.ndarray:
         """Whether each arm left the model's validity range (deflection, twist, link rate)."""
-        beyond = np.any(np.abs(m.deflection) > self._limits, axis=1)
+        beyond = (np.abs(m.deflection) > self._limits).any(axis=1)
         w1 = m.theta_dot[:, 0]
         w2 = w1 + m.theta_dot[:, 1]
         limit = self.settings.max_link_rate
@@ -566,8 +605,8 @@ class FlexArmCore:
     def _info(self, m, terms, torques, terminated, diverged, out_of_range, time):
         s = self.settings
         tip_error = m.tip_error
-        speed = _norms(m.tip_velocity)
-        success = (tip_error <= s.success_tolerance) & (speed <= s.success_speed) & ~terminated
+        success = ((tip_error <= s.success_tolerance) & (m.tip_speed <= s.success_speed)
+                   & ~terminated)
         d = m.deflection
         if s.energy_info:
             e = self.model.energies(m.state)
@@ -585,7 +624,7 @@ class FlexArmCore:
             "target_theta": m.target_theta,
             "ob_length": m.ob,
             "ob_length_rigid": m.ob_rigid,
-            "ob_error": m.ob - m.ob_rigid,
+            "ob_error": m.ob_error,
             "deflection_inplane": d[:, 0:2],
             "deflection_outplane": d[:, 2:4],
             "twist": d[:, 4:6],

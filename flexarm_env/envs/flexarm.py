@@ -32,10 +32,8 @@ def build_core(config: Any, overrides: Mapping[str, Any]) -> FlexArmCore:
 
 def unbatch_info(info: Mapping[str, np.ndarray], row: int = 0) -> dict[str, Any]:
     """One arm's ``info``: scalars as Python floats and bools, vectors as new arrays."""
-    out: dict[str, Any] = {}
-    for key, value in info.items():
-        out[key] = value[row].item() if value.ndim == 1 else np.array(value[row])
-    return out
+    return {key: value.item(row) if value.ndim == 1 else value[row].copy()
+            for key, value in info.items()}
 
 
 class FlexArm2BTEnv(gym.Env, EzPickle):
@@ -298,16 +296,22 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     def step(self, action):
         if self._state is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        a = self.core.check_actions(action, (2,))[None]
-        state, diverged = self.core.advance(self._state, a)
-        self._state = state
-        self._steps += 1
-        m = self.core.measure(state, self._target_theta, self._target_tip)
-        observation = self.core.observation(m)[0]
-        out_of_range = self.core.out_of_range(m)
-        terminated = out_of_range | diverged
-        reward, terms = self.core.reward(m, a, terminated, np.array([self._steps]))
-        info = self._info(m, terms, a * self.torque_limits, terminated, diverged, out_of_range)
+        core = self.core
+        a = core.check_actions(action, (2,))[None]
+        # The core's public methods each ignore floating-point errors (an absurd but finite
+        # state may overflow); one context for the whole step is cheaper.
+        with np.errstate(all="ignore"):
+            state, diverged = core._advance(self._state, a)
+            self._state = state
+            self._steps += 1
+            m = core._measure(state, self._target_theta, self._target_tip)
+            observation = core._observation(m)[0]
+            out_of_range = core.out_of_range(m)
+            terminated = out_of_range | diverged
+            reward, terms = core.reward(m, a, terminated, np.array([self._steps]))
+            info = unbatch_info(core._info(m, terms, a * self.torque_limits, terminated,
+                                           diverged, out_of_range,
+                                           np.array([self._steps * self.dt])))
         if self.render_mode == "human":
             self.render()
         return observation, float(reward[0]), bool(terminated[0]), False, info
