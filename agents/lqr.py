@@ -52,6 +52,7 @@ from flexarm_env.config import CONFIG_DIR, ConfigError, dataclass_from_mapping
 
 __all__ = [
     "DEFAULT_CONFIG",
+    "FILTERED_OBSERVATIONS",
     "ControllerConfig",
     "FullStateLQR",
     "KalmanNoise",
@@ -511,12 +512,16 @@ class ControllerConfig:
         against a released deflection stiffens the arm into its clamped modes; vibration
         suppression wants looser joint and tip weights and heavier deflection weights.
     kalman : KalmanNoise
+        Filter noise model of ``lqr-output`` (``reach``, and any task without its own).
+    suppress_kalman : KalmanNoise or None
+        The same for ``suppress`` (None: `kalman`).
     pd : PDGains
     """
 
     weights: LQRWeights = LQRWeights()
     suppress_weights: LQRWeights | None = None
     kalman: KalmanNoise = KalmanNoise()
+    suppress_kalman: KalmanNoise | None = None
     pd: PDGains = PDGains()
 
     def weights_for(self, task: str | None) -> LQRWeights:
@@ -524,6 +529,12 @@ class ControllerConfig:
         if task == "suppress" and self.suppress_weights is not None:
             return self.suppress_weights
         return self.weights
+
+    def kalman_for(self, task: str | None) -> KalmanNoise:
+        """The filter noise model of `task` (``"reach"``, ``"suppress"`` or None)."""
+        if task == "suppress" and self.suppress_kalman is not None:
+            return self.suppress_kalman
+        return self.kalman
 
 
 def load_controller_config(env_id: str, path: str | os.PathLike[str] | None = None
@@ -767,7 +778,7 @@ class KalmanSolution:
     Attributes
     ----------
     C : ndarray (p, nx)
-        Observation Jacobian at the operating point.
+        Jacobian of the filtered observation entries at the operating point.
     L : ndarray (nx, p)
         Filter gain (current-estimate form, :func:`dlqe`).
     P : ndarray (nx, nx)
@@ -935,14 +946,30 @@ class FullStateLQR(_LQRBase):
         return (actions[0] if single else actions), state
 
 
+#: Observation entries the filter of :class:`OutputFeedbackLQR` (built by ``from_env``) uses:
+#: those whose Jacobian is the same at every arm configuration (joint-angle errors to the
+#: target, joint rates, tip deflections, twists and their rates, all in the links' frames).
+#: The others (``cos``/``sin`` of the angles, the world-frame tip offsets and target error,
+#: the OB error) turn with the arm: a constant gain designed with their Jacobian at the
+#: target reads them with the wrong sign on large moves, where the estimate then diverged
+#: (48 % of ``reach`` episodes ended at the link-rate limit with every entry filtered).
+FILTERED_OBSERVATIONS = (
+    "theta1_error", "theta2_error", "theta1_dot", "theta2_dot",
+    "inplane_1", "inplane_2", "outplane_1", "outplane_2", "twist_1", "twist_2",
+    "inplane_1_rate", "inplane_2_rate", "outplane_1_rate", "outplane_2_rate",
+    "twist_1_rate", "twist_2_rate",
+)
+
+
 class OutputFeedbackLQR(_LQRBase):
     """The LQR gain on a steady-state Kalman filter's estimate from the env's observations.
 
-    Sees only what the agent sees: the (scaled) observation vector. The filter runs on the
-    discretised linear model about the target (``Ad``, ``Bd``, the same as the LQR's) with the
-    constant gain ``L`` of :func:`dlqe`; the innovation uses the env's own (nonlinear)
-    observation function at the prior estimate, ``y - h(x^-)``, so angles far from the target
-    are not misread through a linearised ``cos``/``sin``:
+    Sees only what the agent sees: the (scaled) observation vector, of which the filter uses
+    the entries `channels` (:data:`FILTERED_OBSERVATIONS` from :meth:`from_env`). The filter
+    runs on the discretised linear model about the target (``Ad``, ``Bd``, the same as the
+    LQR's) with the constant gain ``L`` of :func:`dlqe`; the innovation uses the env's own
+    (nonlinear) observation function at the prior estimate, ``y - h(x^-)``, with the
+    joint-angle errors wrapped (`periods`):
 
     .. math::
 
@@ -954,7 +981,7 @@ class OutputFeedbackLQR(_LQRBase):
     ``W = Bd diag((sigma_tau tau_max)^2) Bd^T + sigma_x^2 I`` (an unmodelled torque disturbance
     and a small white state disturbance), measurement ``V = sigma_y^2 I`` in observation units.
     The env's observations are noise-free, so these set the filter bandwidth; they are not
-    sensor specifications.
+    sensor specifications. ``configs/lqr.yaml`` gives each task its own (``suppress_kalman``).
 
     The target is read from the observation itself (the env observes the joint-angle errors
     to the target). At the start of an episode (`episode_start`, or `state` None) the estimate
@@ -974,7 +1001,12 @@ class OutputFeedbackLQR(_LQRBase):
     init_iterations : int
         Gauss-Newton iterations of the initial estimate.
     task : str, optional
-        As :class:`FullStateLQR`.
+        As :class:`FullStateLQR`; also selects the noise model
+        (:meth:`ControllerConfig.kalman_for`).
+    channels : sequence of int, optional
+        Indices of the observation entries the filter uses (default all).
+    periods : mapping int -> float, optional
+        Period (in observation units) of each periodic entry, whose innovation is wrapped.
 
     Notes
     -----
@@ -988,11 +1020,18 @@ class OutputFeedbackLQR(_LQRBase):
                  observe: Callable[[np.ndarray, np.ndarray], np.ndarray],
                  target_from_observation: Callable[[np.ndarray], np.ndarray],
                  config: ControllerConfig | None = None, init_iterations: int = 5,
-                 task: str | None = None):
+                 task: str | None = None, channels: Any = None,
+                 periods: Mapping[int, float] | None = None):
         super().__init__(model, dt, torque_limits, config, task)
         self.observe = observe
         self.target_from_observation = target_from_observation
         self.init_iterations = int(init_iterations)
+        if channels is None:
+            p = np.asarray(observe(np.zeros((1, self.nx)), np.zeros((1, 2)))).shape[-1]
+            channels = range(p)
+        self.channels = np.array(list(channels), dtype=int)
+        periods = dict(periods or {})
+        self._periods = np.array([float(periods.get(int(c), 0.0)) for c in self.channels])
         self._filters: OrderedDict[tuple[float, float], KalmanSolution] = OrderedDict()
 
     @classmethod
@@ -1003,6 +1042,11 @@ class OutputFeedbackLQR(_LQRBase):
 
         spec = envutils.env_spec(env)
         kwargs.setdefault("task", spec.task)
+        labels = envutils.observation_labels()
+        kwargs.setdefault("channels", [labels.index(name) for name in FILTERED_OBSERVATIONS])
+        kwargs.setdefault("periods", {
+            labels.index(name): 2.0 * np.pi / float(spec.observation_scale[labels.index(name)])
+            for name in ("theta1_error", "theta2_error")})
         return cls(spec.model, spec.dt, spec.torque_limits, spec.observe,
                    spec.target_from_observation, config, **kwargs)
 
@@ -1019,8 +1063,8 @@ class OutputFeedbackLQR(_LQRBase):
 
     def _build_kalman(self, theta: np.ndarray) -> KalmanSolution:
         lqr = self.solution(theta)
-        noise = self.config.kalman
-        C = observation_jacobian(self.observe, lqr.point.state, theta)
+        noise = self.config.kalman_for(self.task)
+        C = observation_jacobian(self.observe, lqr.point.state, theta)[self.channels]
         Bd = lqr.Bd
         W = (Bd @ np.diag((noise.torque * self.torque_limits) ** 2) @ Bd.T
              + noise.state**2 * np.eye(self.nx))
@@ -1042,14 +1086,20 @@ class OutputFeedbackLQR(_LQRBase):
         minimum-norm step (directions the observation does not see stay at ``x*``)."""
         est = x_star.copy()
         for _ in range(max(1, self.init_iterations)):
-            residual = y - np.asarray(self.observe(est[None], theta[None]), dtype=float)[0]
-            est = est + np.linalg.lstsq(kf.C, residual, rcond=1e-9)[0]
+            est = est + np.linalg.lstsq(kf.C, self._innovation(y, est, theta), rcond=1e-9)[0]
         return est
+
+    def _innovation(self, y: np.ndarray, x: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """``y - h(x)`` on the filtered entries, periodic ones wrapped to half a period."""
+        r = (y - np.asarray(self.observe(x[None], theta[None]), dtype=float)[0])[self.channels]
+        p = self._periods
+        wrapped = p > 0
+        r[wrapped] = np.remainder(r[wrapped] + 0.5 * p[wrapped], p[wrapped]) - 0.5 * p[wrapped]
+        return r
 
     def _update(self, prior: np.ndarray, y: np.ndarray, theta: np.ndarray,
                 kf: KalmanSolution) -> np.ndarray:
-        innovation = y - np.asarray(self.observe(prior[None], theta[None]), dtype=float)[0]
-        return prior + kf.L @ innovation
+        return prior + kf.L @ self._innovation(y, prior, theta)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, np.ndarray]:

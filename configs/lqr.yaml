@@ -11,8 +11,11 @@
 #   nearly uncontrollable from the joint torques, and chasing it costs in-plane vibration).
 #   The values come from a random search on episodes other than the tests' (seeds 100-115
 #   for suppress, 0-7 and three small moves for reach).
-# kalman: noise model of the steady-state Kalman filter of lqr-output. The env's observations
-#   are noise-free, so these are design choices that set the filter bandwidth.
+# kalman: noise model of the steady-state Kalman filter of lqr-output (reach; suppress_kalman
+#   for suppress). The env's observations are noise-free, so these are design choices that set
+#   the filter bandwidth: trusting the observations more (observation 1e-4) keeps the estimate
+#   on large reach moves, trusting the model more (3e-3) suppresses vibration better. Chosen
+#   from 1e-5 to 1e-2 on episodes other than the evaluated ones (seeds 2000-2049).
 # pd: joint PD baseline, each joint tuned as a rigid inertia to this natural frequency [Hz] and
 #   damping ratio. Faster settings (0.5-1 Hz) saturate both joints on large reach moves and the
 #   elbow falls into a saturated limit cycle (about +-8 rad/s at 3.5 Hz) that trips the env's
@@ -43,7 +46,11 @@ FlexArm2BT-v0: &flexarm
   kalman:
     torque: 0.05           # std of an unmodelled torque disturbance, fraction of the limit
     state: 1.0e-5          # std of a white disturbance on every state per period
-    observation: 1.0e-3    # std of each (order-one, scaled) observation entry
+    observation: 1.0e-4    # std of each (order-one, scaled) observation entry
+  suppress_kalman:
+    torque: 0.05
+    state: 1.0e-5
+    observation: 3.0e-3
   pd:
     frequency: 0.2         # [Hz]
     damping_ratio: 1.5

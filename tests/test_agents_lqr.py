@@ -286,13 +286,43 @@ def test_lqr_settles_on_small_reach_moves(cls, config):
     env.close()
 
 
+@pytest.mark.parametrize("seed", [1011, 1024])
+def test_output_feedback_estimate_holds_on_large_reach_moves(config, seed):
+    """Moves of 2-3 rad, on which the filter fed every observation entry lost the joint
+    angles (measured 2.9-3.0 rad of estimate error) and the arm hit the link-rate limit
+    within 0.45 s. On the filtered entries the estimate stays within 0.12 rad (measured
+    0.097 and 0.116) and the move ends in success."""
+    env = gym.make("FlexArm2BT-v0", task="reach")
+    policy = OutputFeedbackLQR.from_env(env, config)
+    obs, info = env.reset(seed=seed)
+    memory, start, worst = None, True, 0.0
+    for _ in range(300):
+        action, memory = policy.predict(obs, memory, np.array([start]))
+        start = False
+        states, _ = privileged_state(env)
+        error = np.remainder(memory[0, :2] - states[0, :2] + np.pi, 2 * np.pi) - np.pi
+        worst = max(worst, float(np.max(np.abs(error))))
+        obs, _, terminated, truncated, info = env.step(action)
+        assert not terminated
+        if truncated:
+            break
+    assert info["is_success"] and worst < 0.2, (info["tip_error"], worst)
+    env.close()
+
+
+def test_kalman_noise_is_chosen_per_task(config):
+    assert config.kalman_for("suppress") is config.suppress_kalman is not None
+    assert config.kalman_for("reach") is config.kalman is config.kalman_for(None)
+    assert config.kalman.observation < config.suppress_kalman.observation
+
+
 #: Reduction of the RMS tip deflection by the full-state LQR against zero torque (measured
 #: 3.99x on these episodes). Issue #5 asked for fivefold, which no controller within the torque
 #: limits reaches here (the torque-limited optimum is 4.35x, see
 #: test_fivefold_suppression_is_beyond_any_torque_limited_controller and docs/results.md).
 SUPPRESS_RATIO = 3.5
 #: What the output-feedback variant must at least reach (it must above all stay stable).
-SUPPRESS_RATIO_OUTPUT = 2.0  # measured 2.35: the filter starts without the rates
+SUPPRESS_RATIO_OUTPUT = 2.0  # measured 3.02: the filter starts without the rates
 
 
 def test_docstring_examples():
