@@ -17,9 +17,11 @@
 #   on large reach moves, trusting the model more (3e-3) suppresses vibration better. Chosen
 #   from 1e-5 to 1e-2 on episodes other than the evaluated ones (seeds 2000-2049).
 # pd: joint PD baseline, each joint tuned as a rigid inertia to this natural frequency [Hz] and
-#   damping ratio. Faster settings (0.5-1 Hz) saturate both joints on large reach moves and the
-#   elbow falls into a saturated limit cycle (about +-8 rad/s at 3.5 Hz) that trips the env's
-#   link-rate limit in most episodes; 0.2 Hz with damping 1.5 still does in about a third.
+#   damping ratio. Sampled at the 10 ms control period, the rate gain is bounded by the light
+#   elbow hub, not by the link inertia it is tuned to: at 0.2 Hz, damping ratios above about
+#   0.6 make the linearised sampled loop unstable (|z| = 1.11 at 1.5, an 18-19 Hz elbow
+#   oscillation), and faster settings need more rate gain still. 0.2 Hz with damping 0.5 is
+#   stable at every target checked and scored best of 0.2-0.5 Hz x 0.3-0.5 on seeds 2000-2049.
 FlexArm2BT-v0: &flexarm
   weights:
     tip: 0.01              # [m] tip B position error, each world axis
@@ -53,5 +55,5 @@ FlexArm2BT-v0: &flexarm
     observation: 3.0e-3
   pd:
     frequency: 0.2         # [Hz]
-    damping_ratio: 1.5
+    damping_ratio: 0.5
 FlexArm2B-v0: *flexarm

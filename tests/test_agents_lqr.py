@@ -310,6 +310,21 @@ def test_output_feedback_estimate_holds_on_large_reach_moves(config, seed):
     env.close()
 
 
+@pytest.mark.parametrize("theta", [(0.0, 0.0), (0.4, 1.2), (-2.5, -2.0), (3.0, 0.3)])
+def test_sampled_pd_loop_is_stable(env, config, theta):
+    """The PD's linearised loop, sampled at the control period, has every eigenvalue inside
+    the unit circle (with the earlier damping ratio 1.5 one sat at |z| = 1.11)."""
+    u = env.unwrapped
+    sol = design_lqr(u.model, theta, u.dt, u.torque_limits, config.weights)
+    policy = PDPolicy.from_env(env, config)
+    _, kp, kd = policy._design(np.asarray(theta, dtype=float))
+    nq = u.model.layout.nq
+    K = np.zeros((2, 2 * nq))
+    K[[0, 1], [0, 1]] = kp
+    K[[0, 1], [nq, nq + 1]] = kd
+    assert np.max(np.abs(np.linalg.eigvals(sol.Ad - sol.Bd @ K))) < 1.0
+
+
 def test_kalman_noise_is_chosen_per_task(config):
     assert config.kalman_for("suppress") is config.suppress_kalman is not None
     assert config.kalman_for("reach") is config.kalman is config.kalman_for(None)
