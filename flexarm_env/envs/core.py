@@ -76,11 +76,6 @@ _STATIC_POINTS = 361
 _TIP_VELOCITY_STEP = 1e-5
 
 
-def _norms(v: np.ndarray) -> np.ndarray:
-    """Row norms of ``(B, k)`` (faster than ``np.linalg.norm`` for small batches)."""
-    return np.sqrt(np.einsum("Bi,Bi->B", v, v))
-
-
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angles wrapped to ``[-pi, pi)``."""
     return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
@@ -256,7 +251,7 @@ def _physics(arm: ArmConfig, control_period: float, substeps: int | None) -> _Ph
     return _Physics(model, stepper, static, omega)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False, slots=True)
 class Measurements:
     """What the observation, reward, termination and ``info`` are computed from (arrays over B).
 
@@ -518,11 +513,14 @@ class FlexArmCore:
 
     def _measure(self, states, target_theta, target_tip) -> Measurements:
         nq = self.layout.nq
-        points = tip_motion(self.model, states, _TIP_VELOCITY_STEP)  # (B, 3, 3)
-        lengths = np.sqrt(np.einsum("Bki,Bki->Bk", points, points))  # as _norms, row by row
-        tip, rigid = points[:, 0], points[:, 2]
+        # Tip B, its velocity, the rigid tip and target - tip, and their norms in one einsum
+        # (faster than np.linalg.norm for small batches).
+        points = np.empty((states.shape[0], 4, 3))
+        points[:, :3] = tip_motion(self.model, states, _TIP_VELOCITY_STEP)
+        tip, rigid, offset = points[:, 0], points[:, 2], points[:, 3]
+        np.subtract(target_tip, tip, out=offset)
+        lengths = np.sqrt(np.einsum("Bki,Bki->Bk", points, points))
         ob, ob_rigid = lengths[:, 0], lengths[:, 2]
-        offset = target_tip - tip
         linear = states @ self._C_state.T
         theta = states[:, :2]
         return Measurements(
@@ -530,7 +528,7 @@ class FlexArmCore:
             deflection_rate=linear[:, 6:], static_deflection=self.static.deflections(theta),
             tip=tip, tip_velocity=points[:, 1], tip_speed=lengths[:, 1], rigid_tip=rigid,
             target_theta=target_theta, target_tip=target_tip, target_offset=offset, ob=ob,
-            ob_rigid=ob_rigid, ob_error=ob - ob_rigid, tip_error=_norms(offset))
+            ob_rigid=ob_rigid, ob_error=ob - ob_rigid, tip_error=lengths[:, 3])
 
     def observation(self, m: Measurements) -> np.ndarray:
         """Scaled, clipped float32 observations ``(B, 27)`` (:data:`OBSERVATION_LABELS`)."""
