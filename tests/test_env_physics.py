@@ -206,3 +206,32 @@ def test_100k_random_steps_with_the_default_limits():
     print(counts)
     assert counts["steps"] >= 100_000
     assert counts["truncated"] > 0 and counts["terminated"] > 0
+
+
+@pytest.mark.parametrize("config", ["flexarm2bt_v0", "flexarm2b_v0"])
+def test_compiled_tip_kinematics_match_the_model_frames(config):
+    """Tip B of the compiled loop is ``A + R2 (L2 e1 + Tb q2)`` of ``FlexArmModel.frames``,
+    its velocity the central difference along ``qd``, the rigid tip the joint-angle formula."""
+    from flexarm_env.dynamics.kinematics import tip_motion, tip_position
+
+    model = FlexArm2BTEnv(config).model
+    rng = np.random.default_rng(5)
+    states = rng.normal(size=(64, model.nx))
+    states[:, 2: model.nq] *= 0.02
+    q, qd = states[:, : model.nq], states[:, model.nq:]
+    _, R2, A, _ = model.frames(q)
+    body = model.bodies[1]
+    local = q[:, model.layout.link2] @ body.tip_displacement.T
+    local[:, 0] += body.length
+    expected = A + np.einsum("Bab,Bb->Ba", R2, local)
+    np.testing.assert_allclose(tip_position(model, q), expected, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(tip_position(model, q[3]), expected[3], rtol=0, atol=1e-15)
+    points = tip_motion(model, states, 1e-5)
+    np.testing.assert_array_equal(points[:, 0], tip_position(model, q))
+    velocity = (tip_position(model, q + 1e-5 * qd) - tip_position(model, q - 1e-5 * qd)) / 2e-5
+    np.testing.assert_array_equal(points[:, 1], velocity)
+    L1, L2 = (link.length for link in model.config.links)
+    a1, a12 = q[:, 0], q[:, 0] + q[:, 1]
+    rigid = np.stack([L1 * np.cos(a1) + L2 * np.cos(a12), L1 * np.sin(a1) + L2 * np.sin(a12),
+                      np.zeros_like(a1)], axis=-1)
+    np.testing.assert_array_equal(points[:, 2], rigid)

@@ -4,7 +4,8 @@ and each link's tip deflections and twist in its own frame.
 All functions take a batch of generalised coordinates ``q (B, nq)`` (a single ``(nq,)`` vector
 also works and gives unbatched results). Tip B and the rigid-arm tip are compiled scalar loops
 (:func:`~flexarm_env.dynamics.kernel.njit`; plain Python when numba is off): for the few rows an
-environment step needs, numpy's per-call overhead would cost ten times the arithmetic.
+environment step needs, numpy's per-call overhead dominates (three tip positions: about 30 us
+through numpy, 2 us compiled).
 """
 
 from __future__ import annotations

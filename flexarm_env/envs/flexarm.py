@@ -208,7 +208,7 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     ``deflection_outplane`` (2,) [m] and ``twist`` (2,) [rad] per link, ``static_deflection``
     (6,) (their quasi-static values, in observation order 6-11), ``energy_kinetic``,
     ``energy_elastic``, ``energy_gravity``, ``energy_total`` [J] (left out with
-    ``energy_info=False``, which about doubles a single env's speed), ``torque`` (2,) [N m]
+    ``energy_info=False``, which saves a few percent of a single env's step), ``torque`` (2,) [N m]
     (after clipping), ``time`` [s] since the reset,
     ``is_success`` (tip within ``success_tolerance = 0.01`` m of the target and slower than
     ``success_speed = 0.02`` m/s), ``diverged``, ``out_of_range`` and ``state`` (a copy of the
