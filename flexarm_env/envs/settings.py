@@ -30,7 +30,7 @@ YAML layout (every key optional; the values shown are the defaults)::
       max_link_rate: 10.0          # [rad/s]
       success_tolerance: 0.01      # [m]
       success_speed: 0.02          # [m/s]
-      energy_info: true            # energies in info (costs about one physics step of an arm)
+      energy_info: true            # energies in info (about 10 us a step, a few per cent)
       observation_scales: {...}    # see ObservationScales
 """
 
@@ -166,9 +166,9 @@ class EnvSettings:
         ... and the tip slower than this [m/s] (> 0).
     energy_info : bool
         Whether ``info`` has the energies (``energy_kinetic``, ``energy_elastic``,
-        ``energy_gravity``, ``energy_total``). They come from the numpy model and cost about as
-        much as the compiled physics step of one arm, so a single environment runs about twice
-        as fast without them; batched, they cost a few percent.
+        ``energy_gravity``, ``energy_total``). They come from the compiled kernel
+        (:meth:`FlexArmModel.energies`) and cost about 10 us a step, a few per cent of a
+        single environment's step.
     observation_scales : ObservationScales
     """
 
