@@ -113,7 +113,8 @@ class OptimalSuppression:
 
     @property
     def ratio(self) -> float:
-        """Zero-torque RMS over optimal RMS: no controller reduces this episode's more."""
+        """Zero-torque RMS over optimal RMS: on the linearised model no controller reduces
+        this episode's more."""
         return math.sqrt(self.free_mean_square / self.mean_square)
 
 
@@ -134,13 +135,12 @@ def optimal_suppression(model: Any, lqr: LQRSolution, state: Any, torque_limits:
     # Variables: actions a (normalised); dtau = limits * a - tau*.
     hold = point.torque / limits
     Ga = G * np.tile(limits, horizon)[None, :]
-    offset = np.einsum("kpx,x->kp", F, dx0).reshape(-1) - Ga @ np.tile(hold, horizon)
-    free = offset  # a = 0: zero torque
+    # y = Ga a + free, with free the zero-torque (a = 0) response.
+    free = np.einsum("kpx,x->kp", F, dx0).reshape(-1) - Ga @ np.tile(hold, horizon)
     # Scale to mm so the solver's tolerances see order-one numbers.
-    sol = lsq_linear(1e3 * Ga, -1e3 * offset, bounds=(-1.0, 1.0), method="bvls",
-                     tol=1e-12)
+    sol = lsq_linear(1e3 * Ga, -1e3 * free, bounds=(-1.0, 1.0), method="bvls", tol=1e-12)
     actions = sol.x.reshape(horizon, 2)
-    y = (Ga @ sol.x + offset).reshape(horizon, -1)
+    y = (Ga @ sol.x + free).reshape(horizon, -1)
     return OptimalSuppression(actions=actions, deflection=y,
                               free_deflection=free.reshape(horizon, -1),
                               status=int(sol.status))
