@@ -133,8 +133,12 @@ def test_train_ctrl_c_saves_and_resume_loses_nothing(tmp_path):
     out = tmp_path / "ppo"
     cmd = [sys.executable, "-m", "agents.train", *TINY_PPO, "--eval-freq", "0",
            "--timesteps", "1000000", "--out", str(out)]
+    # A shell without job control starts background commands with SIGINT ignored, and a
+    # Python started so keeps ignoring it: give the child the default disposition, as a
+    # terminal would, so that the test does not depend on how pytest was launched.
     proc = subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and not list((out / "checkpoints").glob("*.zip")):
         time.sleep(0.2)
