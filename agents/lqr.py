@@ -952,7 +952,7 @@ class FullStateLQR(_LQRBase):
 #: The others (``cos``/``sin`` of the angles, the world-frame tip offsets and target error,
 #: the OB error) turn with the arm: a constant gain designed with their Jacobian at the
 #: target reads them with the wrong sign on large moves, where the estimate then diverged
-#: (48 % of ``reach`` episodes ended at the link-rate limit with every entry filtered).
+#: (fed every entry, the filter let 48 % of ``reach`` episodes end at the link-rate limit).
 FILTERED_OBSERVATIONS = (
     "theta1_error", "theta2_error", "theta1_dot", "theta2_dot",
     "inplane_1", "inplane_2", "outplane_1", "outplane_2", "twist_1", "twist_2",
