@@ -287,8 +287,9 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         self._steps = 0
         m = self.core.measure(self._state, self._target_theta, self._target_tip)
         observation = self.core.observation(m)[0]
-        info = self._info(m, None, np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1, bool),
-                          np.zeros(1, bool))
+        with np.errstate(all="ignore"):
+            info = self._info(m, None, np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1, bool),
+                              np.zeros(1, bool))
         if self.render_mode == "human":
             self.render()
         return observation, info
@@ -309,16 +310,17 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
             out_of_range = core.out_of_range(m)
             terminated = out_of_range | diverged
             reward, terms = core.reward(m, a, terminated, np.array([self._steps]))
-            info = unbatch_info(core._info(m, terms, a * self.torque_limits, terminated,
-                                           diverged, out_of_range,
-                                           np.array([self._steps * self.dt])))
+            info = self._info(m, terms, a * self.torque_limits, terminated, diverged,
+                              out_of_range)
         if self.render_mode == "human":
             self.render()
         return observation, float(reward[0]), bool(terminated[0]), False, info
 
     def _info(self, m, terms, torques, terminated, diverged, out_of_range) -> dict[str, Any]:
-        info = self.core.info(m, terms or {}, torques, terminated, diverged, out_of_range,
-                              np.array([self._steps * self.dt]))
+        """This arm's ``info`` (call inside ``np.errstate(all="ignore")``, as the core's public
+        methods do)."""
+        info = self.core._info(m, terms or {}, torques, terminated, diverged, out_of_range,
+                               np.array([self._steps * self.dt]))
         return unbatch_info(info)
 
     def render(self):
