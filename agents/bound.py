@@ -2,9 +2,10 @@
 
 On ``suppress`` the arm starts at rest at joint angles ``theta`` with a known elastic state and
 the torque is held over each control period. On the zero-order-hold linearisation about that
-rest state (the one :func:`agents.lqr.design_lqr` uses), the four tip deflections minus their
-quasi-static values -- the quantity behind :mod:`agents.evaluate`'s ``rms_tip_deflection`` --
-are an affine function of the whole torque sequence,
+rest state (:func:`agents.lqr.discrete_plant`, the one :func:`agents.lqr.design_lqr` uses),
+the four tip deflections minus their quasi-static values -- the quantity behind
+:mod:`agents.evaluate`'s ``rms_tip_deflection`` -- are an affine function of the whole torque
+sequence,
 
 ``y[k+1] = Cm Ad^(k+1) dx0 + sum_{j<=k} Cm Ad^(k-j) Bd dtau[j]``,  ``k = 0 .. H-1``,
 
@@ -19,7 +20,7 @@ optimal torques on the nonlinear env (``python -m agents.evaluate --policy optim
 suppress``), which measures that error.
 
 Only the public model API is used: :meth:`FlexArmModel.linearize` through
-:func:`agents.lqr.design_lqr`, :meth:`FlexArmModel.static_equilibrium` and
+:func:`agents.lqr.discrete_plant`, :meth:`FlexArmModel.static_equilibrium` and
 :func:`agents.lqr.output_matrices`.
 """
 
@@ -32,7 +33,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from agents.lqr import LQRSolution, design_lqr, output_matrices
+from agents.lqr import DiscretePlant, discrete_plant, output_matrices
 
 __all__ = ["OptimalSuppression", "OptimalSuppressionPolicy",
            "deflection_metric_map", "optimal_suppression", "prediction_matrices"]
@@ -118,20 +119,21 @@ class OptimalSuppression:
         return math.sqrt(self.free_mean_square / self.mean_square)
 
 
-def optimal_suppression(model: Any, lqr: LQRSolution, state: Any, torque_limits: Any,
+def optimal_suppression(model: Any, plant: DiscretePlant, state: Any, torque_limits: Any,
                         horizon: int) -> OptimalSuppression:
     """Torques within the limits that minimise the linearised RMS tip deflection over
-    `horizon` steps from `state`, about `lqr`'s operating point and discretisation.
+    `horizon` steps from `state`, on `plant` (an :class:`agents.lqr.LQRSolution` also has
+    its ``point``, ``Ad`` and ``Bd``).
 
     Zero torque is the free arm (the joints unactuated), as in the env: the deviation from the
     holding torque ``tau*`` is ``tau - tau*`` with ``|tau| <= torque_limits``.
     """
     limits = np.asarray(torque_limits, dtype=float).reshape(2)
-    point = lqr.point
+    point = plant.point
     dx0 = np.asarray(state, dtype=float) - point.state
     dx0[:2] = np.remainder(dx0[:2] + np.pi, 2.0 * np.pi) - np.pi
     Cm = deflection_metric_map(model, point.theta)
-    F, G = prediction_matrices(lqr.Ad, lqr.Bd, Cm, horizon)
+    F, G = prediction_matrices(plant.Ad, plant.Bd, Cm, horizon)
     # Variables: actions a (normalised); dtau = limits * a - tau*.
     hold = point.torque / limits
     Ga = G * np.tile(limits, horizon)[None, :]
@@ -192,8 +194,8 @@ class OptimalSuppressionPolicy:
     def plan(self, state: Any) -> OptimalSuppression:
         """The optimum of one arm from `state` (nx,), linearised at rest at its joint angles."""
         x = np.asarray(state, dtype=float)
-        lqr = design_lqr(self.model, x[:2], self.dt, self.torque_limits)
-        return optimal_suppression(self.model, lqr, state, self.torque_limits, self.horizon)
+        plant = discrete_plant(self.model, x[:2], self.dt)
+        return optimal_suppression(self.model, plant, state, self.torque_limits, self.horizon)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:

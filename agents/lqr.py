@@ -54,6 +54,7 @@ __all__ = [
     "DEFAULT_CONFIG",
     "FILTERED_OBSERVATIONS",
     "ControllerConfig",
+    "DiscretePlant",
     "FullStateLQR",
     "KalmanNoise",
     "KalmanSolution",
@@ -63,6 +64,7 @@ __all__ = [
     "OutputFeedbackLQR",
     "PDGains",
     "design_lqr",
+    "discrete_plant",
     "dlqe",
     "dlqr",
     "load_controller_config",
@@ -703,6 +705,36 @@ class LQRSolution:
         return float(np.max(np.abs(self.eigenvalues)))
 
 
+@dataclass(frozen=True, eq=False)
+class DiscretePlant:
+    """The arm linearised at rest at one operating point and discretised by zero-order hold.
+
+    Attributes
+    ----------
+    point : OperatingPoint
+    A, B : ndarray
+        Continuous-time Jacobians at the operating point (:meth:`FlexArmModel.linearize`).
+    Ad, Bd : ndarray
+        Their zero-order-hold discretisation at ``dt`` (:func:`zoh`).
+    dt : float
+    """
+
+    point: OperatingPoint
+    A: np.ndarray
+    B: np.ndarray
+    Ad: np.ndarray
+    Bd: np.ndarray
+    dt: float
+
+
+def discrete_plant(model: Any, theta: Any, dt: float) -> DiscretePlant:
+    """:class:`DiscretePlant` of the arm at rest at joint angles ``theta`` (2,)."""
+    point = operating_point(model, theta)
+    A, B = model.linearize(point.state, point.torque)
+    Ad, Bd = zoh(A, B, dt)
+    return DiscretePlant(point=point, A=A, B=B, Ad=Ad, Bd=Bd, dt=float(dt))
+
+
 def design_lqr(model: Any, theta: Any, dt: float, torque_limits: Any,
                weights: LQRWeights | None = None) -> LQRSolution:
     """LQR about the arm at rest at ``theta``, discretised by zero-order hold at ``dt``.
@@ -729,9 +761,8 @@ def design_lqr(model: Any, theta: Any, dt: float, torque_limits: Any,
     """
     weights = weights or LQRWeights()
     limits = np.asarray(torque_limits, dtype=float).reshape(2)
-    point = operating_point(model, theta)
-    A, B = model.linearize(point.state, point.torque)
-    Ad, Bd = zoh(A, B, dt)
+    plant = discrete_plant(model, theta, dt)
+    point, A, B, Ad, Bd = plant.point, plant.A, plant.B, plant.Ad, plant.Bd
     Q, R = weight_matrices(model, point.state[: model.layout.nq], weights, limits)
     # The Riccati problem in scaled variables (states by their Bryson bounds, torques by their
     # limits) is far better conditioned: the raw Q spans ten decades across coordinates.
