@@ -122,8 +122,7 @@ class OptimalSuppression:
 def optimal_suppression(model: Any, plant: DiscretePlant, state: Any, torque_limits: Any,
                         horizon: int) -> OptimalSuppression:
     """Torques within the limits that minimise the linearised RMS tip deflection over
-    `horizon` steps from `state`, on `plant` (an :class:`agents.lqr.LQRSolution` also has
-    its ``point``, ``Ad`` and ``Bd``).
+    `horizon` steps from `state`, on `plant` (an :class:`agents.lqr.LQRSolution` is one).
 
     Zero torque is the free arm (the joints unactuated), as in the env: the deviation from the
     holding torque ``tau*`` is ``tau - tau*`` with ``|tau| <= torque_limits``.

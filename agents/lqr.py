@@ -664,48 +664,6 @@ def weight_matrices(model: Any, q: np.ndarray, weights: LQRWeights,
 
 
 @dataclass(frozen=True, eq=False)
-class LQRSolution:
-    """An LQR design about one operating point (see :func:`design_lqr`).
-
-    The control law is ``tau = torque - K (x - state)``, theta errors wrapped to ``[-pi, pi)``.
-
-    Attributes
-    ----------
-    point : OperatingPoint
-    A, B : ndarray
-        Continuous-time Jacobians at the operating point.
-    Ad, Bd : ndarray
-        Their zero-order-hold discretisation at ``dt``.
-    Q, R : ndarray
-        The weights.
-    K : ndarray (2, nx)
-        Gain in N m per state unit.
-    X : ndarray (nx, nx)
-        Riccati solution.
-    eigenvalues : ndarray (nx,)
-        Closed-loop discrete eigenvalues ``eig(Ad - Bd K)``.
-    dt : float
-    """
-
-    point: OperatingPoint
-    A: np.ndarray
-    B: np.ndarray
-    Ad: np.ndarray
-    Bd: np.ndarray
-    Q: np.ndarray
-    R: np.ndarray
-    K: np.ndarray
-    X: np.ndarray
-    eigenvalues: np.ndarray
-    dt: float
-
-    @property
-    def spectral_radius(self) -> float:
-        """``max |eig(Ad - Bd K)|``; below one for a stabilising design."""
-        return float(np.max(np.abs(self.eigenvalues)))
-
-
-@dataclass(frozen=True, eq=False)
 class DiscretePlant:
     """The arm linearised at rest at one operating point and discretised by zero-order hold.
 
@@ -725,6 +683,38 @@ class DiscretePlant:
     Ad: np.ndarray
     Bd: np.ndarray
     dt: float
+
+
+@dataclass(frozen=True, eq=False)
+class LQRSolution(DiscretePlant):
+    """An LQR design about one operating point (see :func:`design_lqr`): the
+    :class:`DiscretePlant` it was designed on (``point``, ``A``, ``B``, ``Ad``, ``Bd``, ``dt``)
+    and the design.
+
+    The control law is ``tau = torque - K (x - state)``, theta errors wrapped to ``[-pi, pi)``.
+
+    Attributes
+    ----------
+    Q, R : ndarray
+        The weights.
+    K : ndarray (2, nx)
+        Gain in N m per state unit.
+    X : ndarray (nx, nx)
+        Riccati solution.
+    eigenvalues : ndarray (nx,)
+        Closed-loop discrete eigenvalues ``eig(Ad - Bd K)``.
+    """
+
+    Q: np.ndarray
+    R: np.ndarray
+    K: np.ndarray
+    X: np.ndarray
+    eigenvalues: np.ndarray
+
+    @property
+    def spectral_radius(self) -> float:
+        """``max |eig(Ad - Bd K)|``; below one for a stabilising design."""
+        return float(np.max(np.abs(self.eigenvalues)))
 
 
 def discrete_plant(model: Any, theta: Any, dt: float) -> DiscretePlant:
