@@ -7,6 +7,7 @@ import ast
 import dataclasses
 import pickle
 import re
+import types
 import warnings
 
 import gymnasium as gym
@@ -19,7 +20,13 @@ from flexarm_env.config import ConfigError
 from flexarm_env.dynamics.kinematics import tip_deflections, tip_position
 from flexarm_env.envs.core import OBSERVATION_LABELS, default_torque_limits
 from flexarm_env.envs.flexarm import FlexArm2BTEnv
-from flexarm_env.envs.settings import CONFIG_DIR, EnvSettings, load_env_config
+from flexarm_env.envs.settings import (
+    CONFIG_DIR,
+    TASK_REWARD_SCALES,
+    EnvSettings,
+    RewardScales,
+    load_env_config,
+)
 
 IDS = ("FlexArm2BT-v0", "FlexArm2B-v0")
 
@@ -266,6 +273,53 @@ def test_reward_terms_sum_to_reward_and_follow_the_weights(actions):
         assert i1["reward_control"] == pytest.approx(
             -0.01 * np.sum(np.clip(action, -1, 1).astype(float) ** 2), rel=1e-12)
         assert i1["reward_tip"] == pytest.approx(-i1["tip_error"], rel=1e-12)
+
+
+def _elastic_terms(env, deflection, rate):
+    """``reward_deflection`` and ``reward_rate`` of `env` for dynamic deflections and rates."""
+    m = types.SimpleNamespace(deflection=np.atleast_2d(deflection),
+                              static_deflection=np.zeros((1, 6)),
+                              deflection_rate=np.atleast_2d(rate), tip_error=np.zeros(1))
+    _, terms = env.core.reward(m, np.zeros((1, 2)), np.zeros(1, dtype=bool), np.ones(1))
+    return terms["reward_deflection"][0], terms["reward_rate"][0]
+
+
+@pytest.mark.parametrize("task", ["reach", "suppress"])
+def test_reward_counts_bending_in_metres_alike_in_and_out_of_plane(task):
+    """The reward's bending scale is one length for both planes (the observation scales differ
+    40-fold), and its value is the task's: 2 cm for reach, 1 mm for suppress."""
+    env = FlexArm2BTEnv(task=task)
+    scales = TASK_REWARD_SCALES[task]
+    assert env.core.reward_scales == scales
+    w, wr = env.settings.deflection_weight, env.settings.rate_weight
+    for i in range(4):  # in-plane link 1, 2; out-of-plane link 1, 2
+        unit = np.zeros(6)
+        unit[i] = 1e-3
+        d, r = _elastic_terms(env, unit, 2 * unit)
+        assert d == pytest.approx(-w * (1e-3 / scales.deflection) ** 2, rel=1e-12)
+        assert r == pytest.approx(-wr * (2e-3 / scales.deflection_rate) ** 2, rel=1e-12)
+    for i in (4, 5):  # twists
+        unit = np.zeros(6)
+        unit[i] = 0.01
+        d, r = _elastic_terms(env, unit, 3 * unit)
+        assert d == pytest.approx(-w * (0.01 / scales.twist) ** 2, rel=1e-12)
+        assert r == pytest.approx(-wr * (0.03 / scales.twist_rate) ** 2, rel=1e-12)
+
+
+def test_reward_scales_override_entry_by_entry_over_the_task_defaults():
+    env = FlexArm2BTEnv(task="suppress", reward_scales={"deflection": 5e-3})
+    assert env.core.reward_scales == dataclasses.replace(TASK_REWARD_SCALES["suppress"],
+                                                         deflection=5e-3)
+    assert env.settings.reward_scales == RewardScales(deflection=5e-3)
+    # Unset entries follow the task, also when a config's scales meet a task given later.
+    reach = FlexArm2BTEnv(config={**yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text()),
+                                  "env": {"reward_scales": {"twist": 0.05}}}, task="suppress")
+    assert reach.core.reward_scales == dataclasses.replace(TASK_REWARD_SCALES["suppress"],
+                                                           twist=0.05)
+    with pytest.raises(ConfigError, match=r"reward_scales\.deflection must be > 0"):
+        FlexArm2BTEnv(reward_scales={"deflection": -1.0})
+    with pytest.raises(ConfigError, match="rate"):
+        FlexArm2BTEnv(reward_scales={"rate": 1.0})
 
 
 def test_at_rest_on_the_target_nothing_is_punished_and_success():

@@ -347,8 +347,10 @@ class FlexArmCore:
         scale[25:27] = np.pi
         self.observation_scale = scale
         self._inv_scale = 1.0 / scale
-        self._deflection_inv_scale = 1.0 / scale[6:12]
-        self._rate_inv_scale = 1.0 / scale[12:18]
+        rs = settings.reward_scales.for_task(settings.task)
+        self.reward_scales = rs
+        self._deflection_inv_scale = 1.0 / np.array([rs.deflection] * 4 + [rs.twist] * 2)
+        self._rate_inv_scale = 1.0 / np.array([rs.deflection_rate] * 4 + [rs.twist_rate] * 2)
         high = np.full(len(OBSERVATION_LABELS), OBS_CLIP)
         high[:4] = 1.0
         high[25:27] = 1.0

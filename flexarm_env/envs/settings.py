@@ -32,6 +32,7 @@ YAML layout (every key optional; the values shown are the defaults)::
       success_speed: 0.02          # [m/s]
       energy_info: true            # energies in info (about 10 us a step, a few per cent)
       observation_scales: {...}    # see ObservationScales
+      reward_scales: {...}         # see RewardScales; unset entries follow the task
 """
 
 from __future__ import annotations
@@ -59,6 +60,8 @@ __all__ = [
     "TASKS",
     "EnvSettings",
     "ObservationScales",
+    "RewardScales",
+    "TASK_REWARD_SCALES",
     "builtin_configs",
     "load_env_config",
     "settings_from_mapping",
@@ -111,6 +114,59 @@ class ObservationScales:
     twist_rate: float = _gt0(1.0)
     tip_offset: float = _gt0(0.02)
     target: float = _gt0(1.0)
+
+
+@dataclass(frozen=True)
+class RewardScales:
+    """Divisors of the reward's elastic terms (all > 0); None takes the task's default.
+
+    The reward counts deflections in physical units: in-plane and out-of-plane tip deflections
+    share one scale, so a metre of deflection costs the same in either direction, as in the
+    RMS tip deflection that evaluations report. (The observation scales differ by direction:
+    they bring each entry to order one, and the out-of-plane deflections are 40 times smaller.)
+    The defaults differ by task (:data:`TASK_REWARD_SCALES`): a reach move bends the links by
+    centimetres, while the vibration left to suppress after a release is a fraction of a
+    millimetre.
+
+    Attributes
+    ----------
+    deflection : float or None
+        In-plane and out-of-plane tip deflections of both links, from the quasi-static shape
+        [m].
+    twist : float or None
+        Tip twists of both links, from the quasi-static shape [rad].
+    deflection_rate : float or None
+        Rates of the tip deflections [m/s].
+    twist_rate : float or None
+        Rates of the tip twists [rad/s].
+    """
+
+    deflection: float | None = _gt0(None)
+    twist: float | None = _gt0(None)
+    deflection_rate: float | None = _gt0(None)
+    twist_rate: float | None = _gt0(None)
+
+    def for_task(self, task: str) -> RewardScales:
+        """These scales with every None replaced by `task`'s default."""
+        default = TASK_REWARD_SCALES[task]
+        return RewardScales(**{
+            f.name: getattr(default, f.name) if getattr(self, f.name) is None
+            else getattr(self, f.name) for f in dataclasses.fields(self)})
+
+
+#: Default reward scales of each task. ``reach``: a move bends the links by 1-3 cm (peak tip
+#: deflection under the LQR, 30 mm on average), so 2 cm and 0.5 m/s. ``suppress``: what is
+#: left to suppress after the release is 0.1-0.5 mm of RMS in-plane vibration, so the scales
+#: are reach's divided by 20 (1 mm and 0.025 m/s, the same deflection-to-rate ratio); with
+#: reach's scales a 0.5 mm vibration costs 1e-4 a step, against a tip term of about 0.01. The
+#: twist scales are the same for both tasks: the dynamic twist (about 2 mrad RMS in
+#: ``suppress``) is the link-1 torsion mode that link 2's inertia sets at theta2 != 0 and the
+#: link-2 torsion released at 82 Hz, which the joint torques barely reach.
+TASK_REWARD_SCALES: dict[str, RewardScales] = {
+    "reach": RewardScales(deflection=0.02, twist=0.02, deflection_rate=0.5, twist_rate=1.0),
+    "suppress": RewardScales(deflection=1e-3, twist=0.02, deflection_rate=0.025,
+                             twist_rate=1.0),
+}
 
 
 @dataclass(frozen=True)
@@ -170,6 +226,9 @@ class EnvSettings:
         (:meth:`FlexArmModel.energies`) and cost about 10 us a step, a few per cent of a
         single environment's step.
     observation_scales : ObservationScales
+    reward_scales : RewardScales
+        Divisors of the reward's deflection and rate terms; entries left None follow the task
+        (:data:`TASK_REWARD_SCALES`).
     """
 
     task: Literal["reach", "suppress"] = "reach"
@@ -192,6 +251,7 @@ class EnvSettings:
     success_speed: float = _gt0(0.02)
     energy_info: bool = True
     observation_scales: ObservationScales = ObservationScales()
+    reward_scales: RewardScales = RewardScales()
 
     def __post_init__(self) -> None:
         low, high = self.theta_low, self.theta_high
@@ -211,8 +271,9 @@ def settings_from_mapping(base: EnvSettings, overrides: Mapping[str, Any] | None
                           path: str = "", source: str | None = None) -> EnvSettings:
     """Validated copy of `base` with `overrides` (raw values, e.g. a YAML ``env:`` section).
 
-    A nested ``observation_scales`` mapping may give only some scales. None is a value like any
-    other: ``substeps`` and ``torque_limits`` accept it (automatic sizing), other keys reject it.
+    A nested ``observation_scales`` or ``reward_scales`` mapping may give only some scales.
+    None is a value like any other: ``substeps`` and ``torque_limits`` accept it (automatic
+    sizing), ``reward_scales`` entries take it as the task's default, other keys reject it.
 
     Raises
     ------
@@ -226,7 +287,7 @@ def settings_from_mapping(base: EnvSettings, overrides: Mapping[str, Any] | None
         raise ConfigError("must be a mapping", path, overrides, source, subject="env settings")
     data = base.as_dict()
     for key, value in overrides.items():
-        if key == "observation_scales" and isinstance(value, Mapping):
+        if key in ("observation_scales", "reward_scales") and isinstance(value, Mapping):
             data[key] = {**data[key], **value}
         else:
             data[key] = value
