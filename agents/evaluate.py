@@ -40,12 +40,16 @@ Metrics (per episode; the summary gives mean and std over episodes)
     ``peak_ob_error``        [m] largest ``| |OB| - |OB_rigid| |`` (paper eq. 16)
     ``rms_torque``           [N m] RMS over the steps of the norm of the joint torques
     ``length``, ``terminated``
+    ``return_terms``         the return split by reward term (``tip``, ``deflection``,
+                             ``rate``, ``control``, ``termination``: the sums of
+                             ``info["reward_<term>"]``)
 
 Outputs in ``--out``: ``results.json`` (configuration, per-policy summary and per-episode
-rows), ``results.md`` (the summary table), ``episode.png`` (one shared episode: tip error, tip
-deflection, twist and torques of every policy) and ``metrics.png`` (bar charts). Existing
-outputs are not overwritten without ``--force``. Errors (unknown policy, missing model, unknown
-env id, ...) print one line and exit with status 2.
+rows), ``results.md`` (the summary table and the return by reward term), ``episode.png`` (one
+shared episode: tip error, tip deflection, twist and torques of every policy) and
+``metrics.png`` (bar charts). Existing outputs are not overwritten without ``--force``.
+Errors (unknown policy, missing model, unknown env id, ...) print one line and exit with
+status 2.
 """
 
 from __future__ import annotations
@@ -266,6 +270,7 @@ def run_episodes(policy: Any, venv: Any, seed: int, trace_episode: int = 0
     terminated_flag = np.zeros(n, dtype=bool)
     success_last = np.zeros(n, dtype=bool)
     streak_start = np.full(n, np.nan)
+    term_sums: dict[str, np.ndarray] = {}
     trace: dict[str, list] = {"time": [], "tip_error": [], "tip_deflection": [], "twist": [],
                               "torque": []}
     state = None
@@ -284,6 +289,9 @@ def run_episodes(policy: Any, venv: Any, seed: int, trace_episode: int = 0
         success = info["is_success"].astype(bool)
         t = info["time"]
         ret[a] += rewards[a]
+        for key, value in info.items():
+            if key.startswith("reward_"):
+                term_sums.setdefault(key.removeprefix("reward_"), np.zeros(n))[a] += value[a]
         sum_d2[a] += d_norm[a] ** 2
         peak_d[a] = np.maximum(peak_d[a], d_norm[a])
         peak_tw[a] = np.maximum(peak_tw[a], np.max(np.abs(twist[a]), axis=1))
@@ -323,6 +331,7 @@ def run_episodes(policy: Any, venv: Any, seed: int, trace_episode: int = 0
             "rms_torque": float(math.sqrt(sum_tau2[i] / steps)),
             "length": int(length[i]),
             "terminated": bool(terminated_flag[i]),
+            "return_terms": {key: float(value[i]) for key, value in term_sums.items()},
         })
     return rows, {key: np.array(value) for key, value in trace.items()}
 
@@ -341,6 +350,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     out["settled_episodes"] = int(sum(r["settling_time"] is not None for r in rows))
     out["terminated_rate"] = float(np.mean([r["terminated"] for r in rows]))
     out["length_mean"] = float(np.mean([r["length"] for r in rows]))
+    out["return_terms_mean"] = {key: float(np.mean([r["return_terms"][key] for r in rows]))
+                                for key in rows[0]["return_terms"]} if rows else {}
     return out
 
 
@@ -433,6 +444,18 @@ def markdown_table(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def return_terms_table(results: dict[str, Any]) -> str:
+    """The mean return of each policy split by reward term, as a Markdown table."""
+    rows = [(label, entry["summary"]["return_terms_mean"])
+            for label, entry in results["policies"].items()]
+    keys = list(rows[0][1]) if rows else []
+    lines = ["| Policy | " + " | ".join(keys) + " | Return |", "|" + "---|" * (len(keys) + 2)]
+    for label, terms in rows:
+        cells = [f"{terms[key]:.2f}" for key in keys] + [f"{sum(terms.values()):.2f}"]
+        lines.append(f"| `{label}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def write_markdown(results: dict[str, Any], path: str) -> None:
     text = (f"# {results['env_id']} evaluation: task `{results['task']}`\n\n"
             f"{results['episodes']} episodes, seeds {results['seed']} to "
@@ -441,7 +464,9 @@ def write_markdown(results: dict[str, Any], path: str) -> None:
             "Mean ± std over episodes; settling time over the episodes that end in success "
             "(their count in parentheses when not all do); Terminated: share of episodes "
             "ended by the env's validity limits; Length: mean steps.\n\n"
-            + markdown_table(results) + "\n")
+            + markdown_table(results) + "\n\n"
+            "Mean return by reward term (`info[\"reward_<term>\"]` summed over the episode):\n\n"
+            + return_terms_table(results) + "\n")
     with open(path, "w", encoding="utf-8") as stream:
         stream.write(text)
 

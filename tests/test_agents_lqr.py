@@ -28,6 +28,7 @@ from agents.lqr import (
     zoh,
 )
 from flexarm_env.config import ConfigError
+from flexarm_env.envs.settings import TASK_REWARD_SCALES, EnvSettings
 
 
 def scalar_dare(a, b, q, r):
@@ -183,7 +184,8 @@ def suppress_runs(config):
                         task="suppress")
     runs = {}
     for name, policy in (("zero", ZeroPolicy()), ("lqr", FullStateLQR.from_env(venv, config)),
-                         ("lqr-output", OutputFeedbackLQR.from_env(venv, config))):
+                         ("lqr-output", OutputFeedbackLQR.from_env(venv, config)),
+                         ("pd", PDPolicy.from_env(venv, config))):
         runs[name], _ = run_episodes(policy, venv, seed=0)
     venv.close()
     return runs
@@ -191,6 +193,34 @@ def suppress_runs(config):
 
 def _rms(rows):
     return math.sqrt(np.mean([r["rms_tip_deflection"] ** 2 for r in rows]))
+
+
+def test_suppress_reward_deflection_term_ranks_policies_by_their_vibration(suppress_runs):
+    """The suppress reward's deflection term orders zero torque, PD and LQR as their RMS tip
+    deflection does. With the observation scales as reward scales (20 mm in plane, 0.5 mm out
+    of plane) it did not: zero torque scored best (-0.53 against -0.58 over 20 episodes),
+    because the 40-fold smaller out-of-plane scale and the twist outweighed the in-plane
+    vibration that the controllers remove."""
+    scales = TASK_REWARD_SCALES["suppress"]
+    weight = EnvSettings().deflection_weight
+    names = ("zero", "pd", "lqr")
+    rms = [_rms(suppress_runs[n]) for n in names]
+    cost = [-np.mean([r["return_terms"]["deflection"] for r in suppress_runs[n]])
+            for n in names]
+    assert rms[0] > rms[1] > rms[2], rms
+    assert cost[0] > cost[1] > cost[2], cost
+    # The term is the bending, w |d|^2 / s^2 with d the four tip deflections in metres (what
+    # the RMS metric squares), plus the twists, which no policy reaches: the twist part is
+    # within 15 % across the three (measured over 20 episodes: 0.38, 0.36, 0.36).
+    twist = []
+    for n in names:
+        rows = suppress_runs[n]
+        bending = [weight * r["rms_tip_deflection"] ** 2 * r["length"] / scales.deflection ** 2
+                   for r in rows]
+        rest = [-r["return_terms"]["deflection"] - b for r, b in zip(rows, bending, strict=True)]
+        assert min(rest) >= -1e-9 * max(bending)
+        twist.append(np.mean(rest))
+    assert max(twist) < 1.15 * min(twist), twist
 
 
 def test_lqr_suppresses_vibration_against_zero_torque(suppress_runs):
