@@ -66,7 +66,7 @@ env:
   deflection_weight: 0.1
   rate_weight: 0.01
   control_weight: 0.01
-  termination_penalty: 100.0   # on a physical-limit termination, plus the remaining steps' tip cost
+  termination_penalty: 100.0   # on a physical-limit termination, plus the remaining steps' state cost
   max_deflection: 0.1          # 10 % of the link length (5 cm)
   max_twist: 0.3               # [rad]
   max_link_rate: 10.0          # [rad/s], about half of link 2's first bending frequency (18 rad/s)

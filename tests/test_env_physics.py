@@ -115,21 +115,25 @@ def test_divergence_is_flagged_and_the_observation_stays_finite():
     obs, reward, terminated, truncated, info = env.step(np.zeros(2))
     assert terminated and info["diverged"] and not truncated
     remaining = env.settings.max_episode_steps - 1  # terminated by its first step
+    cost = info["tip_error"] - info["reward_deflection"] - info["reward_rate"]
     assert info["reward_termination"] == pytest.approx(
-        -(env.settings.termination_penalty + remaining * info["tip_error"]), rel=1e-12)
+        -(env.settings.termination_penalty + remaining * cost), rel=1e-12)
+    assert not np.isnan(reward)
     assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
     np.testing.assert_array_equal(info["state"], state)  # the last finite state
 
 
-def test_a_termination_costs_the_penalty_and_the_remaining_steps_tip_cost():
+@pytest.mark.parametrize("task", ["reach", "suppress"])
+def test_a_termination_costs_the_penalty_and_the_remaining_steps_state_cost(task):
     """Full torque drives the arm past a (lowered) link-rate limit. The terminating step pays
-    ``termination_penalty`` plus ``tip_weight * tip error`` for each step the episode will not
-    take: ending early no longer stops the tip cost (the exploit ``docs/results.md``
-    describes), it is charged at once, with the penalty on top."""
+    ``termination_penalty`` plus its state cost (tip, deflection and rate terms) for each step
+    the episode will not take: ending early does not stop those costs (the exploits
+    ``docs/results.md`` describes), they are charged at once, with the penalty on top."""
     steps, tip_weight, penalty = 300, 2.0, 50.0
     env = FlexArm2BTEnv(max_link_rate=4.0, tip_weight=tip_weight, termination_penalty=penalty,
-                        max_episode_steps=steps)
-    env.reset(seed=4, options={"start_theta": (0.0, 0.0), "target_theta": (1.0, -1.0)})
+                        max_episode_steps=steps, task=task)
+    options = {"start_theta": (0.0, 0.0), "target_theta": (1.0, -1.0)} if task == "reach" else {}
+    env.reset(seed=4, options=options)
     terminated, k = False, 0
     while not terminated:
         _, _, terminated, truncated, info = env.step(np.ones(2))
@@ -137,10 +141,12 @@ def test_a_termination_costs_the_penalty_and_the_remaining_steps_tip_cost():
         assert not truncated and k < steps
         if not terminated:
             assert info["reward_termination"] == 0.0
-    assert info["out_of_range"] and 1 < k < 100
+    assert info["out_of_range"] and 1 <= k < 100  # suppress: in one step
     tip_cost = tip_weight * info["tip_error"]
     assert info["reward_tip"] == pytest.approx(-tip_cost, rel=1e-12)
-    assert info["reward_termination"] == pytest.approx(-(penalty + (steps - k) * tip_cost),
+    cost = tip_cost - info["reward_deflection"] - info["reward_rate"]
+    assert info["reward_deflection"] < 0 and info["reward_rate"] < 0
+    assert info["reward_termination"] == pytest.approx(-(penalty + (steps - k) * cost),
                                                        rel=1e-12)
 
 

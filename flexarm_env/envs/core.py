@@ -558,9 +558,9 @@ class FlexArmCore:
         """Rewards ``(B,)`` and their terms (each ``(B,)``, summing to the reward).
 
         ``elapsed_steps (B,)``: steps of the episode so far, this one included. A termination
-        pays ``termination_penalty`` plus the tip cost of this step for each remaining step of
-        ``max_episode_steps``, as if the tip stayed where it is: ending an episode early never
-        costs less than the tip cost of holding the tip still there.
+        pays ``termination_penalty`` plus this step's state cost (the tip, deflection and rate
+        terms) for each remaining step of ``max_episode_steps``, as if the arm stayed as it is:
+        ending an episode early never costs less than staying in the state it ended in.
         """
         s = self.settings
         scaled = np.empty((m.deflection.shape[0], 2, 6))  # relative deflections, rates
@@ -568,18 +568,21 @@ class FlexArmCore:
         relative *= self._deflection_inv_scale
         np.multiply(m.deflection_rate, self._rate_inv_scale, out=scaled[:, 1])
         squares = np.einsum("Bki,Bki->Bk", scaled, scaled)
+        tip = s.tip_weight * m.tip_error
+        deflection = s.deflection_weight * squares[:, 0]
+        rate = s.rate_weight * squares[:, 1]
         terminated = np.asarray(terminated)
+        termination = np.zeros(terminated.shape)
         if terminated.any():
             remaining = np.maximum(s.max_episode_steps - np.asarray(elapsed_steps), 0)
-            termination = np.where(
-                terminated, -(s.termination_penalty + remaining * s.tip_weight * m.tip_error),
-                0.0)
-        else:
-            termination = np.zeros(terminated.shape)
+            # remaining * cost, 0 where nothing remains (also for an infinite cost)
+            left = np.multiply(remaining, tip + deflection + rate, out=np.zeros(terminated.shape),
+                               where=remaining > 0)
+            termination[terminated] = -(s.termination_penalty + left[terminated])
         terms = {
-            "reward_tip": -s.tip_weight * m.tip_error,
-            "reward_deflection": -s.deflection_weight * squares[:, 0],
-            "reward_rate": -s.rate_weight * squares[:, 1],
+            "reward_tip": -tip,
+            "reward_deflection": -deflection,
+            "reward_rate": -rate,
             "reward_control": -s.control_weight * np.einsum("Bi,Bi->B", actions, actions),
             "reward_termination": termination,
         }

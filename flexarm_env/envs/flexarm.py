@@ -123,25 +123,28 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     shape the arm rests in under gravity with the joints held, which no torque can remove),
     ``d_dot`` their rates, each divided by its reward scale, and ``a`` the clipped action:
 
-    ``reward = - tip_weight * e - deflection_weight * |d|^2 - rate_weight * |d_dot|^2
-    - control_weight * |a|^2 - terminated * (termination_penalty + n_left * tip_weight * e)``
+    ``reward = - c - control_weight * |a|^2 - terminated * (termination_penalty + n_left * c)``
 
-    with defaults ``tip_weight = 1``, ``deflection_weight = 0.1``, ``rate_weight = 0.01``,
-    ``control_weight = 0.01`` and ``termination_penalty = 100``. The reward scales
+    where ``c = tip_weight * e + deflection_weight * |d|^2 + rate_weight * |d_dot|^2`` is the
+    state cost, with defaults ``tip_weight = 1``, ``deflection_weight = 0.1``, ``rate_weight =
+    0.01``, ``control_weight = 0.01`` and ``termination_penalty = 100``. The reward scales
     (``reward_scales``, :class:`~flexarm_env.envs.settings.RewardScales`) count deflections in
     metres alike in and out of the plane, and follow the task: 2 cm, 0.5 m/s for ``reach`` (the
     bending of a move) and 1 mm, 0.025 m/s for ``suppress`` (the sub-millimetre vibration left
     after the release); twists 0.02 rad, twist rates 1 rad/s for both. The last term is paid
-    once, by the step that ends the episode on a physical limit: the penalty plus the tip cost
-    of the ``n_left`` steps of ``max_episode_steps`` the episode will not take, as if the tip
-    stayed where it ended. Every other term is a cost, so without it ending early would pay;
-    with it a termination costs more than the tip cost of holding still for the rest of the
-    episode. ``n_left`` counts to the env's own ``max_episode_steps`` setting (300, the
-    registered TimeLimit's); ``gym.make(..., max_episode_steps=N)`` changes only the TimeLimit
-    wrapper, so give the env the same horizon through its config's ``env.max_episode_steps``
-    (the batched env's ``max_episode_steps`` sets both). The five terms are
-    ``info["reward_tip"]``, ``info["reward_deflection"]``, ``info["reward_rate"]``,
-    ``info["reward_control"]`` and ``info["reward_termination"]``; they sum to the reward.
+    once, by the step that ends the episode on a physical limit: the penalty plus the state cost
+    ``c`` of that step for each of the ``n_left`` steps of ``max_episode_steps`` the episode
+    will not take, as if the arm stayed as it ended. Every other term is a cost, so without it
+    ending early would pay; with it a termination costs more than staying in the state it ended
+    in for the rest of the episode. (Charging only the tip cost, as the env first did, was not
+    enough on ``suppress``: there a shaking arm's deflection costs dwarf the tip cost, and PPO
+    learned to end its episodes within 5 steps.) ``n_left`` counts to the env's own
+    ``max_episode_steps`` setting (300, the registered TimeLimit's); ``gym.make(...,
+    max_episode_steps=N)`` changes only the TimeLimit wrapper, so give the env the same horizon
+    through its config's ``env.max_episode_steps`` (the batched env's ``max_episode_steps`` sets
+    both). The five terms are ``info["reward_tip"]``, ``info["reward_deflection"]``,
+    ``info["reward_rate"]``, ``info["reward_control"]`` and ``info["reward_termination"]``; they
+    sum to the reward.
 
     ## Starting State
 

@@ -24,7 +24,7 @@ YAML layout (every key optional; the values shown are the defaults)::
       rate_weight: 0.01
       control_weight: 0.01
       termination_penalty: 100.0   # paid on termination by a physical limit, plus the
-                                   # tip cost of the remaining steps (see FlexArm2BTEnv)
+                                   # state cost of the remaining steps (see FlexArm2BTEnv)
       max_deflection: 0.1          # termination: tip deflection / link length
       max_twist: 0.3               # [rad]
       max_link_rate: 10.0          # [rad/s]
@@ -203,10 +203,10 @@ class EnvSettings:
         Reward weights (>= 0), see :class:`~flexarm_env.envs.flexarm.FlexArm2BTEnv`.
     termination_penalty : float
         Subtracted from the reward of the step that terminates the episode (>= 0), on top of
-        the tip cost of the episode's remaining steps (``tip_weight`` times the tip error at
-        termination, for each of the ``max_episode_steps`` not taken). Every other term is a
-        cost, so without these leaving the model's validity range early would shorten the sum
-        of costs and pay.
+        the state cost of the episode's remaining steps (that step's tip, deflection and rate
+        costs, for each of the ``max_episode_steps`` not taken). Every other term is a cost,
+        so without these leaving the model's validity range early would shorten the sum of
+        costs and pay.
     max_deflection : float
         Termination when an in-plane or out-of-plane tip deflection exceeds this fraction of
         its link's length (> 0).
