@@ -1,0 +1,140 @@
+"""The lane-blocked RK4 period (flexarm_env.dynamics.kernel_lanes) against the scalar kernel."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import flexarm_env  # noqa: F401  (registers the ids)
+from flexarm_env.dynamics import kernel, kernel_lanes
+from flexarm_env.dynamics.integrate import LANE_SPEEDUP, lanes_for
+
+pytestmark = pytest.mark.skipif(not kernel.available(), reason="numba not available")
+
+ENV_IDS = ("FlexArm2BT-v0", "FlexArm2B-v0")
+BATCH = 37
+#: The same operations in the same order, without fastmath: the results are bit-identical.
+TOL = 0.0
+
+
+def _states(env_id: str, task: str, steps: int):
+    """``(states (BATCH, nx), torques (BATCH, 2), stepper)`` after ``steps`` random actions."""
+    venv = gym.make_vec(env_id, num_envs=BATCH, vectorization_mode="vector_entry_point",
+                        task=task)
+    _, info = venv.reset(seed=0)
+    rng = np.random.default_rng(1)
+    for _ in range(steps):
+        _, _, _, _, info = venv.step(rng.uniform(-1.0, 1.0, venv.action_space.shape))
+    core = venv.unwrapped.core
+    states = np.array(info["state"], dtype=float)
+    torques = rng.uniform(-1.0, 1.0, (BATCH, 2)) * core.torque_limits
+    stepper = core.stepper
+    venv.close()
+    return states, torques, stepper
+
+
+@pytest.fixture(scope="module", params=[(e, t, s) for e in ENV_IDS
+                                        for t, s in (("suppress", 0), ("reach", 0),
+                                                     ("suppress", 6), ("reach", 6))],
+                ids=lambda p: f"{p[0]}-{p[1]}-{p[2]}steps")
+def case(request):
+    return _states(*request.param)
+
+
+def _rel(out, ref):
+    return float(np.max(np.abs(out - ref)) / np.max(np.abs(ref)))
+
+
+@pytest.mark.parametrize("lanes", [4, 8, 16])
+def test_agrees_with_scalar_kernel(case, lanes):
+    states, torques, st = case
+    for batch in sorted({1, 3, lanes, BATCH}):
+        X, T = states[:batch], torques[:batch]
+        ref = kernel.rk4_period(X, T, st.dt, st.substeps, st._params)
+        out = kernel_lanes.rk4_period_lanes(X, T, st.dt, st.substeps, st._params, lanes)
+        assert out.shape == ref.shape
+        assert np.all(np.isfinite(out))
+        assert _rel(out, ref) <= TOL, (batch, _rel(out, ref))
+
+
+def test_default_lanes_and_inputs_untouched(case):
+    states, torques, st = case
+    X0, T0 = states.copy(), torques.copy()
+    ref = kernel.rk4_period(states, torques, st.dt, st.substeps, st._params)
+    out = kernel_lanes.rk4_period_lanes(states, torques, st.dt, st.substeps, st._params)
+    assert _rel(out, ref) <= TOL
+    np.testing.assert_array_equal(states, X0)
+    np.testing.assert_array_equal(torques, T0)
+
+
+def test_empty_batch():
+    states, torques, st = _states("FlexArm2B-v0", "suppress", 0)
+    out = kernel_lanes.rk4_period_lanes(states[:0], torques[:0], st.dt, st.substeps,
+                                        st._params, 4)
+    assert out.shape == (0, states.shape[1])
+
+
+def test_nan_path_per_lane():
+    """Lanes whose mass matrix is not positive definite get NaN, the others are unaffected.
+
+    The env's mass matrix is positive definite for every state tried, so the model is made
+    marginal: link 2's modal mass ``M_uu`` scaled by 0.93 (below about 0.9135 the matrix is
+    indefinite at the zero state), after which it fails for some random states and not others;
+    a 1 us single-substep period keeps the passing states from drifting into failure.
+    """
+    states, torques, st = _states("FlexArm2BT-v0", "suppress", 0)
+    p = st._params
+    b2 = list(p[3])
+    b2[10] = b2[10] * 0.93
+    params = p[:3] + (tuple(b2),) + p[4:]
+    nq = states.shape[1] // 2
+    rng = np.random.default_rng(0)
+    X = np.zeros((BATCH, states.shape[1]))
+    X[:, :2] = rng.uniform(-3.0, 3.0, (BATCH, 2))
+    X[:, 2:nq] = 0.3 * rng.standard_normal((BATCH, nq - 2))
+    dt, substeps = 1e-6, 1
+    ref = kernel.rk4_period(X, torques, dt, substeps, params)
+    bad = np.isnan(ref).any(axis=1)
+    if not (bad.any() and not bad.all()):
+        pytest.skip(f"no mixed batch: {bad.sum()} of {BATCH} rows fail")
+    for lanes in (4, 8):
+        out = kernel_lanes.rk4_period_lanes(X, torques, dt, substeps, params, lanes)
+        np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
+        ok = ~bad
+        assert _rel(out[ok], ref[ok]) <= TOL
+
+
+def test_nan_state_stays_in_its_lane():
+    states, torques, st = _states("FlexArm2BT-v0", "suppress", 0)
+    X2 = states.copy()
+    X2[5, 3] = np.nan
+    ref = kernel.rk4_period(X2, torques, st.dt, st.substeps, st._params)
+    out = kernel_lanes.rk4_period_lanes(X2, torques, st.dt, st.substeps, st._params, 8)
+    np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
+    assert np.isnan(out[5]).all() and np.isfinite(np.delete(out, 5, axis=0)).all()
+    assert _rel(np.delete(out, 5, axis=0), np.delete(ref, 5, axis=0)) <= TOL
+
+
+def test_fixed_stepper_runs_batches_on_lanes_bit_identically(case):
+    """The stepper's choice of kernel and lanes (and its thread split from 64 arms) leaves every
+    arm's result exactly what the scalar kernel gives it alone."""
+    states, torques, st = case
+    X = np.concatenate([states, states[::-1]])[:70]
+    T = np.concatenate([torques, torques[::-1]])[:70]
+    for batch in (1, 6, 8, 37, 70):
+        out = st.step(X[:batch], T[:batch])
+        for row in (0, batch - 1):
+            ref = kernel.rk4_period(X[row:row + 1], T[row:row + 1], st.dt, st.substeps,
+                                    st._params)
+            np.testing.assert_array_equal(out[row:row + 1], ref)
+        np.testing.assert_array_equal(
+            out, kernel.rk4_period(X[:batch], T[:batch], st.dt, st.substeps, st._params))
+
+
+def test_lanes_for_never_costs_more_than_the_scalar_kernel():
+    assert lanes_for(1) == 0 and lanes_for(5) == 0 and lanes_for(256) == 32
+    for batch in range(1, 300):
+        lanes = lanes_for(batch)
+        cost = batch if lanes == 0 else -(-batch // lanes) * lanes / LANE_SPEEDUP[lanes]
+        assert cost <= batch
