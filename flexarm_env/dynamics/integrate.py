@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexarm_env.dynamics import kernel
+from flexarm_env.dynamics import kernel, kernel_lanes
 from flexarm_env.dynamics.model import FlexArmModel
 
 TorqueFunction = Callable[[float], np.ndarray]
@@ -226,6 +226,24 @@ def _progress_bar(total: float, enabled: bool):
                 "[{elapsed}<{remaining}]", leave=False)
 
 
+#: Speed of the lane-blocked kernel (:mod:`~flexarm_env.dynamics.kernel_lanes`) relative to
+#: the one-arm-at-a-time kernel, by lanes a block, measured on the FlexArm2BT-v0 arm
+#: (``benchmarks/kernel_lanes_speed.py``, one thread of an AVX-512 Xeon that LLVM vectorises
+#: 4 doubles wide). Fewer than 8 lanes is slower than the scalar kernel.
+LANE_SPEEDUP = {8: 1.55, 16: 2.5, 32: 3.0}
+
+
+def lanes_for(batch: int) -> int:
+    """Lanes a block for a batch of `batch` arms (0: the scalar kernel), the least padded cost
+    ``ceil(batch / L) * L / LANE_SPEEDUP[L]`` by :data:`LANE_SPEEDUP`."""
+    best, cost = 0, float(batch)
+    for lanes, speedup in LANE_SPEEDUP.items():
+        padded = -(-batch // lanes) * lanes / speedup
+        if padded < cost:
+            best, cost = lanes, padded
+    return best
+
+
 class FixedStepper:
     """Advances batches of arms by one control period ``dt`` (torque held constant).
 
@@ -233,7 +251,10 @@ class FixedStepper:
     :func:`stable_substeps` unless given. ``step`` takes ``states (B, nx)`` and
     ``torques (B, 2)`` and returns the new states (a new array; the input is not modified).
     Each arm is integrated independently, so a batch gives bit-identical results to stepping
-    its arms one by one, serial or threaded.
+    its arms one by one, serial or threaded. A few arms run on the scalar kernel
+    (:func:`kernel.rk4_period`); batches from 6 arms on (:func:`lanes_for`) on the lane-blocked
+    one (:func:`kernel_lanes.rk4_period_lanes`, SIMD across arms, the same arithmetic), which
+    compiles on first use.
     """
 
     def __init__(self, model: FlexArmModel, dt: float, substeps: int | None = None,
@@ -256,12 +277,18 @@ class FixedStepper:
         X = np.ascontiguousarray(states, dtype=float)
         T = np.ascontiguousarray(np.broadcast_to(torques, (X.shape[0], 2)), dtype=float)
         if X.shape[0] < self.parallel_min_batch or self.threads < 2:
-            return kernel.rk4_period(X, T, self.dt, self.substeps, self._params)
-        # The compiled kernel releases the GIL: split the batch over threads.
+            return self._period(X, T)
+        # The compiled kernels release the GIL: split the batch over threads.
         chunks = np.array_split(np.arange(X.shape[0]), self.threads)
-        futures = [self._pool().submit(kernel.rk4_period, X[c], T[c], self.dt, self.substeps,
-                                       self._params) for c in chunks]
+        futures = [self._pool().submit(self._period, X[c], T[c]) for c in chunks]
         return np.concatenate([f.result() for f in futures])
+
+    def _period(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
+        lanes = lanes_for(X.shape[0])
+        if lanes:
+            return kernel_lanes.rk4_period_lanes(X, T, self.dt, self.substeps, self._params,
+                                                 lanes)
+        return kernel.rk4_period(X, T, self.dt, self.substeps, self._params)
 
     def _pool(self):
         if self._executor is None:
