@@ -571,7 +571,7 @@ class FlexArmCore:
         tip = s.tip_weight * m.tip_error
         deflection = s.deflection_weight * squares[:, 0]
         rate = s.rate_weight * squares[:, 1]
-        terminated = np.asarray(terminated)
+        terminated = np.asarray(terminated, dtype=bool)
         termination = np.zeros(terminated.shape)
         if terminated.any():
             remaining = np.maximum(s.max_episode_steps - np.asarray(elapsed_steps), 0)
