@@ -1,4 +1,5 @@
-"""Settings of the FlexArm environments: task, control, reward, termination and observation scales.
+"""Settings of the FlexArm environments: task, control, reward, termination, observation and
+reward scales.
 
 The arm itself is an :class:`~flexarm_env.config.ArmConfig`; everything the environment adds on
 top of the physics lives in :class:`EnvSettings`, read from the ``env:`` section of the same YAML
