@@ -149,10 +149,8 @@ class RewardScales:
 
     def for_task(self, task: str) -> RewardScales:
         """These scales with every None replaced by `task`'s default."""
-        default = TASK_REWARD_SCALES[task]
-        return RewardScales(**{
-            f.name: getattr(default, f.name) if getattr(self, f.name) is None
-            else getattr(self, f.name) for f in dataclasses.fields(self)})
+        given = {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+        return dataclasses.replace(TASK_REWARD_SCALES[task], **given)
 
 
 #: Default reward scales of each task. ``reach``: a move bends the links by 1-3 cm (peak tip
