@@ -1,7 +1,9 @@
-"""A built wheel carries the shipped configurations (the env's defaults live in configs/)."""
+"""A built wheel carries the shipped configurations (the env's defaults live in configs/), and
+the code finds them there."""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -26,3 +28,39 @@ def test_config_dir_is_found_from_a_checkout():
     from flexarm_env.config import CONFIG_DIR
 
     assert (CONFIG_DIR / "flexarm2bt_v0.yaml").is_file()
+
+
+def _installed_layout(site: Path) -> None:
+    """The package as a wheel installs it: ``flexarm_env/`` with the configs copied to
+    ``flexarm_env/configs/`` (what ``setup.py``'s build step does), no repository around it."""
+    shutil.copytree(ROOT / "flexarm_env", site / "flexarm_env",
+                    ignore=shutil.ignore_patterns("__pycache__", "configs"))
+    (site / "flexarm_env" / "configs").mkdir()
+    for path in (ROOT / "configs").glob("*.yaml"):
+        shutil.copy2(path, site / "flexarm_env" / "configs" / path.name)
+
+
+def test_commands_find_the_configs_of_an_installed_package(tmp_path):
+    """Every config path the commands default to lies in the installed package, not beside it
+    (``site-packages/configs`` does not exist)."""
+    site = tmp_path / "site"
+    _installed_layout(site)
+    script = (
+        "import sys; sys.path.insert(0, sys.argv[1])\n"
+        "import flexarm_env\n"
+        "from pathlib import Path\n"
+        "from flexarm_env.cli import build_parser\n"
+        "from flexarm_env.config import CONFIG_DIR\n"
+        "assert Path(flexarm_env.__file__).is_relative_to(sys.argv[1]), flexarm_env.__file__\n"
+        "args = build_parser().parse_args(['reproduce'])\n"
+        "print(CONFIG_DIR)\n"
+        "print(args.configs)\n"
+    )
+    res = subprocess.run([sys.executable, "-I", "-c", script, str(site)], cwd=tmp_path,
+                         capture_output=True, text=True, check=False)
+    assert res.returncode == 0, res.stderr
+    config_dir, reproduce_dir = (Path(line) for line in res.stdout.split())
+    assert config_dir == site / "flexarm_env" / "configs"
+    assert reproduce_dir == config_dir
+    for name in ("paper_table2", "paper_table3", "paper_table5", "paper_table3_consistent"):
+        assert (reproduce_dir / f"{name}.yaml").is_file(), name

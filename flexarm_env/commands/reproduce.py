@@ -12,6 +12,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from flexarm_env.config import CONFIG_DIR
+
 DESCRIPTION = """\
 Regenerate the paper's tables and figures (Table 4, Table 5 / Fig. 19-21, Fig. 3-5, Fig. 7-13
 with the paper's decoupled load model beside the coupled one, Fig. 14-15, Fig. 14-18 on
@@ -28,8 +30,6 @@ PAPER_TABLE4_10FE = (2.05, 2.07, 6.99, 7.00, 19.9, 20.5, 39.6, 42.6, 60.46, 67.3
                      132.07, 153.79, 175.52, 184.78, 245.2, 248.3, 302.87, 336.13, 391.53,
                      425.97, 449.47, 462.91, 508.78, 587.4, 592.88, 651.24, 705.69, 779.52)
 FAILURE_TIMES_S = (0.018, 0.336, 0.207)
-
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 #: Durations [s] and meshes of the runs: full and --quick.
 PLAN = {
