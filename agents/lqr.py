@@ -1122,6 +1122,17 @@ class OutputFeedbackLQR(_LQRBase):
                 kf: KalmanSolution) -> np.ndarray:
         return prior + kf.L @ self._innovation(y, prior, theta)
 
+    def control_torque(self, arm: int, estimate: np.ndarray, target: np.ndarray,
+                       start: bool) -> np.ndarray:
+        """The control law on the state estimate: the saturated LQR torque [N m] (2,).
+
+        `arm` is the env index in the batch and `start` flags its episode start; subclasses
+        with memory of their own (:class:`agents.mpc.OutputFeedbackMPC`) use them.
+        """
+        lqr = self.solution(target)
+        tau = lqr.point.torque - lqr.K @ self._deviation(estimate, lqr)
+        return np.clip(tau, -self.torque_limits, self.torque_limits)
+
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """SB3-style ``predict`` with the filter memory as recurrent ``state``.
@@ -1163,8 +1174,7 @@ class OutputFeedbackLQR(_LQRBase):
                 tau_prev = memory[i, self.nx: self.nx + 2]
                 prior = x_star + lqr.Ad @ d + lqr.Bd @ (tau_prev - tau_star)
                 est = self._update(prior, y[i], target, kf)
-            tau = tau_star - lqr.K @ self._deviation(est, lqr)
-            tau = np.clip(tau, -self.torque_limits, self.torque_limits)
+            tau = self.control_torque(i, est, target, bool(start[i]))
             actions[i] = (tau / self.torque_limits).astype(np.float32)
             new_memory[i, : self.nx] = est
             new_memory[i, self.nx: self.nx + 2] = tau
