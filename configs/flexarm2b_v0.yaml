@@ -47,28 +47,7 @@ discretization:
   axial: false           # assumption: near-inextensible links
   modes: {inplane: 2, outplane: 0, torsion: 0, axial: 0}   # 4 elastic coordinates
 
-env:
-  task: reach
-  control_period: 0.01   # [s], 100 Hz control
-  substeps: null         # automatic (11 for this arm at 10 ms)
-  # derived: a 90 deg bang-bang move of joint 1 in 1 s with the arm stretched out needs
-  # alpha = 2 pi rad/s^2 and M11 alpha = 0.199 * 6.28 = 1.25 N m; joint 2 holding link 2 straight
-  # meanwhile needs |M12| alpha = 0.0488 * 6.28 = 0.31 N m (moving link 2 alone in 1 s would
-  # need M22 alpha = 0.15 N m; with 0.3 N m it moves 90 deg in 0.7 s).
-  torque_limits: [1.25, 0.3]   # [N m]
-  max_episode_steps: 300       # 3 s of simulated time
-  theta_low: [-3.141592653589793, -2.5]   # [rad]; |theta2| <= 2.5 keeps link 2 off link 1
-  theta_high: [3.141592653589793, 2.5]
-  # suppress: released from the static shape under a tip load that moves tip B in plane and
-  # out of plane and twists link 2's tip by up to these amounts [m, m, rad]
-  deflection_amplitude: [0.01, 0.002, 0.01]
-  tip_weight: 1.0
-  deflection_weight: 0.1
-  rate_weight: 0.01
-  control_weight: 0.01
-  termination_penalty: 100.0   # on a physical-limit termination, plus the remaining steps' state cost
-  max_deflection: 0.1          # 10 % of the link length (5 cm)
-  max_twist: 0.3               # [rad]
-  max_link_rate: 10.0          # [rad/s], about half of link 2's first bending frequency (18 rad/s)
-  success_tolerance: 0.01      # [m]
-  success_speed: 0.02          # [m/s]
+# Environment settings (task, control period, torque limits, reward weights, termination, ...):
+# any field of flexarm_env.envs.settings.EnvSettings, whose defaults (the values this arm was
+# sized for, e.g. torque limits of 1.25 and 0.3 N m) are stated there and nowhere else.
+env: {}

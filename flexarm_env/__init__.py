@@ -11,18 +11,21 @@ Importing the package registers the Gymnasium ids (Gymnasium 1.x has no plugin a
 - ``FlexArm2B-v0``: the same arm, bending only (plane-frame element),
   ``configs/flexarm2b_v0.yaml``.
 
-Both have ``max_episode_steps=300`` (3 s) and a ``vector_entry_point``, so
-``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` gives the
-natively batched :class:`~flexarm_env.envs.vector.FlexArm2BTVectorEnv`.
+Both have a TimeLimit of :data:`MAX_EPISODE_STEPS` (the settings' default) and a
+``vector_entry_point``, so ``gymnasium.make_vec(id, num_envs=N,
+vectorization_mode="vector_entry_point")`` gives the natively batched :class:`~flexarm_env.envs.vector.FlexArm2BTVectorEnv`.
 """
+
+from flexarm_env.envs.settings import EnvSettings as _EnvSettings
 
 __version__ = "0.1.0"
 
 #: The registered ids and their shipped configurations.
 ENV_IDS = {"FlexArm2BT-v0": "flexarm2bt_v0", "FlexArm2B-v0": "flexarm2b_v0"}
 
-#: Episode length of the registered ids (the configs' ``env.max_episode_steps``).
-MAX_EPISODE_STEPS = 300
+#: Episode length of the registered ids (their TimeLimit): the ``EnvSettings`` default, which
+#: the shipped configs leave unset.
+MAX_EPISODE_STEPS = _EnvSettings.max_episode_steps
 
 
 def _register() -> None:

@@ -8,32 +8,8 @@ file (``configs/flexarm2bt_v0.yaml``) and overridable by constructor keywords. V
 :class:`~flexarm_env.config.ConfigError` (a ``ValueError``) naming the key, e.g.
 ``configs/arm.yaml: env.tip_weight must be >= 0, got -1.0``.
 
-YAML layout (every key optional; the values shown are the defaults)::
-
-    env:
-      task: reach                  # or suppress
-      control_period: 0.01         # [s]
-      substeps: null               # RK4 substeps a period; null: sized from the stiffest mode
-      torque_limits: null          # [N m] per joint; null: a 90 degree move in about 1 s
-      max_episode_steps: 300
-      theta_low: [-3.141592653589793, -2.5]     # [rad] start and target sampling ranges
-      theta_high: [3.141592653589793, 2.5]
-      deflection_amplitude: [0.01, 0.002, 0.01]  # suppress: tip B in plane [m], out of
-                                                 # plane [m], link-2 tip twist [rad]
-      tip_weight: 1.0              # reward weights (see FlexArm2BTEnv)
-      deflection_weight: 0.1
-      rate_weight: 0.01
-      control_weight: 0.01
-      termination_penalty: 100.0   # paid on termination by a physical limit, plus the
-                                   # state cost of the remaining steps (see FlexArm2BTEnv)
-      max_deflection: 0.1          # termination: tip deflection / link length
-      max_twist: 0.3               # [rad]
-      max_link_rate: 10.0          # [rad/s]
-      success_tolerance: 0.01      # [m]
-      success_speed: 0.02          # [m/s]
-      energy_info: true            # energies in info (about 10 us a step, a few per cent)
-      observation_scales: {...}    # see ObservationScales
-      reward_scales: {...}         # see RewardScales; unset entries follow the task
+Every field of :class:`EnvSettings` is an optional key of the ``env:`` section; the defaults
+live in :class:`EnvSettings` alone (the shipped configs leave the section empty).
 """
 
 from __future__ import annotations
@@ -185,14 +161,19 @@ class EnvSettings:
         (:func:`flexarm_env.envs.core.auto_substeps`: ``omega h <= 0.5`` for the fastest mode
         of the stretched-out arm and ``omega h <= 1.8`` for the fastest over elbow angles).
     torque_limits : (float, float) or None
-        Joint torques [N m] that actions of +-1 map to (> 0). None: sized so that a 90 degree
-        bang-bang move of joint 1 with the arm stretched out takes 1 s, and joint 2 can hold
-        link 2 during it (:func:`flexarm_env.envs.core.default_torque_limits`).
+        Joint torques [N m] that actions of +-1 map to (> 0). The default ``(1.25, 0.3)`` is
+        that sizing for the default arm (``configs/flexarm2bt_v0.yaml``), rounded: a 90 degree
+        bang-bang move of joint 1 in 1 s with the arm stretched out needs ``M11 alpha = 0.199
+        * 2 pi = 1.25`` N m; joint 2 holding link 2 straight meanwhile needs ``|M12| alpha =
+        0.31`` N m (with 0.3 N m it moves link 2 alone through 90 degrees in 0.7 s). None:
+        sized by that rule for the arm at hand
+        (:func:`flexarm_env.envs.core.default_torque_limits`).
     max_episode_steps : int
         Episode length before truncation (>= 1); the registered ``TimeLimit`` and the batched
         env's internal truncation use it.
     theta_low, theta_high : (float, float)
-        Ranges [rad] of the joint angles drawn for start and target configurations.
+        Ranges [rad] of the joint angles drawn for start and target configurations (the
+        default ``|theta2| <= 2.5`` keeps link 2 off link 1).
     deflection_amplitude : (float, float, float)
         ``suppress`` only (>= 0): the arm is released from the quasi-static shape plus the
         static shape under a load at tip B that displaces B in the plane (normal to link 2) and
@@ -208,13 +189,15 @@ class EnvSettings:
         costs and pay.
     max_deflection : float
         Termination when an in-plane or out-of-plane tip deflection exceeds this fraction of
-        its link's length (> 0).
+        its link's length (> 0; the default 0.1 is 5 cm on the default arm).
     max_twist : float
         Termination when a tip twist exceeds this [rad] (> 0).
     max_link_rate : float
         Termination when a link's angular rate (``theta1_dot`` or ``theta1_dot +
         theta2_dot``) exceeds this [rad/s] (> 0): the floating-frame model has no centrifugal
-        stiffening, so a link spun near its first bending frequency softens unphysically.
+        stiffening, so a link spun near its first bending frequency softens unphysically (the
+        default 10 rad/s is about half of the default arm's link-2 first bending frequency,
+        18 rad/s).
     success_tolerance : float
         ``is_success`` needs the tip within this distance of the target [m] (> 0).
     success_speed : float
@@ -233,7 +216,7 @@ class EnvSettings:
     task: Literal["reach", "suppress"] = "reach"
     control_period: float = _gt0(0.01)
     substeps: int | None = field(default=None, metadata={"ge": 1})
-    torque_limits: tuple[float, float] | None = _gt0(None)
+    torque_limits: tuple[float, float] | None = _gt0((1.25, 0.3))
     max_episode_steps: int = field(default=300, metadata={"ge": 1})
     theta_low: tuple[float, float] = (-math.pi, -2.5)
     theta_high: tuple[float, float] = (math.pi, 2.5)
