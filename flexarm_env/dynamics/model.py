@@ -29,13 +29,10 @@ import numpy as np
 from flexarm_env.config import ArmConfig
 from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.body import BodyInvariants, LumpedBody, body_terms, cross
-from flexarm_env.fem.link import mesh_link
+from flexarm_env.fem.link import DEFORMATION_KINDS, mesh_link
 from flexarm_env.fem.modal import LABELS, solve_modes
 
 _E3 = np.array([0.0, 0.0, 1.0])
-
-#: Kinds of elastic deformation, in the order used for modal reduction.
-DEFORMATION_KINDS = ("inplane", "outplane", "torsion", "axial")
 
 
 def _rotation(a: np.ndarray, i: int, j: int, k: int) -> np.ndarray:

@@ -18,7 +18,8 @@ from flexarm_env.fem import elements as el
 
 __all__ = ["DEFORMATION_KINDS", "KIND_OF_DOF", "LinkMesh", "mesh_link"]
 
-#: Deformation kinds, in the column order used for energy splits.
+#: Deformation kinds, in the column order of the strain-energy splits (the one definition:
+#: the modal reduction selects by kind and orders the kept modes by frequency).
 DEFORMATION_KINDS = ("axial", "inplane", "outplane", "torsion")
 
 #: Deformation kind of each nodal DOF name (in the link frame).
