@@ -1,15 +1,19 @@
 """Time integration of the coupled model.
 
-Two paths:
+Three paths:
 
 * :func:`simulate` — the reference path through :func:`scipy.integrate.solve_ivp`: ``RK45``
   (the paper's ode45 counterpart) for the reduced model, ``Radau``/``BDF`` for the stiff full FE
   model (with the exact complex-step Jacobian), tolerances configurable. The state is augmented
   with the input work and the damping dissipation, so the energy balance
   ``E(t) - E(0) - W_in(t) + W_damp(t)`` is available for any run.
-* :func:`rk4_step` — a fixed-step classical Runge-Kutta scheme that advances a batch of arms by one
-  control period with the torque held constant (zero-order hold), in ``substeps`` equal steps;
-  :func:`stable_substeps` sizes them from the model's highest frequency. The environments use it.
+* :class:`FixedStepper` — the environments' path: classical fixed-step Runge-Kutta that
+  advances a batch of arms by one control period with the torque held constant (zero-order
+  hold), in ``substeps`` equal steps sized by :func:`stable_substeps` from the model's highest
+  frequency, on the compiled kernels (:func:`kernel.rk4_period`, and
+  :func:`kernel_lanes.rk4_period_lanes` for larger batches).
+* :func:`rk4_step` — the same scheme on the numpy model, uncompiled: :class:`FixedStepper`
+  falls back to it when numba is unavailable (or ``FLEXARM_NO_NUMBA=1``).
 """
 
 from __future__ import annotations

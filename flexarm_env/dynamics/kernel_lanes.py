@@ -18,14 +18,12 @@ lane loops are compiled with ``error_model="numpy"`` so that a division carries 
 that would block vectorisation. Unlike kernel.py's ``_assemble``, the gravity potential is not
 computed (the stepper does not need it).
 
-Speed (``benchmarks/kernel_lanes_speed.py``, one thread of an AVX-512 Xeon): LLVM vectorises
-the lane loops 4 doubles wide (256-bit registers), with run-time trip-count (and presumably
-alias) checks before each loop, and appears to interleave them so that 16 lanes fill the
-vector body. Measured against the scalar kernel on the FlexArm2BT-v0 arm: 4 lanes about 0.8x
-(slower), 8 about 1.6x, 16 about 2.5x, 32 to 64 about 3x to 3.3x for batches of 64 or more.
-Cold compilation takes about 40 s (``cache=True`` makes it a one-time cost), on the first
-batch that uses it. :class:`~flexarm_env.dynamics.integrate.FixedStepper` runs batches of 6
-arms or more on it (:func:`~flexarm_env.dynamics.integrate.lanes_for` picks the lanes).
+Speed: LLVM vectorises the lane loops 4 doubles wide (256-bit registers) with run-time
+trip-count checks before each loop. The measured speed-ups by lane count are
+:data:`~flexarm_env.dynamics.integrate.LANE_SPEEDUP` (``benchmarks/kernel_lanes_speed.py``
+measures them), from which :func:`~flexarm_env.dynamics.integrate.lanes_for` picks the lanes
+of a batch for :class:`~flexarm_env.dynamics.integrate.FixedStepper`. Cold compilation takes
+about 40 s (``cache=True`` makes it a one-time cost), on the first batch that uses it.
 """
 
 from __future__ import annotations
@@ -37,7 +35,7 @@ from flexarm_env.dynamics.kernel import available, njit
 __all__ = ["available", "rk4_period_lanes", "workspace_lanes", "LANES"]
 
 LANES = 16
-"""Default number of arms a block (the smallest that filled the vector loops, above)."""
+"""Default number of arms a block (the smallest that fills the interleaved vector loops)."""
 
 _OPTS = dict(cache=True, error_model="numpy")
 
