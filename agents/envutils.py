@@ -1,10 +1,12 @@
-"""What the agents read from a FlexArm environment, in one place.
+"""What the model-based baselines read from a FlexArm environment.
 
-Every access of the agents to an environment goes through this module, and only through the
-environments' public API (``env.unwrapped``: ``model``, ``dt``, ``torque_limits``, ``core``,
-``get_state()``, ``target``; the batched env's equivalents), so a change there is fixed here
-once. Works for the single env (``gymnasium.make``) and the natively batched vector env
-(``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``).
+The controllers (LQR, PD, MPC, the suppression bound) take the model, control period,
+torque limits, observation function and privileged state of an environment from here, through
+the environments' public API (``env.unwrapped``: ``model``, ``dt``, ``torque_limits``,
+``core``, ``settings``, ``get_state()``, ``target``). The single env (``gymnasium.make``) and
+the natively batched vector env (``gymnasium.make_vec(...,
+vectorization_mode="vector_entry_point")``) have the same accessors: the batched env's return
+one row an arm.
 """
 
 from __future__ import annotations
@@ -113,11 +115,5 @@ def privileged_state(env: Any) -> tuple[np.ndarray, np.ndarray]:
     Reads the model state, which no observation contains: only for privileged baselines.
     """
     base = _base(env)
-    if hasattr(base, "get_states"):
-        states = np.atleast_2d(base.get_states())
-    else:
-        states = np.atleast_2d(base.get_state())
-    targets = getattr(base, "targets", None)
-    if targets is None:
-        targets = base.target
-    return states, np.atleast_2d(np.asarray(targets, dtype=float))
+    states = np.atleast_2d(base.get_state())
+    return states, np.atleast_2d(np.asarray(base.target, dtype=float))
