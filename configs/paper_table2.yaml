@@ -1,5 +1,6 @@
 # Paper Table 2: two-link flexible manipulator, bending vibrations only.
-# Sources: "paper" = the paper's Table 2 or text (see /shared/paper/NOTES.md and the OCR);
+# Sources: "paper" = Table 2 or the text of "Dynamic analysis of two-link flexible manipulator
+# using FEM undergoing bending-torsional vibrations" (docs/paper_reproduction.md compares);
 # "derived" = computed from paper values; "assumption" = our choice, the paper gives nothing.
 # Floats are written as 1.0e+N so that any YAML 1.1 reader (plain PyYAML) parses them as floats.
 name: paper_table2

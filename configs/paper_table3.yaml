@@ -1,7 +1,8 @@
 # Paper Table 3: two-link flexible manipulator, coupled bending-torsion, as the paper states it.
-# Sources: "paper" = the paper's Table 3 or text (see /shared/paper/NOTES.md and the OCR);
+# Sources: "paper" = Table 3 or the text of "Dynamic analysis of two-link flexible manipulator
+# using FEM undergoing bending-torsional vibrations" (docs/paper_reproduction.md compares);
 # "derived" = computed from paper values; "assumption" = our choice, the paper gives nothing.
-# The paper's values are physically inconsistent (NOTES.md): both bending planes get the
+# The paper's values are physically inconsistent: both bending planes get the
 # thin-direction EI of the strips, and rho and G are steel's while EI implies aluminium's E.
 # paper_table3_consistent.yaml is the physically consistent variant.
 # Floats are written as 1.0e+N so that any YAML 1.1 reader (plain PyYAML) parses them as floats.

@@ -1,5 +1,6 @@
 # Paper Table 5: the validation case the paper takes from an earlier study ("Chiaming").
-# Sources: "paper" = the paper's Table 5 or text (see /shared/paper/NOTES.md and the OCR);
+# Sources: "paper" = Table 5 or the text of "Dynamic analysis of two-link flexible manipulator
+# using FEM undergoing bending-torsional vibrations" (docs/paper_reproduction.md compares);
 # "derived" = computed from paper values; "assumption" = our choice, the paper gives nothing.
 # Floats are written as 1.0e+N so that any YAML 1.1 reader (plain PyYAML) parses them as floats.
 name: paper_table5

@@ -12,8 +12,9 @@ Importing the package registers the Gymnasium ids (Gymnasium 1.x has no plugin a
   ``configs/flexarm2b_v0.yaml``.
 
 Both have a TimeLimit of :data:`MAX_EPISODE_STEPS` (the settings' default) and a
-``vector_entry_point``, so ``gymnasium.make_vec(id, num_envs=N,
-vectorization_mode="vector_entry_point")`` gives the natively batched :class:`~flexarm_env.envs.vector.FlexArm2BTVectorEnv`.
+``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=N, vectorization_mode=
+"vector_entry_point")`` gives the natively batched
+:class:`~flexarm_env.envs.vector.FlexArm2BTVectorEnv`.
 """
 
 from flexarm_env.envs.settings import EnvSettings as _EnvSettings

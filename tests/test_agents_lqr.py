@@ -250,9 +250,10 @@ def _mean_rms(rows):
 
 def test_fivefold_suppression_is_beyond_any_torque_limited_controller(suppress_runs,
                                                                       suppress_optimum):
-    """Issue 5 asked LQR for a fivefold cut. On these episodes no controller within the torque
-    limits reaches it over the episodes' mean square (as ``_rms``); over their mean RMS (as the
-    evaluation table) only the exact optimum does, on the linearised model.
+    """A fivefold cut of the RMS tip deflection against zero torque is out of reach: on these
+    episodes no controller within the torque limits reaches it over the episodes' mean square
+    (as ``_rms``); over their mean RMS (as the evaluation table) only the exact optimum does,
+    on the linearised model.
 
     The optimum over every torque sequence on the linearised model, planned from the initial
     state (the system is deterministic, so no feedback does better), measured: 4.55x (mean
@@ -362,8 +363,8 @@ def test_kalman_noise_is_chosen_per_task(config):
 
 
 #: Reduction of the RMS tip deflection by the full-state LQR against zero torque (measured
-#: 3.99x on these episodes). Issue #5 asked for fivefold, which no controller within the torque
-#: limits reaches here (the torque-limited optimum is 4.35x, see
+#: 3.99x on these episodes). A fivefold cut is out of reach of every controller within the
+#: torque limits here (the torque-limited optimum is 4.35x, see
 #: test_fivefold_suppression_is_beyond_any_torque_limited_controller and docs/results.md).
 SUPPRESS_RATIO = 3.5
 #: What the output-feedback variant must at least reach (it must above all stay stable).

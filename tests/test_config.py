@@ -267,7 +267,8 @@ def test_paper_table5_values() -> None:
     assert cfg.discretization.elements_per_link == 4
     assert cfg.hubs == (RigidBody(), RigidBody()) and cfg.payload == RigidBody()
     assert cfg.damping == Damping()
-    # Straight 2 m cantilever of these properties: 1.98 Hz (NOTES.md), near the paper's 2 Hz.
+    # Straight 2 m cantilever of these properties (Euler-Bernoulli): 1.98 Hz, near the paper's
+    # 2 Hz (docs/paper_reproduction.md, Table 5).
     link = cfg.links[0]
     f1 = 1.8751040687**2 * math.sqrt(link.EIz / link.mass_per_length) / 2.0**2 / (2 * math.pi)
     assert f1 == pytest.approx(1.98, abs=0.01)

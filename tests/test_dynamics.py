@@ -376,11 +376,12 @@ def _reduction_errors(cfg, reference, modes):
 
 @pytest.mark.slow
 def test_modal_reduction_tracks_the_full_model_on_table5(table5_full_deflections):
-    """Issue 3: with the default modes (``ModalReduction()``: 5 in-plane a link on this plane
-    arm) the tip deflections stay within 1 % of their peak of the full model's over 5 s.
+    """With the default modes (``ModalReduction()``: 5 in-plane a link on this plane arm) the
+    tip deflections stay within 1 % of their peak of the full model's over 5 s.
 
-    The 1 % is the issue's criterion. Measured: 0.11 % (link 1) and 0.37 % (link 2); the
-    next-smaller count, 4, gives 1.8 % on link 2 and fails it.
+    The 1 % is the accuracy the default mode counts are chosen for (the fewest meeting it).
+    Measured: 0.11 % (link 1) and 0.37 % (link 2); the next-smaller count, 4, gives 1.8 % on
+    link 2 and fails it.
     """
     cfg, reference = table5_full_deflections
     defaults = cfg.with_discretization(modes=ModalReduction())

@@ -24,7 +24,8 @@ The full run takes a few minutes (the full-FE spectra most of it). --quick short
 then previews.
 """
 
-#: Paper values (NOTES.md).
+#: The paper's Table 4 frequencies [Hz] (2 and 10 elements a link) and the times [s] at which
+#: its solver stopped (Fig. 3-5), as docs/paper_reproduction.md quotes them.
 PAPER_TABLE4_2FE = (1.6, 2.1, 5.7, 7.1, 27.5, 35.3, 56, 71, 1019, 1497, 1646.5, 42294)
 PAPER_TABLE4_10FE = (2.05, 2.07, 6.99, 7.00, 19.9, 20.5, 39.6, 42.6, 60.46, 67.3, 98.6, 112.9,
                      132.07, 153.79, 175.52, 184.78, 245.2, 248.3, 302.87, 336.13, 391.53,
@@ -105,7 +106,7 @@ def _velocity_grid(tb, dcol, label: str):
     return fig
 
 
-#: The paper's dominant peaks of tip B's vibration (Fig. 16-18, NOTES.md), Hz.
+#: The paper's dominant peaks of tip B's vibration (Fig. 16-18, read off its spectra), Hz.
 PAPER_FFT_PEAKS = {"X": (40.0, 70.0), "Y": (7.0, 70.0, 300.0), "Z": (35.0, 56.0, 350.0)}
 
 #: Output step of the full-FE runs of Fig. 16-18 [s] (4 kHz: the paper's 1 kHz window is every

@@ -235,7 +235,8 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     ## References
 
     * Paper: "Dynamic analysis of two-link flexible manipulator using FEM undergoing
-      bending-torsional vibrations" (see ``paper/NOTES.md``).
+      bending-torsional vibrations" (``docs/paper_reproduction.md`` compares the model with
+      it).
     * T. R. Kane, R. R. Ryan, A. K. Banerjee, "Dynamics of a cantilever beam attached to a
       moving base", J. Guidance, Control and Dynamics 10(2), 1987 (why a linear floating-frame
       model needs the link-rate limit).

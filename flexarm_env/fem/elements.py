@@ -22,7 +22,8 @@ References
    beam and space-frame stiffness (ch. 5) and consistent mass (ch. 11).
 .. [2] W. McGuire, R. H. Gallagher, R. D. Ziemian, *Matrix Structural Analysis*, 2nd ed., 2000:
    the 12x12 space-frame stiffness and its direction-cosine transformation.
-.. [3] The paper, eqs. 8c-8m (restated in ``paper/NOTES.md``).
+.. [3] "Dynamic analysis of two-link flexible manipulator using FEM undergoing
+   bending-torsional vibrations" (the paper this project implements), eqs. 8c-8m.
 """
 
 from __future__ import annotations
