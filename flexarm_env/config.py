@@ -706,25 +706,10 @@ class ModalReduction(_Validated):
     :class:`ConfigError` of :class:`Discretization`, not clipped: a mesh too coarse for these
     defaults (fewer than 3 elements a link) must state its counts.
 
-    The defaults are the smallest bending count that meets issue 3's criterion, the Table 5
-    case (``configs/paper_table5.yaml``, plane element, 4 elements a link, both joints free
-    after a 1 s torque pulse) tracking the full FE model's tip deflections within 1 % of their
-    peak over 5 s. Measured (DOP853, rtol 1e-9; max error over 5 s / peak, link 1, link 2):
-    1 in-plane mode 9.5 %, 26 %; 2: 3.6 %, 20 %; 3: 1.2 %, 6.3 %; 4: 0.46 %, 1.8 %;
-    **5: 0.11 %, 0.37 %**; 6: 0.08 %, 0.16 %. The error is mostly phase drift of the 25-45 Hz
-    free-joint modes (about 180 cycles in 5 s), which clamped link modes converge to slowly
-    (first free-joint frequency 8 % high with 2 modes, 2e-5 with 5). Out-of-plane bending keeps
-    the same count. One torsion mode: on the shipped 5-element arms the first torsion mode
-    (90-183 Hz) lies within the band of the five bending modes and the second (277-697 Hz)
-    would be the fastest coordinate.
-
-    The cost is the fastest mode, which sets the fixed-step (RK4) substeps
-    (:func:`flexarm_env.dynamics.integrate.stable_substeps`, 10 ms period, omega h <= 0.5;
-    at rest, theta = 0): Table 5 1185 Hz, 149 substeps (2 modes: 216 Hz, 28; full FE model:
-    2223 Hz, 280); ``paper_table3.yaml`` 942 Hz, 119 (2, 2, 1 modes: 294 Hz, 37);
-    ``paper_table3_consistent.yaml``, whose links are 10x stiffer out of plane, 14963 Hz,
-    1881 (2, 2, 1: 1885 Hz, 237). Configs that need speed state fewer modes (the env arms do);
-    ``flexarm simulate --modes reduced`` is the fast 2, 2, 1 model.
+    The defaults (5 bending modes of each kind, 1 torsion mode, no axial mode) are the fewest
+    bending modes with which the Table 5 case tracks the full FE model's tip deflections within
+    1 % of their peak over 5 s; ``docs/model_reduction.md`` gives the measured errors by count
+    and the cost of each count in RK4 substeps. Configs that need speed state fewer modes.
     """
 
     inplane: int = _non_negative(default=5)

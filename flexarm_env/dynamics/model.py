@@ -176,9 +176,9 @@ class FlexArmModel:
     hub: they converge slowly to the modes of the arm with its joints free (torque-driven),
     so the default :class:`~flexarm_env.config.ModalReduction` keeps 5 bending modes of each
     kind, the fewest that track the full model within 1 % on Table 5 over 5 s (measured
-    errors and the cost in frequency and RK4 substeps in its docstring and in
-    ``tests/test_dynamics.py``). The model is linear-elastic in each floating frame, without
-    geometric (centrifugal) stiffening.
+    errors and the cost in frequency and RK4 substeps in ``docs/model_reduction.md``, the
+    check in ``tests/test_dynamics.py``). The model is linear-elastic in each floating frame,
+    without geometric (centrifugal) stiffening.
     """
 
     def __init__(self, cfg: ArmConfig, *, elements_per_link: int | None = None,
