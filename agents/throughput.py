@@ -4,8 +4,9 @@ Usage::
 
     python -m agents.throughput [--n-envs 8] [--timesteps 8192] [--repeats 3] [--json FILE]
 
-Trains PPO (hyperparameters of ``configs/ppo.yaml``, no evaluation, checkpoints or logs) for
-``--timesteps`` on ``--n-envs`` envs, alternating the natively batched env
+Trains PPO (``configs/ppo.yaml`` through :class:`agents.train.FlexArmExperiment`, without
+evaluation, checkpoints or TensorBoard logs) for ``--timesteps`` on ``--n-envs`` envs,
+alternating the natively batched env
 (:class:`flexarm_env.envs.sb3.FlexArmSB3VecEnv`) and a ``DummyVecEnv`` of single
 ``gymnasium.make`` envs in one process, ``--repeats`` times each, and prints the median env
 steps per second and the median share of the wall time spent inside the env (reset and step,
@@ -29,27 +30,23 @@ __all__ = ["main", "measure"]
 def measure(kind: str, n_envs: int, timesteps: int, seed: int = 0,
             env_id: str = "FlexArm2BT-v0") -> dict[str, Any]:
     """One timed PPO run on `kind` (``"native"`` or ``"dummy"``)."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
+    import contextlib
+    import io
+    import tempfile
 
-    from agents.train import _algo_kwargs, _find_timed, _normalize_kwargs, load_hyperparams
-    from agents.train import make_vec_env as make
+    from agents.train import FlexArmExperiment, config_file, find_timed
 
-    hyper = load_hyperparams("ppo", env_id)
-    run_keys = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq",
-                "eval_episodes", "checkpoint_freq", "save_replay_buffer"}
-    config = {"hyperparams": {k: v for k, v in hyper.items() if k not in run_keys}}
-    venv = make(env_id, n_envs, seed, hyper.get("env_kwargs") or {}, kind)
-    norm = _normalize_kwargs(hyper.get("normalize", True))
-    if norm is not None:
-        venv = VecNormalize(venv, **norm)
-    model = PPO(hyper.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
-                **_algo_kwargs(config))
-    timed = _find_timed(venv)
-    start = time.perf_counter()
-    model.learn(timesteps)
-    wall = time.perf_counter() - start
-    venv.close()
+    with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
+        experiment = FlexArmExperiment(
+            argparse.Namespace(), out=out, vec_env=kind, algo="ppo", env_id=env_id,
+            eval_freq=0, save_freq=0, hyperparams={"n_envs": n_envs}, seed=seed, verbose=0,
+            device="cpu", config=config_file("ppo"))
+        model, _ = experiment.setup_experiment()
+        timed = find_timed(model.get_env())
+        start = time.perf_counter()
+        model.learn(timesteps)
+        wall = time.perf_counter() - start
+        model.get_env().close()
     return {"vec_env": kind, "n_envs": n_envs, "timesteps": int(model.num_timesteps),
             "wall_time_s": wall, "steps_per_second": model.num_timesteps / wall,
             "env_time_share": timed.env_time / wall}
