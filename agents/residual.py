@@ -93,7 +93,7 @@ def _vec_env_wrapper_class() -> type:
             self.scale = _check_scale(scale)
             if lqr is None:
                 batched = getattr(venv, "venv", None)
-                if batched is None or not hasattr(batched, "get_states"):
+                if batched is None or not hasattr(batched, "core"):
                     raise TypeError(f"ResidualLQRVecEnv needs a FlexArmSB3VecEnv, got "
                                     f"{type(venv).__name__}")
                 lqr = FullStateLQR.from_env(batched)

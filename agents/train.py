@@ -274,6 +274,17 @@ def _experiment_class():
             self._check_keys(hyper)
             return hyper, saved
 
+        def _save_config(self, saved_hyperparams: dict[str, Any]) -> None:
+            # zoo's record, as rl_zoo3.enjoy reads it: env kwargs as a dict, and the residual
+            # as the single-env wrapper that reproduces it.
+            saved = dict(saved_hyperparams)
+            if self.residual and "env_wrapper" not in saved:
+                saved["env_wrapper"] = [{"agents.residual.ResidualLQR": {
+                    "scale": self.residual_scale}}]
+            self.args = argparse.Namespace(**{**vars(self.args),
+                                              "env_kwargs": dict(self.env_kwargs)})
+            super()._save_config(saved)
+
         def _check_keys(self, hyper: dict[str, Any]) -> None:
             import inspect
 

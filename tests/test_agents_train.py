@@ -1,0 +1,121 @@
+"""Training on rl_zoo3: the shipped zoo files train under ``python -m rl_zoo3.train`` and load
+in ``rl_zoo3.enjoy``, ``agents.train`` trains TQC and residual-on-LQR agents on the batched
+env and leaves run folders zoo can read, and two Optuna workers share one study."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": ROOT}
+ZOO = ["--env", "FlexArm2BT-v0", "--gym-packages", "flexarm_env", "--seed", "0",
+       "--num-threads", "1", "--device", "cpu", "--env-kwargs", "max_episode_steps:40"]
+
+
+def run(module, *args, timeout=300):
+    return subprocess.run([sys.executable, "-m", module, *map(str, args)], cwd=ROOT, env=ENV,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def check(proc):
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+
+
+# ---------------------------------------------------------------------------- rl_zoo3
+@pytest.mark.parametrize("algo, params", [
+    ("ppo", ["n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:2"]),
+    ("tqc", ["n_envs:2", "learning_starts:64", "buffer_size:1000", "batch_size:32"]),
+])
+def test_rl_zoo3_trains_on_the_shipped_config_and_enjoy_replays_it(tmp_path, algo, params):
+    from rl_zoo3.utils import ALGOS
+
+    logs = tmp_path / "logs"
+    check(run("rl_zoo3.train", "--algo", algo, *ZOO, "-conf", f"configs/{algo}.yaml",
+              "-n", 256, "-f", logs, "--eval-freq", -1, "-params", *params))
+    folder = logs / algo / "FlexArm2BT-v0_1"
+    model = ALGOS[algo].load(folder / "FlexArm2BT-v0.zip", device="cpu")
+    assert model.num_timesteps >= 256
+    assert (folder / "FlexArm2BT-v0" / "vecnormalize.pkl").is_file()
+    if algo == "ppo":
+        import torch.nn as nn
+
+        assert model.n_steps == 64 and model.policy_kwargs["log_std_init"] == -0.5
+        assert model.policy_kwargs["activation_fn"] is nn.Tanh
+    else:
+        assert model.top_quantiles_to_drop_per_net == 2 and model.gradient_steps == -1
+    proc = run("rl_zoo3.enjoy", "--algo", algo, "--env", "FlexArm2BT-v0", "--gym-packages",
+               "flexarm_env", "-f", logs, "--exp-id", 1, "-n", 50, "--no-render",
+               "--device", "cpu")
+    check(proc)
+
+
+# ---------------------------------------------------------------------------- agents.train
+TINY = ["--n-envs", "2", "--seed", "4", "--eval-freq", "0", "--checkpoint-freq", "0",
+        "--no-progress", "--env-kwargs", "max_episode_steps=40"]
+
+
+def test_agents_train_tqc_with_a_lqr_residual_on_the_batched_env(tmp_path):
+    import yaml
+    from sb3_contrib import TQC
+
+    out = tmp_path / "tqc" / "FlexArm2BT-v0_1"
+    check(run("agents.train", "--algo", "tqc", *TINY, "--residual", "lqr",
+              "--residual-scale", "0.2", "--timesteps", 200, "--out", out,
+              "--hyperparams", "learning_starts=50", "buffer_size=1000", "batch_size=32"))
+    model = TQC.load(out / "model.zip", device="cpu")
+    assert model.num_timesteps >= 200
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["residual"] == "lqr" and config["residual_scale"] == 0.2
+    assert config["vec_env"] == "native" and config["algo"] == "tqc"
+    zoo = yaml.safe_load((out / "FlexArm2BT-v0" / "config.yml").read_text())
+    assert zoo["env_wrapper"] == [{"agents.residual.ResidualLQR": {"scale": 0.2}}]
+    # zoo's enjoy replays the run folder (named as zoo names its own) with the residual
+    proc = run("rl_zoo3.enjoy", "--algo", "tqc", "--env", "FlexArm2BT-v0", "--gym-packages",
+               "flexarm_env", "-f", tmp_path, "--exp-id", 1, "-n", 45,
+               "--no-render", "--device", "cpu")
+    check(proc)
+
+
+def test_agents_train_dummy_vec_env_with_a_residual(tmp_path):
+    from stable_baselines3 import PPO
+
+    out = tmp_path / "ppo"
+    check(run("agents.train", "--algo", "ppo", *TINY, "--vec-env", "dummy", "--residual",
+              "lqr", "--timesteps", 128, "--out", out, "--hyperparams", "n_steps=64",
+              "batch_size=64", "n_epochs=1"))
+    assert PPO.load(out / "model.zip", device="cpu").num_timesteps >= 128
+    assert (out / "vecnormalize.pkl").is_file()
+
+
+# ---------------------------------------------------------------------------- Optuna
+def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
+    import optuna
+
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    # As docs/training.md says: create the study once, then start the workers (two processes
+    # creating a fresh database at the same instant race on its schema).
+    optuna.create_study(storage=storage, study_name="s", direction="maximize")
+    common = ["--algo", "sac", "--n-envs", "1", "--seed", "0", "--no-progress",
+              "--env-kwargs", "max_episode_steps=20", "--hyperparams", "learning_starts=1000",
+              "buffer_size=1000", "-optimize", "--storage", storage, "--study-name", "s",
+              "--n-trials", "1", "--timesteps", "60", "--n-evaluations", "1",
+              "--eval-episodes", "1", "--pruner", "none", "--no-optim-plots"]
+    workers = [subprocess.Popen(
+        [sys.executable, "-m", "agents.train", *common, "--out", str(tmp_path / f"w{i}"),
+         "--optimization-log-path", str(tmp_path / f"trials{i}")],
+        cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for i in range(2)]
+    for worker in workers:
+        output, _ = worker.communicate(timeout=300)
+        assert worker.returncode == 0, output[-3000:]
+    study = optuna.load_study(study_name="s", storage=storage)
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 2
+    assert sorted(t.number for t in study.trials) == [0, 1]
+    done = [sorted(p.name for p in (tmp_path / f"trials{i}").iterdir()) for i in range(2)]
+    assert sorted(done[0] + done[1]) == ["trial_0", "trial_1"]
+    assert all(np.isfinite(t.value) for t in study.trials)
