@@ -2,9 +2,13 @@
 
 Modules (nothing heavy is imported here; each is loaded on use):
 
-- :mod:`agents.lqr` -- ``dlqr``, ``dlqe``, ``zoh``, the operating point and the LQR policies
-  :class:`~agents.lqr.FullStateLQR` (privileged full state) and
-  :class:`~agents.lqr.OutputFeedbackLQR` (steady-state Kalman filter on the observations).
+- :mod:`agents.lqr` -- the LQR design and policies :class:`~agents.lqr.FullStateLQR`
+  (privileged full state) and :class:`~agents.lqr.OutputFeedbackLQR` (steady-state Kalman
+  filter on the observations).
+- :mod:`agents.linalg` -- matrix checks, ``zoh``, ``dlqr``, ``dlqe`` (scipy's, with the
+  Riccati fallbacks).
+- :mod:`agents.plant` -- the arm's operating point, output maps and zero-order-hold model.
+- :mod:`agents.controller_config` -- ``configs/lqr.yaml``: LQR weights, Kalman noise, PD gains.
 - :mod:`agents.baselines` -- zero torque and joint PD.
 - :mod:`agents.bound` -- the torque-limited optimum of a ``suppress`` episode (bounded least
   squares on the linearised model): the least RMS tip deflection any controller can reach.

@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.lqr import ControllerConfig, PDGains, operating_point
+from agents.controller_config import ControllerConfig, PDGains
+from agents.plant import operating_point
 
 __all__ = ["PDPolicy", "ZeroPolicy"]
 
@@ -32,8 +33,8 @@ class PDPolicy:
 
     ``tau_i = tau*_i + kp_i e_i - kd_i thetadot_i``, saturated at the torque limits, with
     ``e`` the observed joint-angle error to the target, ``tau*`` the torque that holds the
-    arm at rest at the target (:func:`agents.lqr.operating_point`), and gains from each
-    joint's rigid inertia at the target (:class:`agents.lqr.PDGains`):
+    arm at rest at the target (:func:`agents.plant.operating_point`), and gains from each
+    joint's rigid inertia at the target (:class:`agents.controller_config.PDGains`):
     ``kp_i = M_ii omega^2``, ``kd_i = 2 zeta omega M_ii``. It knows nothing of the flexible
     modes: the classic industrial baseline.
 

@@ -2,7 +2,7 @@
 
 On ``suppress`` the arm starts at rest at joint angles ``theta`` with a known elastic state and
 the torque is held over each control period. On the zero-order-hold linearisation about that
-rest state (:func:`agents.lqr.discrete_plant`, the one :func:`agents.lqr.design_lqr` uses),
+rest state (:func:`agents.plant.discrete_plant`, the one :func:`agents.lqr.design_lqr` uses),
 the four tip deflections minus their quasi-static values -- the quantity behind
 :mod:`agents.evaluate`'s ``rms_tip_deflection`` -- are an affine function of the whole torque
 sequence,
@@ -20,8 +20,8 @@ optimal torques on the nonlinear env (``python -m agents.evaluate --policy optim
 suppress``), which measures that error.
 
 Only the public model API is used: :meth:`FlexArmModel.linearize` through
-:func:`agents.lqr.discrete_plant`, :meth:`FlexArmModel.static_equilibrium` and
-:func:`agents.lqr.output_matrices`.
+:func:`agents.plant.discrete_plant`, :meth:`FlexArmModel.static_equilibrium` and
+:func:`agents.plant.output_matrices`.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from agents.lqr import DiscretePlant, discrete_plant, output_matrices
+from agents.plant import DiscretePlant, discrete_plant, output_matrices
 
 __all__ = ["OptimalSuppression", "OptimalSuppressionPolicy",
            "deflection_metric_map", "optimal_suppression", "prediction_matrices"]

@@ -13,6 +13,8 @@ limit).
 Policies
     ``lqr``          full-state LQR (privileged: reads the model state), :mod:`agents.lqr`
     ``lqr-output``   the same gain on a steady-state Kalman filter of the observations
+    ``mpc``          linear MPC within the torque limits (privileged), :mod:`agents.mpc`
+    ``mpc-output``   the same MPC on the Kalman estimate of ``lqr-output``
     ``zero``         zero torque
     ``pd``           joint PD with gravity compensation (:mod:`agents.baselines`)
     ``optimal``      ``suppress`` only: the torque-limited optimum of each episode, planned
@@ -44,6 +46,12 @@ Metrics (per episode; the summary gives mean and std over episodes)
                              ``rate``, ``control``, ``termination``: the sums of
                              ``info["reward_<term>"]``)
 
+Time per action (in the summary: median and 99th percentile, ms): for MPC the wall time of
+each arm's solve as the controller measures it (:attr:`agents.mpc.MPCLaw.action_times`); for
+every other policy the wall time of each batched ``predict`` call divided by the arms it served
+(an amortised figure: batching makes it smaller than one arm's latency). MPC's summary also
+counts its QP solves and the solves that fell back to LQR.
+
 Outputs in ``--out``: ``results.json`` (configuration, per-policy summary and per-episode
 rows), ``results.md`` (the summary table and the return by reward term), ``episode.png`` (one
 shared episode: tip error, tip deflection, twist and torques of every policy) and
@@ -71,7 +79,7 @@ from agents.cliutils import OneLineErrorParser
 __all__ = ["METRICS", "PolicySpec", "evaluate", "main", "parse_policy", "run_episodes"]
 
 #: Policy names accepted by ``--policy`` (``ppo`` and ``sac`` take ``:PATH``).
-BUILTIN_POLICIES = ("lqr", "lqr-output", "zero", "pd", "optimal")
+BUILTIN_POLICIES = ("lqr", "lqr-output", "mpc", "mpc-output", "zero", "pd", "optimal")
 MODEL_POLICIES = ("ppo", "sac")
 
 #: Per-episode metrics summarised as mean and std: (key, label, unit, scale for the table).
@@ -217,7 +225,8 @@ def _config_of(env_id: str) -> Any:
 
 
 def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str, Any],
-                 controller_config: Any, deterministic: bool = True) -> Any:
+                 controller_config: Any, deterministic: bool = True,
+                 mpc_config: Any = None) -> Any:
     """The ``predict`` policy of `spec` for the batched env `venv`."""
     from agents.baselines import PDPolicy, ZeroPolicy
     from agents.lqr import FullStateLQR, OutputFeedbackLQR
@@ -226,6 +235,12 @@ def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str,
         return FullStateLQR.from_env(venv, controller_config)
     if spec.kind == "lqr-output":
         return OutputFeedbackLQR.from_env(venv, controller_config)
+    if spec.kind in ("mpc", "mpc-output"):
+        from agents.mpc import MPCPolicy, OutputFeedbackMPC
+
+        if spec.kind == "mpc":
+            return MPCPolicy.from_env(venv, controller_config, mpc_config)
+        return OutputFeedbackMPC.from_env(venv, controller_config, mpc=mpc_config)
     if spec.kind == "zero":
         return ZeroPolicy()
     if spec.kind == "pd":
@@ -336,6 +351,37 @@ def run_episodes(policy: Any, venv: Any, seed: int, trace_episode: int = 0
     return rows, {key: np.array(value) for key, value in trace.items()}
 
 
+class TimedPolicy:
+    """A ``predict`` policy that records each call's wall time divided by the arms served."""
+
+    def __init__(self, policy: Any, arms: int):
+        self.policy = policy
+        self.arms = int(arms)
+        self.times: list[float] = []
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        start = time.perf_counter()
+        out = self.policy.predict(observation, state=state, episode_start=episode_start,
+                                  deterministic=deterministic)
+        self.times.append((time.perf_counter() - start) / self.arms)
+        return out
+
+    def timing(self) -> dict[str, Any]:
+        """Median and 99th percentile time per action [ms] (the policy's own per-arm times
+        where it keeps them), and MPC's solve and fallback counts."""
+        law = getattr(self.policy, "law", None)
+        times = np.asarray(law.action_times if law is not None else self.times, dtype=float)
+        out: dict[str, Any] = {
+            "action_time_median_ms": float(1e3 * np.median(times)),
+            "action_time_p99_ms": float(1e3 * np.percentile(times, 99)),
+            "action_time_source": "per arm" if law is not None else "per call / arms",
+        }
+        if law is not None:
+            out.update(solves=int(law.solves), fallbacks=int(law.fallbacks))
+        return out
+
+
 def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Mean and std over episodes of every metric (settling time over settled episodes)."""
     out: dict[str, Any] = {"episodes": len(rows)}
@@ -358,16 +404,25 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
              task: str | None = None, episodes: int = 20, seed: int = 0,
              controller_config: Any = None, deterministic: bool = True,
-             verbose: bool = True) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
-    """Run every policy on the same seeded episodes; returns ``(results, traces)``."""
+             verbose: bool = True, mpc_config: Any = None
+             ) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
+    """Run every policy on the same seeded episodes; returns ``(results, traces)``.
+
+    `controller_config` and `mpc_config` default to the shipped ``configs/lqr.yaml`` and
+    ``configs/mpc.yaml`` entries of `env_id`.
+    """
     import gymnasium as gym
 
     import flexarm_env  # noqa: F401 - registers the ids
-    from agents.lqr import load_controller_config
+    from agents.controller_config import load_controller_config
 
     env_kwargs: dict[str, Any] = {} if task is None else {"task": task}
     if controller_config is None:
         controller_config = load_controller_config(env_id)
+    if mpc_config is None and any(p.kind.startswith("mpc") for p in policies):
+        from agents.mpc import load_mpc_config
+
+        mpc_config = load_mpc_config(env_id)
     venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode="vector_entry_point",
                         **env_kwargs)
     labels = _labels(policies)
@@ -384,13 +439,15 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
     }
     traces = {}
     built = [(label, build_policy(spec, venv, env_id, env_kwargs, controller_config,
-                                  deterministic), spec)
+                                  deterministic, mpc_config), spec)
              for label, spec in zip(labels, policies, strict=True)]
     for label, policy, spec in built:
         start = time.perf_counter()
-        rows, trace = run_episodes(policy, venv, seed)
+        timed = TimedPolicy(policy, venv.num_envs)
+        rows, trace = run_episodes(timed, venv, seed)
         elapsed = time.perf_counter() - start
         summary = summarise(rows)
+        summary.update(timed.timing())
         results["policies"][label] = {"policy": spec.text, "summary": summary,
                                       "episodes": rows}
         traces[label] = trace
@@ -398,7 +455,8 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
             print(f"{label:>12}: return {summary['return_mean']:9.2f} +- "
                   f"{summary['return_std']:7.2f}  success {summary['success_rate']:.2f}  "
                   f"RMS deflection {1e3 * summary['rms_tip_deflection_mean']:.3f} mm  "
-                  f"({elapsed:.1f} s)", flush=True)
+                  f"{summary['action_time_median_ms']:.3f} ms/action  ({elapsed:.1f} s)",
+                  flush=True)
     venv.close()
     return results, traces
 
@@ -429,17 +487,28 @@ def _cell(summary: dict[str, Any], key: str, scale: float) -> str:
     return f"{mean * scale:.{digits}f} ± {std * scale:.{digits}f}"
 
 
+def _time_cell(summary: dict[str, Any]) -> str:
+    if summary.get("action_time_median_ms") is None:
+        return "n/a"
+    text = (f"{summary['action_time_median_ms']:.3g} (p99 "
+            f"{summary['action_time_p99_ms']:.3g})")
+    if summary.get("fallbacks"):
+        text += f", {summary['fallbacks']} fallbacks"
+    return text
+
+
 def markdown_table(results: dict[str, Any]) -> str:
     """The summary as a Markdown table (mean ± std over episodes)."""
     head = ["Policy"] + [f"{label} [{unit}]" if unit else label
-                         for _, label, unit, _ in METRICS] + ["Terminated", "Length"]
+                         for _, label, unit, _ in METRICS] + ["Terminated", "Length",
+                                                              "Time/action [ms]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label, entry in results["policies"].items():
         s = entry["summary"]
         cells = [f"`{label}`"] + [_cell(s, key, scale) for key, _, _, scale in METRICS]
         if s["settled_episodes"] < s["episodes"] and s["settled_episodes"] > 0:
             cells[3] += f" ({s['settled_episodes']}/{s['episodes']})"
-        cells += [f"{s['terminated_rate']:.2f}", f"{s['length_mean']:.0f}"]
+        cells += [f"{s['terminated_rate']:.2f}", f"{s['length_mean']:.0f}", _time_cell(s)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -463,7 +532,9 @@ def write_markdown(results: dict[str, Any], path: str) -> None:
             f"{results['max_episode_steps']} steps of {results['control_period']} s.\n"
             "Mean ± std over episodes; settling time over the episodes that end in success "
             "(their count in parentheses when not all do); Terminated: share of episodes "
-            "ended by the env's validity limits; Length: mean steps.\n\n"
+            "ended by the env's validity limits; Length: mean steps; Time/action: median "
+            "and 99th percentile (per arm for MPC, amortised over the batch for the other "
+            "policies).\n\n"
             + markdown_table(results) + "\n\n"
             "Mean return by reward term (`info[\"reward_<term>\"]` summed over the episode):\n\n"
             + return_terms_table(results) + "\n")
@@ -543,8 +614,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "plots.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="policies: lqr (full-state LQR, privileged), lqr-output (LQR + Kalman filter "
-               "on the observations), zero, pd, optimal (suppress only: the torque-limited "
-               "optimum planned from the initial state, privileged), "
+               "on the observations), mpc (linear MPC within the torque limits, privileged), "
+               "mpc-output (MPC on the Kalman estimate), zero, pd, optimal (suppress only: "
+               "the torque-limited optimum planned from the initial state, privileged), "
                "ppo:PATH, sac:PATH (a .zip or a training run folder)\nexample: python -m "
                "agents.evaluate --policy lqr zero ppo:runs/ppo --task reach --episodes 50 "
                "--out results/reach")
@@ -561,6 +633,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--force", action="store_true", help="overwrite existing outputs")
     parser.add_argument("--lqr-config", default=None, metavar="YAML",
                         help="LQR/PD settings keyed by env id (default configs/lqr.yaml)")
+    parser.add_argument("--mpc-config", default=None, metavar="YAML",
+                        help="MPC settings keyed by env id (default configs/mpc.yaml)")
     parser.add_argument("--stochastic", action="store_true",
                         help="sample SB3 actions instead of the deterministic ones")
     parser.add_argument("--no-plots", action="store_true", help="skip episode.png and "
@@ -610,17 +684,26 @@ def _run(args: argparse.Namespace) -> int:
 
         torch.set_num_threads(args.torch_threads)
 
-    from agents.lqr import load_controller_config
+    from agents.controller_config import load_controller_config
 
     try:
         controller = load_controller_config(args.env, args.lqr_config)
     except (OSError, ConfigError) as exc:
-        if any(s.kind in ("lqr", "lqr-output", "pd") for s in policies):
+        if any(s.kind in ("lqr", "lqr-output", "mpc", "mpc-output", "pd") for s in policies):
             raise UserError(str(exc)) from None
         controller = None
+    mpc = None
+    if any(s.kind.startswith("mpc") for s in policies):
+        from agents.mpc import load_mpc_config
+
+        try:
+            mpc = load_mpc_config(args.env, args.mpc_config)
+        except (OSError, ConfigError) as exc:
+            raise UserError(str(exc)) from None
     try:
         results, traces = evaluate(policies, args.env, args.task, args.episodes, args.seed,
-                                   controller, deterministic=not args.stochastic)
+                                   controller, deterministic=not args.stochastic,
+                                   mpc_config=mpc)
     except (ValueError, ConfigError) as exc:
         raise UserError(str(exc)) from None
     results["command"] = "python -m agents.evaluate " + " ".join(_quote(a) for a in args.argv)

@@ -1,23 +1,20 @@
 """Linear-quadratic baselines for the flexible arm: LQR on the linearised coupled model.
 
-The design follows :func:`control.dlqr` / :func:`control.dare` of python-control:
+The design follows :func:`control.dlqr` of python-control:
 
-1. **Operating point.** For target joint angles ``theta*`` the arm rests at
-   ``x* = [q*, 0]`` with ``q*`` = :meth:`FlexArmModel.static_equilibrium` (the elastic shape
-   under gravity with the joints held) and the joints need the holding torque
-   ``tau* = -f(q*, 0)[:2]`` (with ``qd = 0`` the equations of motion ``M qdd = f + tau`` are in
-   equilibrium exactly when the joint rows of ``f`` are cancelled).
-2. **Linearisation.** ``(A, B)`` = :meth:`FlexArmModel.linearize` at ``(x*, tau*)`` (exact
-   complex-step Jacobians of ``xdot = f(x, tau)``).
-3. **Discretisation.** Zero-order hold at the env's control period (the env holds each action
-   for one period): ``expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]`` (:func:`zoh`).
-4. **Riccati.** :func:`dlqr` solves the discrete algebraic Riccati equation with
-   :func:`scipy.linalg.solve_discrete_are` and returns the gain, the solution and the
-   closed-loop eigenvalues.
-
-The weights ``Q`` and ``R`` have physical meaning (:class:`LQRWeights`, Bryson's rule: the
-inverse square of the largest acceptable tip error, deflection, twist, rate and torque) and come
-from ``configs/lqr.yaml`` keyed by env id, like rl-baselines3-zoo's hyperparameter files.
+1. **Plant.** :func:`agents.plant.discrete_plant`: the arm at rest at the target joint angles
+   ``theta*`` under gravity (state ``x*``, holding torque ``tau*``), linearised there and
+   discretised by zero-order hold at the env's control period.
+2. **Weights.** ``Q`` and ``R`` have physical meaning
+   (:class:`~agents.controller_config.LQRWeights`, Bryson's rule: the inverse square of the
+   largest acceptable tip error, deflection, twist, rate and torque, mapped to the state by
+   :func:`agents.plant.output_matrices`; :func:`weight_matrices`). They come from
+   ``configs/lqr.yaml`` keyed by env id (:mod:`agents.controller_config`).
+3. **Riccati.** :func:`design_lqr` scales states by their Bryson bounds and torques by their
+   limits and solves the discrete algebraic Riccati equation with :func:`agents.linalg.dlqr`:
+   :func:`scipy.linalg.solve_discrete_are`, retried without balancing and then by the
+   structure-preserving doubling algorithm where scipy fails (on some ``suppress`` designs),
+   each solution checked for its residual and a stable closed loop.
 
 Two policies expose SB3's ``predict(obs, state=None, episode_start=None, deterministic=True)``:
 
@@ -25,633 +22,47 @@ Two policies expose SB3's ``predict(obs, state=None, episode_start=None, determi
   coordinates and rates, which no sensor gives) from the environment, not from the
   observation. An upper bound for what linear feedback can do, not a deployable controller.
 * :class:`OutputFeedbackLQR` -- the same gain on the estimate of a steady-state Kalman filter
-  that sees only the env's observations (:func:`dlqe` gives its gain).
+  that sees only the env's observations (:func:`agents.linalg.dlqe` gives its gain).
 
 Both map the torque ``tau = tau* - K (x - x*)`` to the env's normalised actions
 ``tau / torque_limits`` and saturate them at ``[-1, 1]`` (the torque limits). Designs are
 cached per target (``reach`` draws a new target every episode).
-
-Only the public model API is used (:class:`FlexArmModel`, its layout, ``linearize``,
-``static_equilibrium``, ``terms`` and :mod:`flexarm_env.dynamics.kinematics`); nothing here
-re-derives physics.
 """
 
 from __future__ import annotations
 
-import math
-import os
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
-from flexarm_env.config import CONFIG_DIR, ConfigError, dataclass_from_mapping
+from agents.controller_config import ControllerConfig, LQRWeights
+from agents.linalg import dlqe, dlqr
+from agents.plant import DiscretePlant, discrete_plant, observation_jacobian, output_matrices
+from flexarm_env.envs.core import wrap_angle
 
 __all__ = [
-    "DEFAULT_CONFIG",
     "FILTERED_OBSERVATIONS",
-    "ControllerConfig",
-    "DiscretePlant",
     "FullStateLQR",
-    "KalmanNoise",
     "KalmanSolution",
     "LQRSolution",
-    "LQRWeights",
-    "OperatingPoint",
     "OutputFeedbackLQR",
-    "PDGains",
     "design_lqr",
-    "discrete_plant",
-    "dlqe",
-    "dlqr",
-    "load_controller_config",
-    "observation_jacobian",
-    "operating_point",
-    "output_matrices",
-    "zoh",
+    "weight_matrices",
 ]
 
-#: The controller config shipped with the project (``configs/lqr.yaml``, found installed or
-#: in a checkout through :data:`flexarm_env.config.CONFIG_DIR`).
-DEFAULT_CONFIG = os.path.join(str(CONFIG_DIR), "lqr.yaml")
-
-#: Tip quantities in the order of :func:`output_matrices` (as the env's ``DEFLECTION_LABELS``).
-TIP_QUANTITIES = ("inplane_1", "inplane_2", "outplane_1", "outplane_2", "twist_1", "twist_2")
-
 
 # --------------------------------------------------------------------------------------------
-# Matrix checks
+# Design
 # --------------------------------------------------------------------------------------------
-
-
-def _matrix(name: str, value: Any, shape: tuple[int, int] | None = None) -> np.ndarray:
-    """``value`` as a finite real 2-D float array (of ``shape`` if given), else ValueError."""
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real matrix, got {value!r}") from None
-    if a.ndim != 2:
-        raise ValueError(f"{name} must be 2-D, got an array of shape {a.shape}")
-    if shape is not None and a.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} has NaN or infinite entries")
-    return a
-
-
-def _symmetric(name: str, a: np.ndarray, definite: bool) -> np.ndarray:
-    """Check that ``a`` is symmetric and positive (semi-)definite; return its symmetric part.
-
-    Tolerances scale with ``max |a_ij|`` (as python-control's ``_check_shape`` and
-    ``_is_symmetric`` do), so weights in any units pass.
-    """
-    scale = max(float(np.max(np.abs(a))), np.finfo(float).tiny)
-    if np.max(np.abs(a - a.T)) > 1e-10 * scale:
-        raise ValueError(f"{name} must be symmetric (max |{name} - {name}^T| = "
-                         f"{np.max(np.abs(a - a.T)):.3g})")
-    a = 0.5 * (a + a.T)
-    low = float(np.min(np.linalg.eigvalsh(a)))
-    if definite and low <= 0.0:
-        raise ValueError(f"{name} must be positive definite (smallest eigenvalue {low:.3g})")
-    if not definite and low < -1e-10 * scale:
-        raise ValueError(f"{name} must be positive semi-definite (smallest eigenvalue "
-                         f"{low:.3g})")
-    return a
-
-
-# --------------------------------------------------------------------------------------------
-# Discretisation, LQR and Kalman gains
-# --------------------------------------------------------------------------------------------
-
-
-def zoh(A: Any, B: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation of ``xdot = A x + B u`` over a period ``dt``.
-
-    With the input held constant over each period,
-    ``x[k+1] = Ad x[k] + Bd u[k]`` exactly, where
-
-    .. math::
-
-        \\exp\\left(\\begin{bmatrix} A & B \\\\ 0 & 0 \\end{bmatrix} \\Delta t\\right)
-        = \\begin{bmatrix} A_d & B_d \\\\ 0 & I \\end{bmatrix}.
-
-    Parameters
-    ----------
-    A : array_like, shape (n, n)
-    B : array_like, shape (n, m)
-    dt : float
-        Sampling period [s], > 0.
-
-    Returns
-    -------
-    Ad : ndarray, shape (n, n)
-    Bd : ndarray, shape (n, m)
-
-    See Also
-    --------
-    scipy.signal.cont2discrete : the same with ``method="zoh"``.
-
-    Examples
-    --------
-    >>> Ad, Bd = zoh([[0.0]], [[1.0]], 0.1)     # an integrator
-    >>> float(Ad[0, 0]), round(float(Bd[0, 0]), 12)
-    (1.0, 0.1)
-    """
-    A = _matrix("A", A)
-    n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
-    B = _matrix("B", B)
-    if B.shape[0] != n:
-        raise ValueError(f"B must have {n} rows (as A), got shape {B.shape}")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
-    m = B.shape[1]
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = A * dt
-    aug[:n, n:] = B * dt
-    E = scipy.linalg.expm(aug)
-    return E[:n, :n], E[:n, n:]
-
-
-def dlqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None
-         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete-time linear-quadratic regulator.
-
-    The state feedback ``u[k] = -K x[k]`` that minimises
-
-    .. math::
-
-        J = \\sum_{k=0}^{\\infty} x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k]
-
-    subject to ``x[k+1] = A x[k] + B u[k]``. ``X`` solves the discrete algebraic Riccati
-    equation
-
-    .. math::
-
-        A^T X A - X - (A^T X B + N) (B^T X B + R)^{-1} (B^T X A + N^T) + Q = 0
-
-    and ``K = (B^T X B + R)^{-1} (B^T X A + N^T)``, computed with :func:`numpy.linalg.solve`
-    (never an explicit inverse).
-
-    Parameters
-    ----------
-    A : array_like, shape (n, n)
-        Dynamics matrix.
-    B : array_like, shape (n, m)
-        Input matrix.
-    Q : array_like, shape (n, n)
-        State weight, symmetric positive semi-definite.
-    R : array_like, shape (m, m)
-        Input weight, symmetric positive definite.
-    N : array_like, shape (n, m), optional
-        Cross weight (default zero).
-
-    Returns
-    -------
-    K : ndarray, shape (m, n)
-        State feedback gain.
-    X : ndarray, shape (n, n)
-        Solution of the Riccati equation (symmetric, positive semi-definite).
-    E : ndarray, shape (n,)
-        Closed-loop eigenvalues, ``eig(A - B K)``; all inside the unit circle.
-
-    Raises
-    ------
-    ValueError
-        For a wrong shape, a non-finite entry, a ``Q`` that is not symmetric positive
-        semi-definite, an ``R`` that is not symmetric positive definite, or a problem with no
-        stabilising solution (``(A, B)`` not stabilisable or ``(A, Q)`` not detectable).
-
-    See Also
-    --------
-    control.dlqr : python-control's function of the same name and convention.
-    scipy.linalg.solve_discrete_are
-
-    Examples
-    --------
-    A scalar integrator ``x[k+1] = x[k] + u[k]`` with ``Q = R = 1``: ``X`` solves
-    ``X^2 - X - 1 = 0``, the golden ratio.
-
-    >>> K, X, E = dlqr([[1.0]], [[1.0]], [[1.0]], [[1.0]])
-    >>> round(float(X[0, 0]), 12), round(float(K[0, 0]), 12)
-    (1.61803398875, 0.61803398875)
-    """
-    A = _matrix("A", A)
-    n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
-    B = _matrix("B", B)
-    if B.shape[0] != n:
-        raise ValueError(f"B must have {n} rows (as A), got shape {B.shape}")
-    m = B.shape[1]
-    Q = _symmetric("Q", _matrix("Q", Q, (n, n)), definite=False)
-    R = _symmetric("R", _matrix("R", R, (m, m)), definite=True)
-    N = np.zeros((n, m)) if N is None else _matrix("N", N, (n, m))
-    X = _solve_dare(A, B, Q, R, N)
-    K = np.linalg.solve(B.T @ X @ B + R, B.T @ X @ A + N.T)
-    E = np.linalg.eigvals(A - B @ K)
-    return K, X, E
-
-
-def _dare_residual(A, B, Q, R, N, X) -> float:
-    """Relative residual of the discrete algebraic Riccati equation at ``X``."""
-    G = B.T @ X @ A + N.T
-    res = A.T @ X @ A - X - G.T @ np.linalg.solve(B.T @ X @ B + R, G) + Q
-    scale = max(1.0, float(np.max(np.abs(Q))), float(np.max(np.abs(X))))
-    return float(np.max(np.abs(res))) / scale
-
-
-def _sda(A, B, Q, R, N, max_iter: int = 100, tol: float = 1e-14) -> np.ndarray:
-    """Stabilising DARE solution by the structure-preserving doubling algorithm.
-
-    Chu, Fan, Lin and Wang, "Structure-preserving algorithms for periodic discrete-time
-    algebraic Riccati equations", Int. J. Control 77(8), 2004 (the non-periodic case): with
-    ``Ak = A - B R^-1 N^T``, ``G = B R^-1 B^T``, ``H = Q - N R^-1 N^T``, iterate
-    ``W = I + G H``, ``A <- A W^-1 A``, ``G <- G + A W^-1 G A^T``,
-    ``H <- H + A^T H W^-1 A``; ``H`` converges quadratically to ``X``.
-    """
-    n = A.shape[0]
-    Ak = A - B @ np.linalg.solve(R, N.T)
-    G = B @ np.linalg.solve(R, B.T)
-    H = Q - N @ np.linalg.solve(R, N.T)
-    I = np.eye(n)
-    for _ in range(max_iter):
-        W = I + G @ H
-        WA = np.linalg.solve(W, Ak)
-        WG = np.linalg.solve(W, G)
-        H_new = H + Ak.T @ H @ WA
-        G = G + Ak @ WG @ Ak.T
-        Ak = Ak @ WA
-        H_new = 0.5 * (H_new + H_new.T)
-        G = 0.5 * (G + G.T)
-        done = np.max(np.abs(H_new - H)) <= tol * max(1.0, float(np.max(np.abs(H_new))))
-        H = H_new
-        if done or not np.all(np.isfinite(H)):
-            break
-    return H
-
-
-def _solve_dare(A, B, Q, R, N) -> np.ndarray:
-    """The stabilising DARE solution, checked.
-
-    :func:`scipy.linalg.solve_discrete_are` (with and without balancing: its Schur reordering
-    fails on some badly scaled flexible-arm problems where the other succeeds), then the
-    doubling algorithm :func:`_sda`. A candidate is accepted when its residual is small and
-    ``A - B K`` is stable.
-    """
-    errors = []
-    candidates = (
-        lambda: scipy.linalg.solve_discrete_are(A, B, Q, R, s=N),
-        lambda: scipy.linalg.solve_discrete_are(A, B, Q, R, s=N, balanced=False),
-        lambda: _sda(A, B, Q, R, N),
-    )
-    for solve in candidates:
-        try:
-            with np.errstate(all="ignore"):
-                X = solve()
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            errors.append(str(exc).split(";")[0])
-            continue
-        if not np.all(np.isfinite(X)):
-            errors.append("non-finite solution")
-            continue
-        X = 0.5 * (X + X.T)
-        K = np.linalg.solve(B.T @ X @ B + R, B.T @ X @ A + N.T)
-        radius = float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
-        residual = _dare_residual(A, B, Q, R, N, X)
-        if radius < 1.0 and residual < 1e-6:
-            return X
-        errors.append(f"candidate with residual {residual:.2g} and closed-loop spectral "
-                      f"radius {radius:.6g}")
-    raise ValueError("the Riccati equation has no stabilising solution ((A, B) must be "
-                     "stabilisable and (A, Q) detectable): " + "; ".join(errors))
-
-
-def dlqe(A: Any, G: Any, C: Any, QN: Any, RN: Any
-         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Steady-state discrete Kalman filter (current-estimate form).
-
-    For ``x[k+1] = A x[k] + B u[k] + G w[k]``, ``y[k] = C x[k] + v[k]`` with white noises of
-    covariances ``E[w w^T] = QN`` and ``E[v v^T] = RN``, the filter
-
-    .. math::
-
-        \\hat x^-[k] = A \\hat x[k-1] + B u[k-1], \\qquad
-        \\hat x[k] = \\hat x^-[k] + L (y[k] - C \\hat x^-[k])
-
-    has the prior covariance ``P`` solving the dual Riccati equation
-    ``P = A P A^T - A P C^T (C P C^T + RN)^{-1} C P A^T + G QN G^T`` and the gain
-    ``L = P C^T (C P C^T + RN)^{-1}`` (computed with :func:`numpy.linalg.solve`).
-
-    Parameters
-    ----------
-    A : array_like, shape (n, n)
-    G : array_like, shape (n, g)
-        Process noise input.
-    C : array_like, shape (p, n)
-        Output matrix.
-    QN : array_like, shape (g, g)
-        Process noise covariance, symmetric positive semi-definite.
-    RN : array_like, shape (p, p)
-        Measurement noise covariance, symmetric positive definite.
-
-    Returns
-    -------
-    L : ndarray, shape (n, p)
-        Filter gain.
-    P : ndarray, shape (n, n)
-        Steady-state prior (one-step prediction) error covariance.
-    E : ndarray, shape (n,)
-        Eigenvalues of the estimation error dynamics ``(I - L C) A``; inside the unit circle.
-
-    Raises
-    ------
-    ValueError
-        As :func:`dlqr` (``(A, C)`` must be detectable and ``(A, G QN^{1/2})`` stabilisable).
-
-    See Also
-    --------
-    control.dlqe : python-control's function (which returns the same ``L`` and ``P``).
-
-    Examples
-    --------
-    A random walk observed in noise, ``QN = RN = 1``: ``P`` is the golden ratio again.
-
-    >>> L, P, E = dlqe([[1.0]], [[1.0]], [[1.0]], [[1.0]], [[1.0]])
-    >>> round(float(P[0, 0]), 12), round(float(L[0, 0]), 12)
-    (1.61803398875, 0.61803398875)
-    """
-    A = _matrix("A", A)
-    n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
-    G = _matrix("G", G)
-    if G.shape[0] != n:
-        raise ValueError(f"G must have {n} rows (as A), got shape {G.shape}")
-    C = _matrix("C", C)
-    if C.shape[1] != n:
-        raise ValueError(f"C must have {n} columns (as A), got shape {C.shape}")
-    QN = _symmetric("QN", _matrix("QN", QN, (G.shape[1], G.shape[1])), definite=False)
-    RN = _symmetric("RN", _matrix("RN", RN, (C.shape[0], C.shape[0])), definite=True)
-    try:
-        P = _solve_dare(A.T, C.T, G @ QN @ G.T, RN, np.zeros(C.T.shape))
-    except ValueError as exc:
-        raise ValueError(f"Kalman filter: {exc} (here: (A, C) detectable)") from None
-    L = np.linalg.solve(C @ P @ C.T + RN, C @ P).T
-    E = np.linalg.eigvals((np.eye(n) - L @ C) @ A)
-    return L, P, E
-
-
-# --------------------------------------------------------------------------------------------
-# Configuration (configs/lqr.yaml)
-# --------------------------------------------------------------------------------------------
-
-
-def _bound(default: Any) -> Any:
-    return field(default=default, metadata={"gt": 0})
-
-
-@dataclass(frozen=True)
-class LQRWeights:
-    """Bryson's-rule LQR weights: each entry is the largest acceptable value of a quantity.
-
-    A quantity ``z_i = C_i (x - x*)`` with acceptable maximum ``z_i,max`` adds
-    ``C_i^T C_i / z_i,max^2`` to ``Q``; a None entry leaves it out. All deviations are from the
-    operating point (the target at rest under gravity), so the deflection weights act on the
-    vibration about the static sag, not on the sag itself.
-
-    Attributes
-    ----------
-    tip : float or None
-        Tip B position error per world axis [m].
-    joint_angle : float or None
-        Joint angle errors [rad] (needed where the tip alone does not fix the joints, e.g. the
-        stretched-out arm).
-    joint_rate : float or None
-        Joint rates [rad/s].
-    inplane, outplane : float or None
-        In-plane and out-of-plane tip deflection of each link in its own frame [m].
-    twist : float or None
-        Tip twist of each link [rad].
-    inplane_rate, outplane_rate : float or None
-        Their rates [m/s].
-    twist_rate : float or None
-        [rad/s].
-    torque : float
-        Acceptable torque as a fraction of each joint's limit; ``R = diag(1 / (torque *
-        tau_max,i)^2)``.
-    """
-
-    tip: float | None = _bound(0.01)
-    joint_angle: float | None = _bound(0.05)
-    joint_rate: float | None = _bound(2.0)
-    inplane: float | None = _bound(0.002)
-    outplane: float | None = _bound(2e-4)
-    twist: float | None = _bound(0.005)
-    inplane_rate: float | None = _bound(0.05)
-    outplane_rate: float | None = _bound(0.01)
-    twist_rate: float | None = _bound(0.1)
-    torque: float = _bound(1.0)
-
-
-@dataclass(frozen=True)
-class KalmanNoise:
-    """Noise model of the steady-state Kalman filter of :class:`OutputFeedbackLQR`.
-
-    The env's observations are noise-free, so these are design choices, not sensor data: they
-    set how fast the filter trusts the observation over its model (and absorb the float32
-    rounding of the observation and the linearisation error of the model).
-
-    Attributes
-    ----------
-    torque : float
-        Standard deviation of an unmodelled joint torque disturbance, constant over a control
-        period, as a fraction of each joint's torque limit; enters through ``Bd``.
-    state : float
-        Standard deviation of a white disturbance on every state per period, in state units
-        (rad, rad/s, modal units); keeps the filter Riccati equation well posed.
-    observation : float
-        Standard deviation of each (scaled, order-one) observation entry.
-    """
-
-    torque: float = _bound(0.05)
-    state: float = _bound(1e-5)
-    observation: float = _bound(1e-3)
-
-
-@dataclass(frozen=True)
-class PDGains:
-    """Joint PD baseline (``agents.baselines.PDPolicy``) with gravity compensation.
-
-    Each joint is tuned as a rigid inertia ``M_ii`` (the mass matrix at the target):
-    ``kp = M_ii omega^2``, ``kd = 2 zeta omega M_ii`` with ``omega = 2 pi frequency``.
-
-    Attributes
-    ----------
-    frequency : float
-        Closed-loop natural frequency of each joint [Hz].
-    damping_ratio : float
-    """
-
-    frequency: float = _bound(1.0)
-    damping_ratio: float = _bound(1.0)
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """One env id's entry of ``configs/lqr.yaml``.
-
-    Attributes
-    ----------
-    weights : LQRWeights
-        LQR weights (the ``reach`` task, and any task without its own).
-    suppress_weights : LQRWeights or None
-        LQR weights for the ``suppress`` task (None: `weights`). Holding the joints stiffly
-        against a released deflection stiffens the arm into its clamped modes; vibration
-        suppression wants looser joint and tip weights and heavier deflection weights.
-    kalman : KalmanNoise
-        Filter noise model of ``lqr-output`` (``reach``, and any task without its own).
-    suppress_kalman : KalmanNoise or None
-        The same for ``suppress`` (None: `kalman`).
-    pd : PDGains
-    """
-
-    weights: LQRWeights = LQRWeights()
-    suppress_weights: LQRWeights | None = None
-    kalman: KalmanNoise = KalmanNoise()
-    suppress_kalman: KalmanNoise | None = None
-    pd: PDGains = PDGains()
-
-    def weights_for(self, task: str | None) -> LQRWeights:
-        """The LQR weights of `task` (``"reach"``, ``"suppress"`` or None)."""
-        if task == "suppress" and self.suppress_weights is not None:
-            return self.suppress_weights
-        return self.weights
-
-    def kalman_for(self, task: str | None) -> KalmanNoise:
-        """The filter noise model of `task` (``"reach"``, ``"suppress"`` or None)."""
-        if task == "suppress" and self.suppress_kalman is not None:
-            return self.suppress_kalman
-        return self.kalman
-
-
-def load_controller_config(env_id: str, path: str | os.PathLike[str] | None = None
-                           ) -> ControllerConfig:
-    """The controller settings of ``env_id`` from a YAML file keyed by env id.
-
-    Parameters
-    ----------
-    env_id : str
-        For example ``"FlexArm2BT-v0"``.
-    path : str or path-like, optional
-        Default :data:`DEFAULT_CONFIG` (``configs/lqr.yaml``).
-
-    Raises
-    ------
-    FileNotFoundError
-        If the file does not exist.
-    ConfigError
-        For invalid YAML, a missing env id or an invalid entry (the message names the key).
-    """
-    import yaml
-
-    name = os.fspath(path) if path is not None else DEFAULT_CONFIG
-    with open(name, encoding="utf-8") as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"is not valid YAML: {exc}", subject=name) from None
-    if not isinstance(data, Mapping) or env_id not in data:
-        known = ", ".join(map(str, data)) if isinstance(data, Mapping) else "none"
-        raise ConfigError(f"has no entry for env id {env_id!r} (entries: {known})",
-                          subject=name)
-    try:
-        return dataclass_from_mapping(ControllerConfig, data[env_id] or {}, env_id)
-    except ConfigError as exc:
-        raise exc.from_source(name) from None
-
-
-# --------------------------------------------------------------------------------------------
-# Operating point and linearisation of the arm
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class OperatingPoint:
-    """The arm at rest at joint angles ``theta`` under gravity.
-
-    Attributes
-    ----------
-    theta : ndarray (2,)
-        Joint angles [rad].
-    state : ndarray (nx,)
-        ``[q*, 0]`` with ``q*`` from :meth:`FlexArmModel.static_equilibrium`.
-    torque : ndarray (2,)
-        Holding torque [N m], ``-f(q*, 0)[:2]``.
-    """
-
-    theta: np.ndarray
-    state: np.ndarray
-    torque: np.ndarray
-
-
-def operating_point(model: Any, theta: Any) -> OperatingPoint:
-    """Rest state and holding torque of ``model`` with the joints at ``theta`` (2,)."""
-    th = np.array(theta, dtype=float).reshape(2)
-    q = model.static_equilibrium(th)
-    qd = np.zeros_like(q)
-    _, f = model.terms(q[None], qd[None])
-    return OperatingPoint(theta=th, state=np.concatenate([q, qd]), torque=-f[0, :2].real)
-
-
-def output_matrices(model: Any, q: np.ndarray, step: float = 1e-7) -> dict[str, np.ndarray]:
-    """Linear maps from a state deviation to the physical quantities that LQR weights.
-
-    Returns a dict of ``(k, nx)`` matrices keyed like :class:`LQRWeights`: ``tip`` (3, the
-    Jacobian of tip B by central differences of
-    :func:`~flexarm_env.dynamics.kinematics.tip_position` at ``q``), ``joint_angle``,
-    ``joint_rate`` (2 each), ``inplane``, ``outplane``, ``twist`` and their ``*_rate`` (2 each,
-    one row per link; tip deflections are linear in the elastic coordinates,
-    :func:`~flexarm_env.dynamics.kinematics.tip_deflections`).
-    """
-    from flexarm_env.dynamics.kinematics import tip_deflections, tip_position
-
-    nq = model.layout.nq
-    nx = 2 * nq
-    h = step * np.maximum(1.0, np.abs(q))
-    dq = np.diag(h)
-    tips = tip_position(model, np.concatenate([q + dq, q - dq]))
-    J_tip = ((tips[:nq] - tips[nq:]) / (2.0 * h[:, None])).T
-    d = tip_deflections(model, np.eye(nq))
-
-    def pos(rows: np.ndarray) -> np.ndarray:
-        out = np.zeros((rows.shape[0], nx))
-        out[:, :nq] = rows
-        return out
-
-    def rate(rows: np.ndarray) -> np.ndarray:
-        out = np.zeros((rows.shape[0], nx))
-        out[:, nq:] = rows
-        return out
-
-    eye2 = np.zeros((2, nq))
-    eye2[0, 0] = eye2[1, 1] = 1.0
-    inplane, outplane, twist = (np.array(v) for v in (d.inplane, d.outplane, d.twist))
-    return {
-        "tip": pos(J_tip), "joint_angle": pos(eye2), "joint_rate": rate(eye2),
-        "inplane": pos(inplane), "outplane": pos(outplane), "twist": pos(twist),
-        "inplane_rate": rate(inplane), "outplane_rate": rate(outplane),
-        "twist_rate": rate(twist),
-    }
 
 
 def weight_matrices(model: Any, q: np.ndarray, weights: LQRWeights,
                     torque_limits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``Q (nx, nx)`` and ``R (2, 2)`` of :class:`LQRWeights` at coordinates ``q``."""
+    """``Q (nx, nx)`` and ``R (2, 2)`` of :class:`~agents.controller_config.LQRWeights` at
+    coordinates ``q``."""
     maps = output_matrices(model, q)
     nx = 2 * model.layout.nq
     Q = np.zeros((nx, nx))
@@ -664,32 +75,10 @@ def weight_matrices(model: Any, q: np.ndarray, weights: LQRWeights,
 
 
 @dataclass(frozen=True, eq=False)
-class DiscretePlant:
-    """The arm linearised at rest at one operating point and discretised by zero-order hold.
-
-    Attributes
-    ----------
-    point : OperatingPoint
-    A, B : ndarray
-        Continuous-time Jacobians at the operating point (:meth:`FlexArmModel.linearize`).
-    Ad, Bd : ndarray
-        Their zero-order-hold discretisation at ``dt`` (:func:`zoh`).
-    dt : float
-    """
-
-    point: OperatingPoint
-    A: np.ndarray
-    B: np.ndarray
-    Ad: np.ndarray
-    Bd: np.ndarray
-    dt: float
-
-
-@dataclass(frozen=True, eq=False)
 class LQRSolution(DiscretePlant):
     """An LQR design about one operating point (see :func:`design_lqr`): the
-    :class:`DiscretePlant` it was designed on (``point``, ``A``, ``B``, ``Ad``, ``Bd``, ``dt``)
-    and the design.
+    :class:`~agents.plant.DiscretePlant` it was designed on (``point``, ``A``, ``B``, ``Ad``,
+    ``Bd``, ``dt``) and the design.
 
     The control law is ``tau = torque - K (x - state)``, theta errors wrapped to ``[-pi, pi)``.
 
@@ -717,20 +106,12 @@ class LQRSolution(DiscretePlant):
         return float(np.max(np.abs(self.eigenvalues)))
 
 
-def discrete_plant(model: Any, theta: Any, dt: float) -> DiscretePlant:
-    """:class:`DiscretePlant` of the arm at rest at joint angles ``theta`` (2,)."""
-    point = operating_point(model, theta)
-    A, B = model.linearize(point.state, point.torque)
-    Ad, Bd = zoh(A, B, dt)
-    return DiscretePlant(point=point, A=A, B=B, Ad=Ad, Bd=Bd, dt=float(dt))
-
-
 def design_lqr(model: Any, theta: Any, dt: float, torque_limits: Any,
                weights: LQRWeights | None = None) -> LQRSolution:
     """LQR about the arm at rest at ``theta``, discretised by zero-order hold at ``dt``.
 
     Minimises ``sum_k dx[k]^T Q dx[k] + dtau[k]^T R dtau[k]`` with ``dx = x - x*`` and
-    ``dtau = tau - tau*`` on ``dx[k+1] = Ad dx[k] + Bd dtau[k]`` (:func:`zoh` of
+    ``dtau = tau - tau*`` on ``dx[k+1] = Ad dx[k] + Bd dtau[k]`` (:func:`~agents.linalg.zoh` of
     :meth:`FlexArmModel.linearize` at ``(x*, tau*)``), ``Q`` and ``R`` from `weights`
     (:func:`weight_matrices`).
 
@@ -766,32 +147,6 @@ def design_lqr(model: Any, theta: Any, dt: float, torque_limits: Any,
                        eigenvalues=E, dt=float(dt))
 
 
-def observation_jacobian(observe: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                         state: np.ndarray, theta: np.ndarray, target_size: float = 1e-2
-                         ) -> np.ndarray:
-    """Jacobian ``dy/dx (p, nx)`` of an observation function by central differences.
-
-    ``observe(states (B, nx), target_theta (B, 2)) -> (B, p)`` may return float32: each state
-    direction's step is sized (two passes) so that it moves the observation by about
-    `target_size` (in observation units), far above float32 rounding and small enough that the
-    curvature error is negligible.
-    """
-    x0 = np.asarray(state, dtype=float)
-    nx = x0.size
-    targets = np.broadcast_to(np.asarray(theta, dtype=float), (2 * nx, 2))
-    h = np.full(nx, 1e-4)
-    for _ in range(2):
-        dx = np.diag(h)
-        y = np.asarray(observe(np.concatenate([x0 + dx, x0 - dx]), targets), dtype=float)
-        dy = (y[:nx] - y[nx:]) / 2.0  # (nx, p): change per step
-        size = np.max(np.abs(dy), axis=1)
-        new_h = np.where(size > 0, h * target_size / np.maximum(size, 1e-300), h)
-        h = np.clip(new_h, 1e-9, 1e-2)
-    dx = np.diag(h)
-    y = np.asarray(observe(np.concatenate([x0 + dx, x0 - dx]), targets), dtype=float)
-    return ((y[:nx] - y[nx:]) / (2.0 * h[:, None])).T
-
-
 @dataclass(frozen=True, eq=False)
 class KalmanSolution:
     """The steady-state filter of :class:`OutputFeedbackLQR` about one operating point.
@@ -801,7 +156,7 @@ class KalmanSolution:
     C : ndarray (p, nx)
         Jacobian of the filtered observation entries at the operating point.
     L : ndarray (nx, p)
-        Filter gain (current-estimate form, :func:`dlqe`).
+        Filter gain (current-estimate form, :func:`~agents.linalg.dlqe`).
     P : ndarray (nx, nx)
         Prior error covariance.
     eigenvalues : ndarray (nx,)
@@ -827,10 +182,6 @@ class KalmanSolution:
 # --------------------------------------------------------------------------------------------
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
-
-
 class _LQRBase:
     """Shared design cache and control law of the LQR policies."""
 
@@ -851,7 +202,7 @@ class _LQRBase:
 
     @staticmethod
     def _key(theta: np.ndarray) -> tuple[float, float]:
-        t = _wrap(np.asarray(theta, dtype=float))
+        t = wrap_angle(np.asarray(theta, dtype=float))
         return (round(float(t[0]), 12), round(float(t[1]), 12))
 
     def _cached(self, theta: np.ndarray, build: Callable[[np.ndarray], Any]) -> Any:
@@ -875,7 +226,7 @@ class _LQRBase:
 
     def _deviation(self, states: np.ndarray, sol: LQRSolution) -> np.ndarray:
         dx = states - sol.point.state
-        dx[..., :2] = _wrap(dx[..., :2])
+        dx[..., :2] = wrap_angle(dx[..., :2])
         return dx
 
     def torques(self, states: Any, target_theta: Any) -> np.ndarray:
@@ -916,13 +267,13 @@ class FullStateLQR(_LQRBase):
         ``() -> (states (B, nx), target_theta (B, 2))``, the privileged read used by
         :meth:`predict`. :meth:`from_env` provides one.
     task : str, optional
-        Selects the weights (:meth:`ControllerConfig.weights_for`); :meth:`from_env` passes
-        the env's task.
+        Selects the weights (:meth:`~agents.controller_config.ControllerConfig.weights_for`);
+        :meth:`from_env` passes the env's task.
 
     Notes
     -----
     Control law, with ``x*``, ``tau*`` the target's rest state and holding torque
-    (:func:`operating_point`) and ``K`` from :func:`design_lqr`:
+    (:func:`~agents.plant.operating_point`) and ``K`` from :func:`design_lqr`:
     ``a = clip((tau* - K (x - x*)) / tau_max, -1, 1)``. The design is repeated for each new
     target and cached.
     """
@@ -936,10 +287,12 @@ class FullStateLQR(_LQRBase):
 
     @classmethod
     def from_env(cls, env: Any, config: ControllerConfig | None = None) -> FullStateLQR:
-        """Build one for a FlexArm env (single or natively batched), reading its state.
+        """Build one for a FlexArm env (single, wrapped or natively batched), reading its state.
 
-        Uses ``env.unwrapped.model``, ``control_period``, ``torque_limits`` and the privileged
-        accessors ``states()`` / ``target_theta`` of the env (see :func:`agents.envutils`).
+        The model, control period, torque limits and task come from
+        :func:`agents.envutils.env_spec`; every :meth:`predict` reads the model states and
+        target joint angles through :func:`agents.envutils.privileged_state` (the env's
+        ``get_state()`` and ``target``).
         """
         from agents import envutils
 
@@ -971,9 +324,8 @@ class FullStateLQR(_LQRBase):
 #: those whose Jacobian is the same at every arm configuration (joint-angle errors to the
 #: target, joint rates, tip deflections, twists and their rates, all in the links' frames).
 #: The others (``cos``/``sin`` of the angles, the world-frame tip offsets and target error,
-#: the OB error) turn with the arm: a constant gain designed with their Jacobian at the
-#: target reads them with the wrong sign on large moves, where the estimate then diverged
-#: (fed every entry, the filter let 48 % of ``reach`` episodes end at the link-rate limit).
+#: the OB error) turn with the arm, so a constant gain designed with their Jacobian at the
+#: target would read them with the wrong sign on large moves (docs/results.md).
 FILTERED_OBSERVATIONS = (
     "theta1_error", "theta2_error", "theta1_dot", "theta2_dot",
     "inplane_1", "inplane_2", "outplane_1", "outplane_2", "twist_1", "twist_2",
@@ -988,8 +340,8 @@ class OutputFeedbackLQR(_LQRBase):
     Sees only what the agent sees: the (scaled) observation vector, of which the filter uses
     the entries `channels` (:data:`FILTERED_OBSERVATIONS` from :meth:`from_env`). The filter
     runs on the discretised linear model about the target (``Ad``, ``Bd``, the same as the
-    LQR's) with the constant gain ``L`` of :func:`dlqe`; the innovation uses the env's own
-    (nonlinear) observation function at the prior estimate, ``y - h(x^-)``, with the
+    LQR's) with the constant gain ``L`` of :func:`~agents.linalg.dlqe`; the innovation uses the
+    env's own (nonlinear) observation function at the prior estimate, ``y - h(x^-)``, with the
     joint-angle errors wrapped (`periods`):
 
     .. math::
@@ -998,9 +350,10 @@ class OutputFeedbackLQR(_LQRBase):
         \\hat x[k] = x^-[k] + L (y[k] - h(x^-[k])), \\quad
         \\tau[k] = \\mathrm{sat}(\\tau^* - K (\\hat x[k] - x^*)).
 
-    Noise covariances (:class:`KalmanNoise`, ``configs/lqr.yaml``): process
-    ``W = Bd diag((sigma_tau tau_max)^2) Bd^T + sigma_x^2 I`` (an unmodelled torque disturbance
-    and a small white state disturbance), measurement ``V = sigma_y^2 I`` in observation units.
+    Noise covariances (:class:`~agents.controller_config.KalmanNoise`, ``configs/lqr.yaml``):
+    process ``W = Bd diag((sigma_tau tau_max)^2) Bd^T + sigma_x^2 I`` (an unmodelled torque
+    disturbance and a small white state disturbance), measurement ``V = sigma_y^2 I`` in
+    observation units.
     The env's observations are noise-free, so these set the filter bandwidth; they are not
     sensor specifications. ``configs/lqr.yaml`` gives each task its own (``suppress_kalman``).
 
@@ -1023,7 +376,7 @@ class OutputFeedbackLQR(_LQRBase):
         Gauss-Newton iterations of the initial estimate.
     task : str, optional
         As :class:`FullStateLQR`; also selects the noise model
-        (:meth:`ControllerConfig.kalman_for`).
+        (:meth:`~agents.controller_config.ControllerConfig.kalman_for`).
     channels : sequence of int, optional
         Indices of the observation entries the filter uses (default all).
     periods : mapping int -> float, optional

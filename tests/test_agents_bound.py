@@ -15,8 +15,10 @@ from agents.bound import (
     optimal_suppression,
     prediction_matrices,
 )
+from agents.controller_config import load_controller_config
 from agents.envutils import privileged_state
-from agents.lqr import design_lqr, load_controller_config, operating_point
+from agents.lqr import design_lqr
+from agents.plant import operating_point
 from flexarm_env.dynamics.kinematics import tip_deflections
 
 

@@ -8,25 +8,18 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+import scipy.linalg
 import scipy.signal
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.baselines import PDPolicy, ZeroPolicy
 from agents.bound import OptimalSuppressionPolicy
+from agents.controller_config import ControllerConfig, LQRWeights, load_controller_config
 from agents.envutils import privileged_state
 from agents.evaluate import run_episodes
-from agents.lqr import (
-    ControllerConfig,
-    FullStateLQR,
-    LQRWeights,
-    OutputFeedbackLQR,
-    design_lqr,
-    dlqe,
-    dlqr,
-    load_controller_config,
-    operating_point,
-    zoh,
-)
+from agents.linalg import dlqe, dlqr, zoh
+from agents.lqr import FullStateLQR, OutputFeedbackLQR, design_lqr
+from agents.plant import operating_point
 from flexarm_env.config import ConfigError
 from flexarm_env.envs.settings import TASK_REWARD_SCALES, EnvSettings
 
@@ -89,6 +82,40 @@ def test_dlqe_matches_the_dual_scalar_solution(a, c, w, v):
 def test_dlqr_rejects_bad_input_with_a_clear_message(args, words):
     with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
         dlqr(*args)
+
+
+@pytest.mark.parametrize("env_id, theta, scipy_outcomes", [
+    ("FlexArm2BT-v0", (0.0, 0.5), ["ValueError", "ValueError"]),  # the doubling algorithm
+    ("FlexArm2B-v0", (0.0, 1.25), ["ValueError", "ok"]),  # scipy without balancing
+])
+def test_riccati_fallbacks_solve_the_arms_suppress_designs_where_scipy_fails(
+        monkeypatch, env_id, theta, scipy_outcomes):
+    # scipy.linalg.solve_discrete_are (balanced, then unbalanced) fails on these arms' own
+    # suppress designs; the fallbacks of agents.linalg still give a stabilising solution.
+    outcomes = []
+    solve = scipy.linalg.solve_discrete_are
+
+    def recorded(*args, **kwargs):
+        try:
+            X = solve(*args, **kwargs)
+        except ValueError:
+            outcomes.append("ValueError")
+            raise
+        outcomes.append("ok")
+        return X
+
+    monkeypatch.setattr(scipy.linalg, "solve_discrete_are", recorded)
+    env = gym.make(env_id, task="suppress")
+    u = env.unwrapped
+    weights = load_controller_config(env_id).weights_for("suppress")
+    sol = design_lqr(u.model, theta, u.dt, u.torque_limits, weights)
+    env.close()
+    assert outcomes == scipy_outcomes
+    assert sol.spectral_radius < 1.0
+    G = sol.Bd.T @ sol.X @ sol.Ad
+    residual = (sol.Ad.T @ sol.X @ sol.Ad - sol.X
+                - G.T @ np.linalg.solve(sol.Bd.T @ sol.X @ sol.Bd + sol.R, G) + sol.Q)
+    assert np.max(np.abs(residual)) < 1e-6 * np.max(np.abs(sol.X))
 
 
 def test_zoh_matches_scipy_cont2discrete():
@@ -374,6 +401,7 @@ SUPPRESS_RATIO_OUTPUT = 2.0  # measured 3.02: the filter starts without the rate
 def test_docstring_examples():
     import doctest
 
-    import agents.lqr
+    import agents.linalg
 
-    assert doctest.testmod(agents.lqr).failed == 0
+    result = doctest.testmod(agents.linalg)
+    assert result.attempted >= 3 and result.failed == 0
