@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from flexarm_env.config import ArmConfig
 from flexarm_env.dynamics import kernel
@@ -33,6 +34,13 @@ from flexarm_env.fem.link import DEFORMATION_KINDS, mesh_link
 from flexarm_env.fem.modal import LABELS, solve_modes
 
 _E3 = np.array([0.0, 0.0, 1.0])
+
+#: Reduced bases of :class:`FlexArmModel` (its ``basis`` keyword).
+BASES = ("clamped", "coupled")
+
+#: Elbow angles [rad] whose coupled arm modes span the ``"coupled"`` basis (``[0, pi]``; the
+#: span of each deformation kind is the same at ``-theta2``, the arm's mirror image).
+COUPLED_ANGLES = np.linspace(0.0, np.pi, 13)
 
 
 def _rotation(a: np.ndarray, i: int, j: int, k: int) -> np.ndarray:
@@ -153,6 +161,126 @@ def modal_basis(K: np.ndarray, M: np.ndarray, dof_kinds: tuple[str, ...],
     return shapes[:, chosen], tuple(labels[j] for j in chosen), np.asarray(freqs)[chosen]
 
 
+def _link_counts(modes, index: int) -> dict[str, int]:
+    """The mode counts of link ``index`` from a dict (both links) or a pair of dicts."""
+    return dict(modes[index]) if isinstance(modes, (tuple, list)) else dict(modes)
+
+
+def _loaded_link1_mass(full) -> np.ndarray:
+    """Link 1's elastic mass with everything outboard (straight, rigid) lumped at its tip."""
+    z2 = np.zeros((1, full[1].n))
+    M_b2 = body_terms(full[1], z2, z2, np.zeros((1, 3)), np.zeros((1, 3)),
+                      np.zeros((1, 3)))[0]
+    tip_map = np.vstack([full[0].tip_displacement, full[0].tip_rotation])
+    return full[0].M_uu + tip_map.T @ M_b2[0, :6, :6] @ tip_map
+
+
+def arm_mass_at_rest(full, theta2: float, joint2_free: bool = False) -> np.ndarray:
+    """Mass matrix of the undeformed arm at elbow angle ``theta2`` with joint 1 held.
+
+    ``full`` are both links' :class:`BodyInvariants`. Rows and columns are ``[q1, q2]`` with
+    joint 2 held and ``[theta2, q1, q2]`` with it free: :meth:`FlexArmModel.mass_matrix` at
+    ``q = (theta1, theta2, 0, 0)`` restricted to those coordinates.
+    """
+    b1, b2 = full
+    n1, n2 = b1.n, b2.n
+    z2 = np.zeros((1, n2))
+    M_b2 = body_terms(b2, z2, z2, np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)))[0][0]
+    Rz2t = rot_z(np.array([float(theta2)]))[0].T
+    off = 1 if joint2_free else 0
+    J = np.zeros((6 + n2, off + n1 + n2))
+    J[0:3, off:off + n1] = Rz2t @ b1.tip_displacement
+    J[3:6, off:off + n1] = Rz2t @ b1.tip_rotation
+    if joint2_free:
+        J[5, 0] = 1.0
+    J[6:, off + n1:] = np.eye(n2)
+    M = J.T @ M_b2 @ J
+    M[off:off + n1, off:off + n1] += b1.M_uu
+    return 0.5 * (M + M.T)
+
+
+def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
+                  angles: np.ndarray = COUPLED_ANGLES):
+    """Link bases spanning each link's share of the arm's lowest coupled modes.
+
+    At each elbow angle of ``angles``, with joint 1 held and joint 2 held or free, the arm's
+    lowest ``n`` modes at rest (``n`` the total of ``counts``) are split into the links'
+    parts, each scaled by ``1 / omega`` (equal strain energies) and split by deformation kind.
+    A link's basis of a kind spans the dominant ``counts[link][kind]`` directions of those
+    parts in the link's stiffness norm (SVD); the link's own clamped modes fill directions the
+    parts leave empty. Its columns are the clamped link's Ritz modes in that span (link 1
+    loaded as in the ``"clamped"`` basis), mass-normalised and sorted by frequency.
+
+    Returns ``(bases, kinds, frequencies_hz)``, one entry a link, as :func:`modal_basis` does.
+    Raises ``ValueError`` if a link's mesh has fewer DOFs of a kind than requested.
+    """
+    n1 = full[0].n
+    total = sum(int(v) for c in counts for v in c.values())
+    parts = ([], [])
+    for joint2_free in (False, True):
+        off = 1 if joint2_free else 0
+        K = scipy.linalg.block_diag(np.zeros((off, off)), full[0].K, full[1].K)
+        last = min(off + total, K.shape[0]) - 1
+        for theta2 in angles:
+            lam, V = scipy.linalg.eigh(K, arm_mass_at_rest(full, theta2, joint2_free),
+                                       subset_by_index=(off, last))
+            V = V[off:] / np.sqrt(lam)
+            parts[0].append(V[:n1])
+            parts[1].append(V[n1:])
+    masses = (_loaded_link1_mass(full), full[1].M_uu)
+    bases, kinds, freqs = [], [], []
+    for link, body in enumerate(full):
+        snaps, M_link = np.hstack(parts[link]), masses[link]
+        cols, labels, f_link = [], [], []
+        for kind in DEFORMATION_KINDS:
+            want = int(counts[link].get(kind, 0))
+            if want == 0:
+                continue
+            idx = np.array([i for i, k in enumerate(body.dof_kinds) if k == kind], dtype=int)
+            if idx.size < want:
+                raise ValueError(f"link {link + 1}'s mesh has only {idx.size} {kind} DOFs, "
+                                 f"{want} modes requested (use a finer mesh or fewer)")
+            K_k, M_k = body.K[np.ix_(idx, idx)], M_link[np.ix_(idx, idx)]
+            own = scipy.linalg.eigh(K_k, M_k)[1] / np.sqrt(scipy.linalg.eigh(
+                K_k, M_k, eigvals_only=True))
+            S = snaps[idx]
+            S = np.hstack([S, 1e-8 * max(np.abs(S).max(), 1e-300) / np.abs(own).max() * own])
+            L = np.linalg.cholesky(K_k)
+            U = np.linalg.svd(L.T @ S, full_matrices=False)[0][:, :want]
+            B = scipy.linalg.solve_triangular(L.T, U, lower=False)
+            lam, W = scipy.linalg.eigh(B.T @ K_k @ B, B.T @ M_k @ B)
+            B = B @ W
+            B = B * np.sign(B[np.abs(B).argmax(axis=0), np.arange(want)])
+            col = np.zeros((body.n, want))
+            col[idx] = B
+            cols.append(col)
+            labels += [kind] * want
+            f_link.append(np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi))
+        f_all = np.concatenate(f_link)
+        order = np.argsort(f_all, kind="stable")
+        bases.append(np.hstack(cols)[:, order])
+        kinds.append(tuple(labels[i] for i in order))
+        freqs.append(f_all[order])
+    return tuple(bases), tuple(kinds), tuple(freqs)
+
+
+def rest_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = False
+                     ) -> np.ndarray:
+    """Natural frequencies [Hz], ascending, of ``model`` at rest at elbow angle ``theta2``.
+
+    The arm is undeformed, without gravity, joint 1 held and joint 2 held or free (its rigid
+    mode left out): the generalised eigenproblem of ``K`` and :meth:`FlexArmModel.mass_matrix`
+    over those coordinates, i.e. the locked-joint linearisation of the model there.
+    """
+    q = np.zeros(model.nq)
+    q[1] = theta2
+    keep = np.arange(1 if joint2_free else 2, model.nq)
+    lam = scipy.linalg.eigh(model.K[np.ix_(keep, keep)],
+                            model.mass_matrix(q)[np.ix_(keep, keep)], eigvals_only=True)
+    freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
+    return freqs[1:] if joint2_free else freqs
+
+
 class FlexArmModel:
     """The coupled dynamics of one arm configuration, built once from an :class:`ArmConfig`.
 
@@ -162,42 +290,52 @@ class FlexArmModel:
         Links, hubs, payload, gravity, damping and discretisation.
     elements_per_link, element, axial : optional
         Override the config's discretisation.
-    modes : "config", None or dict
+    modes : "config", None, dict or pair of dicts
         Modal reduction: ``"config"`` uses ``cfg.discretization.modes`` (None there means the
         full FE model), ``None`` forces the full model, a dict ``{"inplane": 2, ...}`` sets the
-        modes kept per link and kind.
+        modes kept per link and kind, a pair of dicts sets them for link 1 and link 2.
+    basis : "clamped" or "coupled"
+        The reduced basis (with ``modes``). ``"clamped"``: each link's lowest clamped modes
+        of each kind, link 1's with everything outboard lumped rigidly at its tip, the arm
+        straight. ``"coupled"``: each link's share of the arm's lowest modes at rest over elbow
+        angles, with joint 2 held and free (:func:`coupled_basis`), so that the reduced arm's
+        modes follow the full model's away from the straight arm too.
 
     Notes
     -----
     Damping acts on the elastic coordinates only: ``D_i = (eta + beta) K_i + alpha M_uu,i`` for
     each link (Kelvin-Voigt ``eta``, Rayleigh ``alpha``, ``beta``); joint friction is not
-    modelled. The mode basis of link 1 is computed with everything outboard of it (hub 2,
-    link 2, payload, straight arm) lumped rigidly at its tip. Link modes are clamped at the
-    hub: they converge slowly to the modes of the arm with its joints free (torque-driven),
-    so the default :class:`~flexarm_env.config.ModalReduction` keeps 5 bending modes of each
-    kind, the fewest that track the full model within 1 % on Table 5 over 5 s (measured
-    errors and the cost in frequency and RK4 substeps in ``docs/model_reduction.md``, the
-    check in ``tests/test_dynamics.py``). The model is linear-elastic in each floating frame,
-    without geometric (centrifugal) stiffening.
+    modelled. Link modes are clamped at the hub: they converge slowly to the modes of the arm
+    with its joints free (torque-driven), so the default
+    :class:`~flexarm_env.config.ModalReduction` keeps 5 bending modes of each kind, the fewest
+    that track the full model within 1 % on Table 5 over 5 s (measured errors and the cost in
+    frequency and RK4 substeps in ``docs/model_reduction.md``, the check in
+    ``tests/test_dynamics.py``). The model is linear-elastic in each floating frame, without
+    geometric (centrifugal) stiffening.
     """
 
     def __init__(self, cfg: ArmConfig, *, elements_per_link: int | None = None,
                  element: str | None = None, axial: bool | None = None,
-                 modes: str | dict | None = "config"):
+                 modes: str | dict | tuple[dict, dict] | None = "config",
+                 basis: str = "clamped"):
         disc = cfg.discretization
         self.config = cfg
         self.element = element or disc.element
         self.elements_per_link = int(elements_per_link or disc.elements_per_link)
         self.axial = disc.axial if axial is None else bool(axial)
+        if basis not in BASES:
+            raise ValueError(f"basis must be one of {BASES}, got {basis!r}")
+        self.basis = basis
         if modes == "config":
             modes = None if disc.modes is None else {
                 kind: getattr(disc.modes, kind) for kind in DEFORMATION_KINDS}
-        self.modes = None if modes is None else dict(modes)
-        if self.element == "plane" and self.modes is not None:
-            self.modes = {k: (v if k in ("inplane", "axial") else 0)
-                          for k, v in self.modes.items()}
-        if self.modes is not None and not self.axial:
-            self.modes["axial"] = 0
+        if isinstance(modes, (tuple, list)):
+            if len(modes) != 2:
+                raise ValueError(f"modes must be a dict or a pair of dicts (link 1, link 2), "
+                                 f"got {len(modes)} entries")
+            self.modes = tuple(self._kept(m) for m in modes)
+        else:
+            self.modes = None if modes is None else self._kept(modes)
         self.gravity = np.asarray(cfg.gravity, dtype=float)
 
         meshes = [mesh_link(link, self.elements_per_link, self.element, self.axial)
@@ -237,22 +375,28 @@ class FlexArmModel:
         self._kernel_params = None
 
     # ------------------------------------------------------------------ construction
+    def _kept(self, counts) -> dict[str, int]:
+        """Mode counts of one link, with the kinds this element or mesh lacks set to 0."""
+        kept = dict(counts)
+        if self.element == "plane":
+            kept = {k: (v if k in ("inplane", "axial") else 0) for k, v in kept.items()}
+        if not self.axial:
+            kept["axial"] = 0
+        return kept
+
     def _reduce(self, full):
-        """Project both links onto their lowest clamped modes of each kind."""
-        # Everything outboard of link 1 (straight, theta2 = 0) as a rigid 6x6 inertia at its tip.
-        z2 = np.zeros((1, full[1].n))
-        M_b2, _, _, _ = body_terms(full[1], z2, z2, np.zeros((1, 3)), np.zeros((1, 3)),
-                                   np.zeros((1, 3)))
-        tip_map = np.vstack([full[0].tip_displacement, full[0].tip_rotation])
-        loaded_M1 = full[0].M_uu + tip_map.T @ M_b2[0, :6, :6] @ tip_map
-        bodies, kinds, freqs, bases = [], [], [], []
-        for body, M in zip(full, (loaded_M1, full[1].M_uu), strict=True):
-            basis, labels, f = modal_basis(body.K, M, body.dof_kinds, self.modes)
-            bodies.append(body.project(basis, labels))
-            kinds.append(labels)
-            freqs.append(f)
-            bases.append(basis)
-        return tuple(bodies), tuple(kinds), tuple(freqs), tuple(bases)
+        """Project both links onto the reduced basis ``self.basis`` (see the class notes)."""
+        counts = (_link_counts(self.modes, 0), _link_counts(self.modes, 1))
+        if self.basis == "coupled":
+            bases, kinds, freqs = coupled_basis(full, counts)
+        else:
+            # Link 1 with everything outboard (straight, rigid) lumped at its tip.
+            masses = (_loaded_link1_mass(full), full[1].M_uu)
+            bases, kinds, freqs = zip(*(modal_basis(body.K, M, body.dof_kinds, c)
+                                        for body, M, c in zip(full, masses, counts,
+                                                              strict=True)), strict=True)
+        bodies = tuple(body.project(b, k) for body, b, k in zip(full, bases, kinds, strict=True))
+        return bodies, tuple(kinds), tuple(freqs), tuple(bases)
 
     @property
     def nq(self) -> int:

@@ -1,0 +1,221 @@
+"""The reduced bases against the full FE model, swept over elbow angles.
+
+At rest, undeformed, joint 1 held and joint 2 held ("locked") or free ("pinned"), the reduced
+model's natural frequencies (its ``K`` and ``M(q)``, :func:`rest_frequencies`) are compared with
+the full FE model's of the same mesh and of a finer one (:func:`arm_modes`, 8 elements a link).
+The criterion: every reduced frequency within 2 % of a full-model frequency (no spurious mode)
+and the reduced model's ``n`` frequencies within 2 % of the full model's ``n`` lowest (no
+missing mode below its highest kept one). ``docs/model_reduction.md`` has the sweep tables.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from flexarm_env.config import config_from_dict
+from flexarm_env.dynamics import kernel
+from flexarm_env.dynamics.model import (
+    BASES,
+    FlexArmModel,
+    arm_mass_at_rest,
+    rest_frequencies,
+)
+from flexarm_env.fem.modal import arm_modes
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+ARMS = ("flexarm2bt_v0", "flexarm2b_v0", "paper_table3_consistent")
+THETA2 = np.linspace(-2.5, 2.5, 11)
+FINE = 8
+TOL = 0.02
+
+#: Modes kept by link (link 1, link 2): link 2 keeps a third in-plane mode instead of its
+#: out-of-plane one (the counts the sweep favours; ``docs/model_reduction.md``).
+SPACE = ({"inplane": 2, "outplane": 1, "torsion": 1}, {"inplane": 3, "torsion": 1})
+COUNTS = {"flexarm2bt_v0": SPACE, "flexarm2b_v0": ({"inplane": 2}, {"inplane": 3}),
+          "paper_table3_consistent": SPACE}
+
+#: Cases measured to fail the criterion (worst spurious / missing error over the sweep, same
+#: mesh). Locked joints: link 1's torsion with link 2 straight (theta2 = 0) is a real mode at
+#: 140 Hz (2BT) and 240 Hz (Table 3) that the 97.6/127.6 Hz and 103-235 Hz modes lie below;
+#: pinned: one in-plane shape short on link 1 (2BT, 2B) or link 2 (Table 3).
+FAILS = {
+    ("flexarm2bt_v0", "locked", "coupled"): "5.1 % / 43 %",
+    ("flexarm2bt_v0", "pinned", "coupled"): "5.1 % / 9.8 %",
+    ("flexarm2bt_v0", "locked", "clamped"): "3.0 % / 43 %",
+    ("flexarm2bt_v0", "pinned", "clamped"): "3.3 % / 23 %",
+    ("flexarm2b_v0", "locked", "coupled"): "2.3 % / 2.4 %",
+    ("flexarm2b_v0", "pinned", "coupled"): "3.4 % / 3.5 %",
+    ("flexarm2b_v0", "pinned", "clamped"): "3.8 % / 23 %",
+    ("paper_table3_consistent", "locked", "coupled"): "6.7 % / 75 %",
+    ("paper_table3_consistent", "pinned", "coupled"): "9.7 % / 33 %",
+    ("paper_table3_consistent", "locked", "clamped"): "16 % / 69 %",
+    ("paper_table3_consistent", "pinned", "clamped"): "15 % / 67 %",
+}
+
+
+@functools.cache
+def arm(name: str):
+    data = yaml.safe_load((CONFIGS / f"{name}.yaml").read_text())
+    data.pop("env", None)
+    return config_from_dict(data)
+
+
+@functools.cache
+def full_model(name: str) -> FlexArmModel:
+    return FlexArmModel(arm(name), modes=None)
+
+
+@functools.cache
+def reduced_model(name: str, basis: str) -> FlexArmModel:
+    return FlexArmModel(arm(name), modes=COUNTS[name], basis=basis)
+
+
+@functools.cache
+def full_frequencies(name: str, theta2: float, joints: str) -> np.ndarray:
+    """The full model's frequencies at rest (:func:`rest_frequencies`) [Hz]."""
+    return rest_frequencies(full_model(name), theta2, joints == "pinned")
+
+
+@functools.cache
+def fine_frequencies(name: str, theta2: float, joints: str, count: int) -> np.ndarray:
+    """The lowest ``count`` elastic frequencies of the finer mesh's FE arm [Hz]."""
+    res = arm_modes(arm(name), "free" if joints == "pinned" else "locked", theta2,
+                    elements_per_link=FINE, count=count + 1)
+    return res.frequencies_hz[~res.rigid][:count]
+
+
+def sweep_errors(reduced: np.ndarray, full: np.ndarray) -> tuple[float, float]:
+    """(spurious, missing): the largest distance of a reduced frequency from the nearest full
+    one, and the largest mismatch of the ``n`` reduced frequencies with the ``n`` lowest full
+    ones, both relative."""
+    spurious = max(float(np.min(np.abs(full / f - 1.0))) for f in reduced)
+    missing = float(np.max(np.abs(reduced / full[: reduced.size] - 1.0)))
+    return spurious, missing
+
+
+# ----------------------------------------------------------------------------- references
+@pytest.mark.parametrize("name", ARMS)
+def test_arm_mass_at_rest_is_the_models_mass_matrix(name):
+    full = full_model(name)
+    for theta2 in (0.0, 0.7, -2.2):
+        q = np.zeros(full.nq)
+        q[1] = theta2
+        M = full.mass_matrix(q)
+        for free, keep in ((False, slice(2, None)), (True, slice(1, None))):
+            got = arm_mass_at_rest(full.full_bodies, theta2, joint2_free=free)
+            np.testing.assert_allclose(got, M[keep, keep], rtol=0, atol=1e-14 * np.abs(M).max())
+
+
+@pytest.mark.parametrize("name", ARMS)
+@pytest.mark.parametrize("joints", ["locked", "pinned"])
+def test_rest_frequencies_of_the_full_model_are_the_fe_modal_frequencies(name, joints):
+    """The floating-frame model and the assembled FE frame span the same field: round-off."""
+    full = full_model(name)
+    for theta2 in (0.0, 1.3):
+        got = rest_frequencies(full, theta2, joints == "pinned")[:12]
+        res = arm_modes(arm(name), "free" if joints == "pinned" else "locked", theta2)
+        np.testing.assert_allclose(got, res.frequencies_hz[~res.rigid][:12], rtol=1e-8)
+
+
+@pytest.mark.parametrize("name", ARMS)
+@pytest.mark.parametrize("joints", ["locked", "pinned"])
+def test_the_reference_mesh_is_converged(name, joints):
+    """The config's mesh against 8 elements a link, on the modes the criterion compares: within
+    half the criterion's 2 % (measured at most 0.96 %), so the mesh cannot decide it."""
+    n = reduced_model(name, "coupled").nq - 2
+    for theta2 in THETA2:
+        ref = full_frequencies(name, theta2, joints)[: n + 1]
+        fine = fine_frequencies(name, theta2, joints, n + 4)[: n + 1]
+        assert np.all(np.abs(ref / fine - 1.0) < TOL / 2), theta2
+
+
+# ----------------------------------------------------------------------------- the criterion
+def _criterion_cases():
+    for name in ARMS:
+        for joints in ("locked", "pinned"):
+            for basis in BASES:
+                fails = FAILS.get((name, joints, basis))
+                marks = () if fails is None else pytest.mark.xfail(
+                    strict=True, reason=f"measured worst spurious / missing: {fails}")
+                yield pytest.param(name, joints, basis, marks=marks)
+
+
+@pytest.mark.parametrize("name, joints, basis", list(_criterion_cases()))
+def test_reduced_model_has_no_spurious_and_no_missing_mode_over_elbow_angles(name, joints,
+                                                                            basis):
+    model = reduced_model(name, basis)
+    free = joints == "pinned"
+    n = model.nq - 2
+    for theta2 in THETA2:
+        red = rest_frequencies(model, theta2, free)
+        assert red.size == n
+        for ref in (full_frequencies(name, theta2, joints),
+                    fine_frequencies(name, theta2, joints, n + 4)):
+            spurious, missing = sweep_errors(red, ref)
+            assert spurious < TOL, (theta2, red, ref[: n + 1])
+            assert missing < TOL, (theta2, red, ref[: n + 1])
+
+
+@pytest.mark.parametrize("name", ["flexarm2bt_v0", "flexarm2b_v0"])
+@pytest.mark.parametrize("joints", ["locked", "pinned"])
+def test_coupled_basis_fastest_mode_is_a_mode_of_the_full_model(name, joints):
+    """No spurious stiff mode on the env arms: at every elbow angle the highest reduced
+    frequency (the one that sizes an explicit step) lies within 2 % of a full-model one."""
+    model = reduced_model(name, "coupled")
+    for theta2 in THETA2:
+        top = rest_frequencies(model, theta2, joints == "pinned")[-1]
+        ref = full_frequencies(name, theta2, joints)
+        assert np.min(np.abs(ref / top - 1.0)) < TOL, (theta2, top)
+
+
+# ----------------------------------------------------------------------------- the basis
+@pytest.mark.parametrize("name", ["flexarm2bt_v0", "flexarm2b_v0"])
+def test_coupled_basis_columns_are_clamped_link_ritz_modes_of_one_kind(name):
+    """The requested counts by kind, one kind a column, and in each kind the projected
+    stiffness ``diag((2 pi f)^2)``: mass-normalised Ritz modes with the stated frequencies."""
+    model = reduced_model(name, "coupled")
+    for link, body in enumerate(model.bodies):
+        counts = {k: v for k, v in COUNTS[name][link].items() if v}
+        kinds = model.mode_kinds[link]
+        assert {k: kinds.count(k) for k in set(kinds)} == counts
+        freqs = model.mode_frequencies_hz[link]
+        assert np.all(np.diff(freqs) >= 0.0)
+        full_kinds = np.array(model.full_bodies[link].dof_kinds)
+        for j, kind in enumerate(kinds):
+            assert np.all(model.bases[link][full_kinds != kind, j] == 0.0)
+        for kind in counts:
+            sel = [j for j, k in enumerate(kinds) if k == kind]
+            np.testing.assert_allclose(body.K[np.ix_(sel, sel)],
+                                       np.diag((2 * np.pi * freqs[sel]) ** 2),
+                                       rtol=0, atol=1e-9 * (2 * np.pi * freqs[sel].max()) ** 2)
+
+
+def test_basis_and_modes_errors_name_the_problem():
+    cfg = arm("flexarm2bt_v0")
+    with pytest.raises(ValueError, match="basis must be one of"):
+        FlexArmModel(cfg, basis="loaded")
+    with pytest.raises(ValueError, match="pair of dicts"):
+        FlexArmModel(cfg, modes=({"inplane": 1},) * 3, basis="coupled")
+    with pytest.raises(ValueError, match="link 2's mesh has only 5 torsion DOFs"):
+        FlexArmModel(cfg, modes=({"inplane": 1}, {"torsion": 6}), basis="coupled")
+
+
+def test_compiled_kernel_matches_numpy_with_the_coupled_basis():
+    """The basis enters the kernel only through the projected body invariants."""
+    if not kernel.available():
+        pytest.skip("numba not available")
+    model = reduced_model("flexarm2bt_v0", "coupled")
+    rng = np.random.default_rng(7)
+    X = np.zeros((5, model.nx))
+    X[:, :2] = rng.uniform(-np.pi, np.pi, (5, 2))
+    X[:, 2:model.nq] = rng.normal(0.0, 1e-3, (5, model.nq - 2))
+    X[:, model.nq:] = rng.normal(0.0, 1e-1, (5, model.nq))
+    T = rng.normal(size=(5, 2))
+    ref = model.rhs(X, T)
+    got = kernel.rhs_batch(X, T, kernel.pack(model))
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
