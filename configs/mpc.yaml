@@ -1,0 +1,22 @@
+# Linear MPC of the FlexArm environments (agents/mpc.py), keyed by env id like configs/lqr.yaml.
+#
+# horizon: prediction horizon [control periods]; the terminal cost is the LQR cost-to-go.
+# linearization_step: spacing [rad] of the grid of operating points the plant is linearised
+#   at as the arm moves; within target_radius [rad] of the target the target's own
+#   linearisation (LQR's) is used.
+# weights / suppress_weights: stage weights in the format of configs/lqr.yaml's (Bryson's
+#   rule); null takes the LQR weights of configs/lqr.yaml for the task.
+# solver: OSQP tolerances (on the cost scaled to unit mean Hessian diagonal), iterations before
+#   a solve falls back to the saturated LQR action, and the (fixed) ADMM step size.
+FlexArm2BT-v0: &flexarm
+  horizon: 30
+  linearization_step: 0.1
+  target_radius: 0.05
+  weights: null
+  suppress_weights: null
+  solver:
+    eps_abs: 1.0e-7
+    eps_rel: 1.0e-7
+    max_iter: 4000
+    rho: 0.1
+FlexArm2B-v0: *flexarm
