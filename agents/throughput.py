@@ -10,7 +10,7 @@ alternating the natively batched env
 (:class:`flexarm_env.envs.sb3.FlexArmSB3VecEnv`) and a ``DummyVecEnv`` of single
 ``gymnasium.make`` envs in one process, ``--repeats`` times each, and prints the median env
 steps per second and the median share of the wall time spent inside the env (reset and step,
-measured by a wrapper around the raw VecEnv). torch and BLAS run single-threaded.
+measured around the raw VecEnv's calls). torch and BLAS run single-threaded.
 """
 
 from __future__ import annotations
@@ -27,6 +27,28 @@ from typing import Any
 __all__ = ["main", "measure"]
 
 
+def _time_env(venv: Any) -> dict[str, float]:
+    """Patch the innermost VecEnv of `venv` to add up its wall time (``["env"]``, seconds)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    while isinstance(venv, VecEnvWrapper):
+        venv = venv.venv
+    spent = {"env": 0.0}
+
+    def timed(call):
+        def wrapper(*args):
+            start = time.perf_counter()
+            try:
+                return call(*args)
+            finally:
+                spent["env"] += time.perf_counter() - start
+        return wrapper
+
+    for name in ("reset", "step_async", "step_wait"):
+        setattr(venv, name, timed(getattr(venv, name)))
+    return spent
+
+
 def measure(kind: str, n_envs: int, timesteps: int, seed: int = 0,
             env_id: str = "FlexArm2BT-v0") -> dict[str, Any]:
     """One timed PPO run on `kind` (``"native"`` or ``"dummy"``)."""
@@ -34,7 +56,7 @@ def measure(kind: str, n_envs: int, timesteps: int, seed: int = 0,
     import io
     import tempfile
 
-    from agents.train import FlexArmExperiment, config_file, find_timed
+    from agents.train import FlexArmExperiment, config_file
 
     with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
         experiment = FlexArmExperiment(
@@ -42,14 +64,14 @@ def measure(kind: str, n_envs: int, timesteps: int, seed: int = 0,
             eval_freq=0, save_freq=0, hyperparams={"n_envs": n_envs}, seed=seed, verbose=0,
             device="cpu", config=config_file("ppo"))
         model, _ = experiment.setup_experiment()
-        timed = find_timed(model.get_env())
+        spent = _time_env(model.get_env())
         start = time.perf_counter()
         model.learn(timesteps)
         wall = time.perf_counter() - start
         model.get_env().close()
     return {"vec_env": kind, "n_envs": n_envs, "timesteps": int(model.num_timesteps),
             "wall_time_s": wall, "steps_per_second": model.num_timesteps / wall,
-            "env_time_share": timed.env_time / wall}
+            "env_time_share": spent["env"] / wall}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

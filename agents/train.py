@@ -2,60 +2,38 @@
 
 Usage::
 
-    python -m agents.train --algo ppo --env FlexArm2BT-v0 --timesteps 200000 --seed 0 \\
-        --out runs/ppo [--resume | --force] [--hyperparams KEY=VALUE ...] [--residual lqr]
-    python -m agents.train --algo sac --out runs/study -optimize --storage study.db \\
-        --study-name sac-reach --n-trials 20 --timesteps 50000
+    python -m agents.train --algo ppo --timesteps 200000 --seed 0 --out runs/ppo \\
+        [--resume | --force] [--hyperparams KEY=VALUE ...] [--residual lqr]
+    python -m agents.train --algo sac --timesteps 50000 --out runs/tune -optimize \\
+        --storage sqlite:///sac.db --study-name sac-reach --n-trials 20
 
-rl_zoo3's :class:`~rl_zoo3.exp_manager.ExperimentManager` does the work: hyperparameters from
-a zoo file keyed by env id (``configs/<algo>.yaml``, else zoo's own ``hyperparams/<algo>.yml``),
-schedules, ``VecNormalize``, evaluation, checkpoints, loading a trained agent, and Optuna
-(``-optimize``, ``--storage``, ``--study-name``, ``--n-jobs``, ...). Every algorithm of
-``rl_zoo3.utils.ALGOS`` is accepted (``tqc`` and ``ppo_lstm`` come from sb3-contrib).
-:class:`FlexArmExperiment` adds only what zoo lacks:
+rl_zoo3's ``ExperimentManager`` does the work: the zoo hyperparameter file keyed by env id
+(``configs/<algo>.yaml``, else zoo's own), schedules, ``VecNormalize``, evaluation,
+checkpoints, continuing a trained agent, and Optuna (``-optimize``, ``--storage``,
+``--n-jobs``, ...), for every zoo algorithm with Box actions (``tqc`` and ``ppo_lstm`` from
+sb3-contrib). :class:`FlexArmExperiment` adds what zoo lacks: the natively batched env through
+:class:`flexarm_env.envs.sb3.FlexArmSB3VecEnv` (``--vec-env dummy``: zoo's ``DummyVecEnv``),
+``--residual lqr`` (:mod:`agents.residual`), TensorBoard ``reward_terms/*``, a resume that
+carries the step count on, and the run folder below. Hyperparameter files, tuning and the run
+folder are described in ``docs/training.md``.
 
-- the natively batched env through its SB3 adapter
-  (:class:`flexarm_env.envs.sb3.FlexArmSB3VecEnv`; ``--vec-env dummy`` gives zoo's
-  ``DummyVecEnv`` of single envs instead), evaluation envs seeded apart from training;
-- ``--residual lqr``: the agent's action is a residual on the full-state LQR action
-  (:mod:`agents.residual`), on either vec env;
-- TensorBoard ``reward_terms/*`` (the env's reward terms, mean per step);
-- a run folder that ``python -m agents.evaluate --policy <algo>:<folder>`` reads, ``--resume``
-  that carries the step count on, and Ctrl-C that saves and says how to continue.
+Run folder ``--out``: ``config.yaml`` (the resolved run, written before training),
+``model.zip`` and ``vecnormalize.pkl`` (final, also on Ctrl-C), ``replay_buffer.pkl``
+(off-policy), ``best_model.zip`` and ``best_vecnormalize.pkl`` with ``evaluations.npz``,
+``checkpoints/``, ``tb/``, ``train_<steps>.monitor.csv`` (episodes, for zoo's plots), and
+zoo's own record ``<env id>/`` with ``<env id>.zip`` (links to the final model), which
+``rl_zoo3.enjoy`` reads. ``python -m agents.evaluate --policy
+<algo>:<folder>`` loads it. A folder holding a run is not overwritten without ``--force``;
+``--resume`` continues it to the total ``--timesteps``; Ctrl-C saves and exits with 130.
 
-Outputs in ``--out``:
-
-``config.yaml``
-    The resolved run (algorithm, env id and kwargs, seed, vec env, residual, every
-    hyperparameter as zoo read it, versions, the commands), written before training.
-``model.zip``, ``vecnormalize.pkl``
-    The final model and its normalisation (also written on Ctrl-C); ``replay_buffer.pkl``
-    for off-policy algorithms unless ``--no-save-replay-buffer``.
-``best_model.zip``, ``best_vecnormalize.pkl``, ``evaluations.npz``
-    The best model by zoo's ``EvalCallback`` and the normalisation it was evaluated with.
-``checkpoints/``
-    ``rl_model_<steps>_steps.zip`` with their ``VecNormalize``.
-``tb/``, ``train_<steps>.monitor.csv``, ``timing.json``
-    TensorBoard logs, episode records (zoo's ``plot_train`` reads them), throughput and the
-    share of wall time inside the env.
-``<env id>/`` and ``<env id>.zip``
-    zoo's own record (``config.yml``, ``args.yml``, ``command.txt``) and links to the final
-    model and normalisation, so that ``rl_zoo3.enjoy`` finds a run folder named as zoo names
-    its own (``--out logs/ppo/FlexArm2BT-v0_1``).
-
-``--resume`` continues the run in ``--out`` with its saved configuration until the total
-``--timesteps`` (default: the saved one); a folder holding a run is not overwritten without
-``--force``. Ctrl-C saves the model and its normalisation and exits with status 130.
-
-Seeds: ``--seed`` (random when omitted, printed and saved) goes through ``set_random_seed`` and
-the model; training env ``i`` is seeded ``seed + steps done + i`` and evaluation env ``i``
-``seed + 10000 + i``. torch runs single-threaded by default (``--torch-threads``).
+Seeds: ``--seed`` (random when omitted; printed and saved) goes to ``set_random_seed`` and the
+model; training env ``i`` is seeded ``seed + steps done + i``, evaluation env ``i``
+``seed + 10000 + i``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import shutil
@@ -71,17 +49,18 @@ __all__ = ["FlexArmExperiment", "RunPaths", "TrainingError",  # noqa: F822 (lazy
 
 #: Reward terms of the env's ``info`` logged to TensorBoard.
 REWARD_TERMS = ("reward_tip", "reward_deflection", "reward_rate", "reward_control")
-
 #: Seed offset of the evaluation env.
 EVAL_SEED_OFFSET = 10_000
-
 #: rl_zoo3 algorithms for discrete actions only (the FlexArm action is a Box).
 DISCRETE_ONLY = ("dqn", "qrdqn")
-
 #: Keys of a zoo hyperparameter entry that are not keywords of the algorithm.
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "env_wrapper",
             "vec_env_wrapper", "callback", "frame_stack", "monitor_kwargs", "noise_type",
             "noise_std")
+_FILES = {"config": "config.yaml", "model": "model.zip", "vecnormalize": "vecnormalize.pkl",
+          "best_model": "best_model.zip", "best_vecnormalize": "best_vecnormalize.pkl",
+          "replay_buffer": "replay_buffer.pkl", "checkpoints": "checkpoints",
+          "tensorboard": "tb", "evaluations": "evaluations.npz"}
 
 
 class TrainingError(Exception):
@@ -89,28 +68,23 @@ class TrainingError(Exception):
 
 
 class RunPaths:
-    """The files of a training run folder."""
+    """The files of a run folder: an attribute for each of :data:`_FILES`, and zoo's
+    ``zoo_params`` folder and ``zoo_model`` link."""
 
-    def __init__(self, out: str, env_id: str = "FlexArm2BT-v0"):
+    def __init__(self, out: str, env_id: str):
         self.out = out
-        join = lambda name: os.path.join(out, name)  # noqa: E731
-        self.config, self.model, self.vecnormalize = (
-            join("config.yaml"), join("model.zip"), join("vecnormalize.pkl"))
-        self.best_model, self.best_vecnormalize = join("best_model.zip"),\
-            join("best_vecnormalize.pkl")
-        self.replay_buffer, self.checkpoints = join("replay_buffer.pkl"), join("checkpoints")
-        self.tensorboard, self.evaluations = join("tb"), join("evaluations.npz")
-        self.timing = join("timing.json")
-        self.zoo_params, self.zoo_model = join(env_id), join(f"{env_id}.zip")
+        for key, name in _FILES.items():
+            setattr(self, key, os.path.join(out, name))
+        self.zoo_params, self.zoo_model = os.path.join(out, env_id), os.path.join(
+            out, f"{env_id}.zip")
 
     def owned(self) -> list[str]:
         """Every path a run writes (what ``--force`` removes)."""
-        monitors = [os.path.join(self.out, name) for name in
-                    (os.listdir(self.out) if os.path.isdir(self.out) else ())
-                    if name.endswith(".monitor.csv")]
-        return [self.config, self.model, self.vecnormalize, self.best_model,
-                self.best_vecnormalize, self.replay_buffer, self.checkpoints, self.tensorboard,
-                self.evaluations, self.timing, self.zoo_params, self.zoo_model, *monitors]
+        names = [*_FILES.values(), os.path.basename(self.zoo_params),
+                 os.path.basename(self.zoo_model)]
+        if os.path.isdir(self.out):
+            names += [n for n in os.listdir(self.out) if n.endswith(".monitor.csv")]
+        return [os.path.join(self.out, name) for name in names]
 
     def holds_run(self) -> bool:
         return any(os.path.exists(p) for p in (self.config, self.model, self.best_model))
@@ -144,43 +118,21 @@ def parse_assignments(items: Sequence[str] | None, flag: str) -> dict[str, Any]:
     return out
 
 
-def _timed_vec_env(venv: Any) -> Any:
-    """`venv` in a wrapper that adds up the wall time spent inside it (``env_time``)."""
-    from stable_baselines3.common.vec_env import VecEnvWrapper
+def _experiment_class() -> type:
+    import gymnasium as gym
+    import yaml
+    from rl_zoo3.exp_manager import ExperimentManager
+    from rl_zoo3.utils import ALGOS
+    from stable_baselines3.common.callbacks import (
+        BaseCallback,
+        CheckpointCallback,
+        EvalCallback,
+        ProgressBarCallback,
+    )
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-    class TimedVecEnv(VecEnvWrapper):
-        def __init__(self, inner):
-            super().__init__(inner)
-            self.env_time = 0.0
-
-        def _timed(self, call, *args):
-            start = time.perf_counter()
-            try:
-                return call(*args)
-            finally:
-                self.env_time += time.perf_counter() - start
-
-        def reset(self):
-            return self._timed(self.venv.reset)
-
-        def step_async(self, actions):
-            self._timed(self.venv.step_async, actions)
-
-        def step_wait(self):
-            return self._timed(self.venv.step_wait)
-
-    return TimedVecEnv(venv)
-
-
-def find_timed(venv: Any) -> Any:
-    """The timing wrapper inside `venv` (None if there is none)."""
-    while venv is not None and not hasattr(venv, "env_time"):
-        venv = getattr(venv, "venv", None)
-    return venv
-
-
-def _callback_classes():
-    from stable_baselines3.common.callbacks import BaseCallback
+    from agents.residual import ResidualLQR, ResidualLQRVecEnv
 
     class RewardTermsCallback(BaseCallback):
         """Logs the mean of each reward term of ``info`` per step (``reward_terms/*``)."""
@@ -206,31 +158,15 @@ def _callback_classes():
                 norm.save(self.path)
             return True
 
-    return RewardTermsCallback, SaveBestVecNormalize
-
-
-def _experiment_class():
-    import gymnasium as gym
-    import yaml
-    from rl_zoo3.exp_manager import ExperimentManager
-    from stable_baselines3.common.callbacks import (
-        CheckpointCallback,
-        EvalCallback,
-        ProgressBarCallback,
-    )
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
-
     class FlexArmExperiment(ExperimentManager):
         """zoo's ``ExperimentManager`` on the batched FlexArm env, writing an agents run folder.
 
         Parameters
         ----------
         args : argparse.Namespace
-            Saved in zoo's ``args.yml``.
+            Saved as zoo's ``args.yml``.
         out : str
-            The run folder (zoo's ``save_path``; optimisation reports go to
-            ``<out>/<algo>/``).
+            The run folder (zoo's ``save_path`` and ``log_folder``).
         vec_env : {"native", "dummy"}
             The batched env's SB3 adapter, or zoo's ``DummyVecEnv`` of single envs.
         residual : {None, "lqr"}
@@ -238,7 +174,7 @@ def _experiment_class():
         residual_scale : float
             Multiplier of the residual action.
         saved_hyperparams : dict, optional
-            A resumed run's hyperparameters (instead of reading the zoo file).
+            A resumed run's hyperparameters, used instead of the zoo file.
         seed_shift : int
             Added to the training envs' seed (the steps a resumed run has done).
         clear : bool
@@ -254,28 +190,31 @@ def _experiment_class():
             super().__init__(args, log_folder=out, **kwargs)
             self.paths = RunPaths(out, self.env_name.gym_id)
             self.save_path, self.params_path = out, self.paths.zoo_params
-            self.native = vec_env == "native"
-            self.residual, self.residual_scale = residual, residual_scale
-            self.saved_hyperparams = saved_hyperparams
-            self.seed_shift, self.clear = seed_shift, clear
+            self.native, self.residual, self.residual_scale = (
+                vec_env == "native", residual, residual_scale)
+            self.saved_hyperparams, self.seed_shift, self.clear = (
+                saved_hyperparams, seed_shift, clear)
             self.monitor_kwargs = {"info_keywords": ("is_success",)}
             self.interrupted = False
-            self.timing: dict[str, Any] = {}
 
-        # ---------------------------------------------------------------- hyperparameters
         def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
             if self.saved_hyperparams is not None:
-                hyper = dict(self.saved_hyperparams)
-                return hyper, dict(sorted(hyper.items()))
+                return dict(self.saved_hyperparams), dict(sorted(self.saved_hyperparams.items()))
             try:
                 hyper, saved = super().read_hyperparameters()
             except (OSError, ValueError, KeyError, yaml.YAMLError) as exc:
                 raise TrainingError(f"{self.config}: {exc}".replace("\n", " ")) from None
-            self._check_keys(hyper)
+            import inspect
+
+            allowed = set(inspect.signature(ALGOS[self.algo].__init__).parameters)
+            unknown = sorted(set(hyper) - allowed - set(ZOO_KEYS))
+            if unknown:
+                raise TrainingError(f"unknown {self.algo.upper()} hyperparameter(s) "
+                                    f"{', '.join(unknown)} in {self.config} or --hyperparams")
             return hyper, saved
 
         def _save_config(self, saved_hyperparams: dict[str, Any]) -> None:
-            # zoo's record, as rl_zoo3.enjoy reads it: env kwargs as a dict, and the residual
+            # zoo's record as rl_zoo3.enjoy reads it: env kwargs as a dict, and the residual
             # as the single-env wrapper that reproduces it.
             saved = dict(saved_hyperparams)
             if self.residual and "env_wrapper" not in saved:
@@ -285,17 +224,6 @@ def _experiment_class():
                                               "env_kwargs": dict(self.env_kwargs)})
             super()._save_config(saved)
 
-        def _check_keys(self, hyper: dict[str, Any]) -> None:
-            import inspect
-
-            from rl_zoo3.utils import ALGOS
-
-            allowed = set(inspect.signature(ALGOS[self.algo].__init__).parameters)
-            unknown = sorted(set(hyper) - allowed - set(ZOO_KEYS))
-            if unknown:
-                raise TrainingError(f"unknown {self.algo.upper()} hyperparameter(s) "
-                                    f"{', '.join(unknown)} in {self.config} or --hyperparams")
-
         def create_log_folder(self) -> None:
             for path in self.paths.owned() if self.clear else ():
                 if os.path.isdir(path) and not os.path.islink(path):
@@ -304,38 +232,34 @@ def _experiment_class():
                     os.remove(path)
             super().create_log_folder()
 
-        # ---------------------------------------------------------------- envs
         def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
-            from agents.residual import ResidualLQR, ResidualLQRVecEnv
-
             seed = self.seed + (EVAL_SEED_OFFSET if eval_env else self.seed_shift)
             env_kwargs = dict(self.eval_env_kwargs if eval_env else self.env_kwargs)
-            monitor = None if eval_env or no_log else os.path.join(
-                self.save_path, f"train_{self.seed_shift}")
+            log = not (eval_env or no_log)
             if self.native:
                 from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
 
                 if self.env_wrapper is not None:
-                    raise TrainingError("env_wrapper (single-env gym wrappers) needs "
+                    raise TrainingError("env_wrapper (gym wrappers of single envs) needs "
                                         "--vec-env dummy")
                 config = gym.spec(self.env_name.gym_id).kwargs.get("config")
                 env = FlexArmSB3VecEnv(num_envs=n_envs, config=config, **env_kwargs)
                 env.seed(seed)
                 if self.residual:
                     env = ResidualLQRVecEnv(env, scale=self.residual_scale)
-                env = VecMonitor(_timed_vec_env(env), filename=monitor,
+                monitor = os.path.join(self.save_path, f"train_{self.seed_shift}")
+                env = VecMonitor(env, filename=monitor if log else None,
                                  **self.monitor_kwargs)
             else:
-                inner = self.env_wrapper
-                wrapper = inner
+                inner, wrapper = self.env_wrapper, self.env_wrapper
                 if self.residual:
                     def wrapper(env):
                         return ResidualLQR(inner(env) if inner else env, self.residual_scale)
-                spec = gym.spec(self.env_name.gym_id)
-                env = _timed_vec_env(make_vec_env(
-                    spec.make, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
-                    monitor_dir=monitor and os.path.dirname(monitor), wrapper_class=wrapper,
-                    vec_env_cls=DummyVecEnv, monitor_kwargs=self.monitor_kwargs))
+                env = make_vec_env(
+                    gym.spec(self.env_name.gym_id).make, n_envs=n_envs, seed=seed,
+                    env_kwargs=env_kwargs, monitor_dir=self.save_path if log else None,
+                    wrapper_class=wrapper, vec_env_cls=DummyVecEnv,
+                    monitor_kwargs=self.monitor_kwargs)
             if self.vec_env_wrapper is not None:
                 env = self.vec_env_wrapper(env)
             return self._maybe_normalize(env, eval_env)
@@ -345,37 +269,29 @@ def _experiment_class():
                 return super()._maybe_normalize(env, eval_env)
             env = VecNormalize.load(self.paths.vecnormalize, env)
             env.training = not eval_env
-            if eval_env:
-                env.norm_reward = False
+            env.norm_reward = env.norm_reward and not eval_env
             return env
 
-        # ---------------------------------------------------------------- callbacks
         def create_callbacks(self) -> None:
             super().create_callbacks()
-            reward_terms, save_best = _callback_classes()
             for callback in self.callbacks:
                 if isinstance(callback, CheckpointCallback):
                     callback.save_path = self.paths.checkpoints
                     callback.save_vecnormalize = True
                 elif isinstance(callback, EvalCallback):
-                    callback.callback_on_new_best = save_best(self.paths.best_vecnormalize)
-                    callback.callback_on_new_best.parent = callback
-            self.callbacks.append(reward_terms())
+                    best = SaveBestVecNormalize(self.paths.best_vecnormalize)
+                    callback.callback_on_new_best, best.parent = best, callback
+            self.callbacks.append(RewardTermsCallback())
 
-        # ---------------------------------------------------------------- training
         def learn(self, model: Any) -> None:
             done = int(model.num_timesteps) if self.continue_training else 0
-            remaining = self.n_timesteps - done
-            self.timing = {"algo": self.algo, "vec_env": "native" if self.native else "dummy",
-                           "n_envs": self.n_envs, "start_timesteps": done}
-            if remaining <= 0:
+            if self.n_timesteps <= done:
                 print(f"{self.save_path}: already at {done} timesteps (target "
                       f"{self.n_timesteps}); nothing to do", flush=True)
                 return
-            timed = find_timed(model.get_env())
             started = time.perf_counter()
             try:
-                model.learn(remaining, callback=self.callbacks,
+                model.learn(self.n_timesteps - done, callback=self.callbacks,
                             reset_num_timesteps=not self.continue_training)
             except KeyboardInterrupt:
                 self.interrupted = True
@@ -383,53 +299,65 @@ def _experiment_class():
                     if isinstance(callback, ProgressBarCallback):
                         callback.on_training_end()
             wall = time.perf_counter() - started
-            steps = int(model.num_timesteps) - done
-            self.timing.update({
-                "end_timesteps": int(model.num_timesteps), "timesteps": steps,
-                "wall_time_s": wall, "steps_per_second": steps / wall if wall > 0 else None,
-                "env_time_s": timed.env_time if timed else None,
-                "env_time_share": timed.env_time / wall if timed and wall > 0 else None,
-                "interrupted": self.interrupted})
+            print(f"trained {int(model.num_timesteps) - done} timesteps in {wall:.1f} s; total "
+                  f"{model.num_timesteps}", flush=True)
 
         def save_trained_model(self, model: Any) -> None:
             paths = self.paths
             model.save(paths.model)
             norm = model.get_vec_normalize_env()
+            links = [(paths.zoo_model, "model.zip")]
             if norm is not None:
                 norm.save(paths.vecnormalize)
+                links.append((os.path.join(paths.zoo_params, "vecnormalize.pkl"),
+                              os.path.join("..", "vecnormalize.pkl")))
             if hasattr(model, "save_replay_buffer") and self.save_replay_buffer:
                 model.save_replay_buffer(paths.replay_buffer)
-            for link, target in ((paths.zoo_model, "model.zip"),
-                                 (os.path.join(paths.zoo_params, "vecnormalize.pkl"),
-                                  os.path.join("..", "vecnormalize.pkl"))):
-                if norm is None and target.endswith(".pkl"):
-                    continue
+            for link, target in links:
                 if not os.path.lexists(link):
                     os.symlink(target, link)
-            if self.timing:
-                history = []
-                if os.path.exists(paths.timing):
-                    with open(paths.timing, encoding="utf-8") as stream:
-                        history = json.load(stream)
-                with open(paths.timing, "w", encoding="utf-8") as stream:
-                    json.dump([*history, self.timing], stream, indent=2)
+            print(f"saved {paths.model}", flush=True)
 
     return FlexArmExperiment
 
 
 def __getattr__(name: str) -> Any:
     # FlexArmExperiment subclasses rl_zoo3's ExperimentManager (torch, SB3, optuna): built on
-    # first use so that importing this module stays cheap.
+    # first use, so that importing this module stays cheap.
     if name == "FlexArmExperiment":
-        cls = _experiment_class()
-        globals()[name] = cls
-        return cls
+        globals()[name] = _experiment_class()
+        return globals()[name]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --------------------------------------------------------------------------------------------
 # Command line
 # --------------------------------------------------------------------------------------------
+
+#: rl_zoo3's Optuna options, passed on as they are (``--help`` lists them).
+_ZOO_OPTIONS = (
+    (("-optimize", "--optimize-hyperparameters"), {"action": "store_true",
+                                                   "help": "run an Optuna study"}),
+    (("--storage",), {"help": "study storage shared by workers: sqlite:///FILE, a FILE.log "
+                              "journal, or an RDB URL"}),
+    (("--study-name",), {"help": "the study the workers share"}),
+    (("--n-trials",), {"type": int, "default": 500, "help": "trials of this worker"}),
+    (("--max-total-trials",), {"type": int, "help": "trials of the study, all workers"}),
+    (("--n-jobs",), {"type": int, "default": 1, "help": "threads of this worker"}),
+    (("--sampler",), {"choices": ("random", "tpe", "auto"), "default": "tpe"}),
+    (("--pruner",), {"choices": ("halving", "median", "none"), "default": "median"}),
+    (("--n-startup-trials",), {"type": int, "default": 10}),
+    (("--n-evaluations",), {"type": int, "help": "evaluations a trial (pruning points)"}),
+    (("--optimization-log-path",), {"help": "each trial's evaluations and best model"}),
+    (("--trial-id",), {"type": int, "help": "train with this trial's hyperparameters"}),
+    (("--no-optim-plots",), {"action": "store_true"}),
+)
+
+
+#: The options of :data:`_ZOO_OPTIONS` that go to ``ExperimentManager`` under their own name.
+_ZOO_PASSED = ("storage", "study_name", "n_trials", "max_total_trials", "n_jobs", "sampler",
+               "pruner", "optimization_log_path", "n_startup_trials", "n_evaluations",
+               "trial_id", "no_optim_plots")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -438,75 +366,46 @@ def build_parser() -> argparse.ArgumentParser:
     from agents.residual import RESIDUALS
 
     parser = OneLineErrorParser(
-        prog="python -m agents.train",
-        description="Train an SB3 / sb3-contrib agent on a FlexArm environment through "
-                    "rl_zoo3 (hyperparameters: configs/<algo>.yaml), on the batched env.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="example: python -m agents.train --algo ppo --timesteps 200000 --seed 0 "
-               "--out runs/ppo\n         python -m agents.train --out runs/ppo --resume "
-               "--timesteps 400000\n         python -m agents.train --algo sac --out "
-               "runs/study -optimize --storage study.db --study-name sac-reach")
+        prog="python -m agents.train", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Train an SB3 or sb3-contrib agent on a FlexArm env through rl_zoo3, on "
+                    "the batched env (hyperparameters: configs/<algo>.yaml).",
+        epilog="examples: python -m agents.train --algo ppo --timesteps 200000 --seed 0 "
+               "--out runs/ppo\n          python -m agents.train --out runs/ppo --resume "
+               "--timesteps 400000\n          python -m agents.train --algo sac --out "
+               "runs/tune -optimize --storage sqlite:///sac.db --study-name sac-reach")
     add = parser.add_argument
     add("--algo", choices=sorted(set(ALGOS) - set(DISCRETE_ONLY)),
         help="algorithm (required unless --resume)")
     add("--env", default="FlexArm2BT-v0", help="env id (default %(default)s)")
-    add("--timesteps", type=int, default=None,
-        help="total timesteps (a trial's, with -optimize; default: the config's n_timesteps)")
-    add("--seed", type=int, default=None,
-        help="random seed (default: drawn at random, printed and saved)")
-    add("--n-envs", type=int, default=None, help="parallel envs (default: the config's)")
+    add("--timesteps", type=int, help="total timesteps (with -optimize: a trial's; default: "
+                                      "the config's n_timesteps)")
+    add("--seed", type=int, help="random seed (default: drawn, printed and saved)")
+    add("--n-envs", type=int, help="parallel envs (default: the config's n_envs)")
     add("--out", required=True, metavar="DIR", help="run folder")
     group = parser.add_mutually_exclusive_group()
-    group.add_argument("--resume", action="store_true",
-                       help="continue the run in --out (its saved configuration)")
-    group.add_argument("--force", action="store_true", help="overwrite a run already in --out")
+    group.add_argument("--resume", action="store_true", help="continue the run in --out")
+    group.add_argument("--force", action="store_true", help="overwrite a run in --out")
     add("--hyperparams", nargs="+", metavar="KEY=VALUE",
-        help="override hyperparameters (values in YAML: 1e-3, [64, 64], "
-             "'dict(net_arch=[64])')")
+        help="override hyperparameters (YAML values: 1e-3, [64, 64], 'dict(net_arch=[64])')")
     add("--env-kwargs", nargs="+", metavar="KEY=VALUE",
-        help="env keyword arguments (e.g. task=suppress); they replace the config's")
-    add("--hyperparams-file", default=None, metavar="YAML",
-        help="zoo hyperparameter file (default configs/<algo>.yaml, else zoo's own)")
+        help="env keyword arguments (task=suppress); they replace the config's env_kwargs")
+    add("--hyperparams-file", metavar="YAML", help="zoo file (default configs/<algo>.yaml)")
     add("--vec-env", choices=("native", "dummy"), default="native",
-        help="native: the batched env's SB3 adapter; dummy: zoo's DummyVecEnv of single "
-             "envs (default %(default)s)")
-    add("--residual", choices=RESIDUALS, default=None,
-        help="learn a residual on this controller's action (agents.residual)")
-    add("--residual-scale", type=float, default=1.0,
-        help="multiplier of the residual action (default %(default)s)")
-    add("--eval-freq", type=int, default=20_000,
-        help="timesteps between evaluations, 0: none (default %(default)s)")
-    add("--eval-episodes", type=int, default=8,
-        help="episodes an evaluation (default %(default)s)")
+        help="native: the batched env's SB3 adapter; dummy: DummyVecEnv of single envs")
+    add("--residual", choices=RESIDUALS, help="learn a residual on this controller's action")
+    add("--residual-scale", type=float, default=1.0, help="multiplier of the residual action")
+    add("--eval-freq", type=int, default=20_000, help="timesteps between evaluations (0: off)")
+    add("--eval-episodes", type=int, default=8, help="episodes an evaluation")
     add("--checkpoint-freq", type=int, default=50_000,
-        help="timesteps between checkpoints, 0: none (default %(default)s)")
+        help="timesteps between checkpoints (0: off)")
     add("--save-replay-buffer", action=argparse.BooleanOptionalAction, default=True,
-        help="off-policy algorithms: save the replay buffer with the model (default: yes)")
-    add("--torch-threads", type=int, default=1,
-        help="torch.set_num_threads (default %(default)s; 0: torch's default)")
+        help="off-policy algorithms: save the replay buffer with the model")
+    add("--torch-threads", type=int, default=1, help="torch threads (0: torch's default)")
     add("--device", default="cpu", help="torch device (default %(default)s)")
     add("--no-progress", action="store_true", help="no progress bar")
-    opt = parser.add_argument_group("hyperparameter optimisation (rl_zoo3 and Optuna)")
-    opt.add_argument("-optimize", "--optimize-hyperparameters", action="store_true",
-                     help="run an Optuna study instead of one training run")
-    opt.add_argument("--storage", default=None,
-                     help="Optuna storage shared by workers: a file (sqlite:///study.db, or "
-                          "a path ending .log for a journal file) or an RDB URL")
-    opt.add_argument("--study-name", default=None, help="the study (workers share it)")
-    opt.add_argument("--n-trials", type=int, default=500, help="trials of this worker")
-    opt.add_argument("--max-total-trials", type=int, default=None,
-                     help="trials of the whole study, over all workers")
-    opt.add_argument("--n-jobs", type=int, default=1, help="threads of this worker")
-    opt.add_argument("--sampler", choices=("random", "tpe", "auto"), default="tpe")
-    opt.add_argument("--pruner", choices=("halving", "median", "none"), default="median")
-    opt.add_argument("--n-startup-trials", type=int, default=10)
-    opt.add_argument("--n-evaluations", type=int, default=None,
-                     help="evaluations a trial (pruning points)")
-    opt.add_argument("--optimization-log-path", default=None,
-                     help="save each trial's evaluations and best model here")
-    opt.add_argument("--trial-id", type=int, default=None,
-                     help="train with this trial's hyperparameters from --storage/--study-name")
-    opt.add_argument("--no-optim-plots", action="store_true", help="no Optuna plots")
+    zoo = parser.add_argument_group("hyperparameter optimisation (rl_zoo3's, Optuna)")
+    for flags, kwargs in _ZOO_OPTIONS:
+        zoo.add_argument(*flags, **kwargs)
     return parser
 
 
@@ -523,45 +422,45 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run_settings(args: argparse.Namespace, paths: RunPaths) -> dict[str, Any]:
-    """What a run is made of: from the command line, or the saved run for ``--resume``."""
+    """The run's settings: from the command line, or the saved run for ``--resume``."""
     import numpy as np
-
-    if not args.resume:
-        if args.algo is None:
-            raise TrainingError("--algo is required unless --resume is given")
-        custom = parse_assignments(args.hyperparams, "--hyperparams")
-        if args.n_envs is not None:
-            custom["n_envs"] = args.n_envs
-        seed = args.seed if args.seed is not None else int(
-            np.random.SeedSequence().entropy % (2**31))
-        return {"algo": args.algo, "env_id": args.env, "seed": int(seed),
-                "vec_env": args.vec_env, "residual": args.residual,
-                "residual_scale": args.residual_scale, "eval_freq": args.eval_freq,
-                "eval_episodes": args.eval_episodes, "checkpoint_freq": args.checkpoint_freq,
-                "save_replay_buffer": args.save_replay_buffer,
-                "hyperparams_file": args.hyperparams_file or config_file(args.algo),
-                "custom": custom or None,
-                "env_kwargs": parse_assignments(args.env_kwargs, "--env-kwargs")}
-    if not (os.path.isfile(paths.config) and os.path.isfile(paths.model)):
-        raise TrainingError(f"--resume: {args.out} holds no run to resume (needs config.yaml "
-                            "and model.zip)")
     import yaml
 
-    with open(paths.config, encoding="utf-8") as stream:
-        saved = yaml.safe_load(stream)
-    if not isinstance(saved, dict) or "hyperparams" not in saved or "algo" not in saved:
-        raise TrainingError(f"--resume: {paths.config} is not a run configuration of this "
-                            "version of agents.train")
-    if args.algo is not None and args.algo != saved["algo"]:
-        raise TrainingError(f"--resume: the run in {args.out} is {saved['algo']}, not "
-                            f"{args.algo}")
-    return {**saved, "custom": None}
+    if args.resume:
+        if not (os.path.isfile(paths.config) and os.path.isfile(paths.model)):
+            raise TrainingError(f"--resume: {args.out} holds no run to resume (needs "
+                                "config.yaml and model.zip)")
+        with open(paths.config, encoding="utf-8") as stream:
+            saved = yaml.safe_load(stream)
+        if not isinstance(saved, dict) or not {"algo", "hyperparams"} <= set(saved):
+            raise TrainingError(f"--resume: {paths.config} is not a run configuration of "
+                                "this version of agents.train")
+        if args.algo not in (None, saved["algo"]):
+            raise TrainingError(f"--resume: the run in {args.out} is {saved['algo']}, not "
+                                f"{args.algo}")
+        return saved
+    if args.algo is None:
+        raise TrainingError("--algo is required unless --resume is given")
+    custom = parse_assignments(args.hyperparams, "--hyperparams")
+    if args.n_envs is not None:
+        custom["n_envs"] = args.n_envs
+    seed = args.seed if args.seed is not None else int(
+        np.random.SeedSequence().entropy % (2**31))
+    return {"algo": args.algo, "env_id": args.env, "seed": int(seed), "vec_env": args.vec_env,
+            "residual": args.residual, "residual_scale": args.residual_scale,
+            "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
+            "checkpoint_freq": args.checkpoint_freq,
+            "save_replay_buffer": args.save_replay_buffer,
+            "hyperparams_file": args.hyperparams_file or config_file(args.algo),
+            "custom": custom or None,
+            "env_kwargs": parse_assignments(args.env_kwargs, "--env-kwargs")}
 
 
 def _main(args: argparse.Namespace, argv: list[str]) -> int:
     import gymnasium as gym
     import torch
     import yaml
+    from rl_zoo3.utils import ALGOS
     from stable_baselines3.common.utils import set_random_seed
 
     import flexarm_env
@@ -571,8 +470,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.env not in gym.registry:
         raise TrainingError(f"unknown env id {args.env!r} (FlexArm ids: "
                             f"{', '.join(flexarm_env.ENV_IDS)})")
-    paths = RunPaths(args.out, args.env)
-    run = _run_settings(args, paths)
+    run = _run_settings(args, RunPaths(args.out, args.env))
     paths = RunPaths(args.out, run["env_id"])
     optimize = args.optimize_hyperparameters
     if not (args.resume or optimize or args.force) and paths.holds_run():
@@ -581,65 +479,47 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.torch_threads > 0:
         torch.set_num_threads(args.torch_threads)
     set_random_seed(run["seed"])
-    done = 0
-    if args.resume:
-        from rl_zoo3.utils import ALGOS
-
-        done = int(ALGOS[run["algo"]].load(paths.model, device="cpu").num_timesteps)
-    timesteps = args.timesteps if args.timesteps is not None else (
-        run["n_timesteps"] if args.resume else 0)
+    done = int(ALGOS[run["algo"]].load(paths.model, device="cpu").num_timesteps
+               ) if args.resume else 0
+    timesteps = args.timesteps or (run["n_timesteps"] if args.resume else 0)
     experiment = _experiment_class()(
         args, out=args.out, vec_env=run["vec_env"], residual=run["residual"],
-        residual_scale=run["residual_scale"],
-        saved_hyperparams=run["hyperparams"] if args.resume else None, seed_shift=done,
-        clear=args.force and not optimize,
-        algo=run["algo"], env_id=run["env_id"], tensorboard_log=paths.tensorboard,
-        n_timesteps=int(timesteps), eval_freq=run["eval_freq"],
-        n_eval_episodes=run["eval_episodes"], n_eval_envs=min(run["eval_episodes"], 8),
-        save_freq=run["checkpoint_freq"], hyperparams=run["custom"],
-        env_kwargs=run["env_kwargs"], trained_agent=paths.model if args.resume else "",
-        optimize_hyperparameters=optimize, storage=args.storage, study_name=args.study_name,
-        n_trials=args.n_trials, max_total_trials=args.max_total_trials, n_jobs=args.n_jobs,
-        sampler=args.sampler, pruner=args.pruner,
-        optimization_log_path=args.optimization_log_path,
-        n_startup_trials=args.n_startup_trials, n_evaluations=args.n_evaluations,
-        seed=run["seed"], save_replay_buffer=run["save_replay_buffer"], verbose=1,
-        device=args.device, config=run["hyperparams_file"],
-        show_progress=not args.no_progress, trial_id=args.trial_id)
+        residual_scale=run["residual_scale"], seed_shift=done,
+        saved_hyperparams=run["hyperparams"] if args.resume else None,
+        clear=args.force and not optimize, algo=run["algo"], env_id=run["env_id"],
+        tensorboard_log=paths.tensorboard, n_timesteps=int(timesteps),
+        eval_freq=run["eval_freq"], n_eval_episodes=run["eval_episodes"],
+        n_eval_envs=min(run["eval_episodes"], 8), save_freq=run["checkpoint_freq"],
+        hyperparams=None if args.resume else run["custom"], env_kwargs=run["env_kwargs"],
+        trained_agent=paths.model if args.resume else "", optimize_hyperparameters=optimize,
+        seed=run["seed"], save_replay_buffer=run["save_replay_buffer"], device=args.device,
+        config=run["hyperparams_file"], show_progress=not args.no_progress,
+        **{name: getattr(args, name) for name in _ZOO_PASSED})
     setup = experiment.setup_experiment()
     if setup is None:
         experiment.hyperparameters_optimization()
         return 0
     model, saved_hyperparams = setup
-    command = "python -m agents.train " + " ".join(shlex.quote(a) for a in argv)
-    previous = run.get("commands", [])
-    record = {key: run[key] for key in ("algo", "env_id", "seed", "vec_env", "residual",
-                                        "residual_scale", "eval_freq", "eval_episodes",
-                                        "checkpoint_freq", "save_replay_buffer",
-                                        "hyperparams_file")}
-    record.update({"env_kwargs": dict(experiment.env_kwargs), "n_envs": experiment.n_envs,
-                   "n_timesteps": experiment.n_timesteps,
-                   "hyperparams": dict(saved_hyperparams), "versions": _versions(),
-                   "commands": [*previous, command]})
+    record = {key: run[key] for key in (
+        "algo", "env_id", "seed", "vec_env", "residual", "residual_scale", "eval_freq",
+        "eval_episodes", "checkpoint_freq", "save_replay_buffer", "hyperparams_file")}
+    record.update(env_kwargs=dict(experiment.env_kwargs), n_envs=experiment.n_envs,
+                  n_timesteps=experiment.n_timesteps, hyperparams=dict(saved_hyperparams),
+                  versions=_versions(), commands=[*run.get("commands", []), " ".join(
+                      ["python -m agents.train", *map(shlex.quote, argv)])])
     with open(paths.config, "w", encoding="utf-8") as stream:
         yaml.safe_dump(record, stream, sort_keys=False)
-    print(f"{run['algo'].upper()} on {run['env_id']} {record['env_kwargs'] or ''}"
-          f"{' residual on ' + run['residual'] if run['residual'] else ''}: seed {run['seed']}, "
-          f"{experiment.n_envs} envs ({run['vec_env']}), target {experiment.n_timesteps} "
-          f"timesteps, run folder {args.out}", flush=True)
+    residual = f" residual on {run['residual']}" if run["residual"] else ""
+    print(f"{run['algo'].upper()} on {run['env_id']} {record['env_kwargs'] or ''}{residual}: "
+          f"seed {run['seed']}, {experiment.n_envs} envs ({run['vec_env']}), target "
+          f"{experiment.n_timesteps} timesteps, run folder {args.out}", flush=True)
     experiment.learn(model)
     experiment.save_trained_model(model)
     model.get_env().close()
-    timing = experiment.timing
     if experiment.interrupted:
         print(f"\ninterrupted at {model.num_timesteps} timesteps; saved {paths.model} and its "
               "normalisation. Continue with --resume.", flush=True)
         return 130
-    if timing.get("timesteps"):
-        print(f"trained {timing['timesteps']} timesteps in {timing['wall_time_s']:.1f} s "
-              f"({timing['steps_per_second']:.0f} steps/s, "
-              f"{100 * timing['env_time_share']:.0f} % of the time in the env); total "
-              f"{model.num_timesteps}; saved {paths.model}", flush=True)
     return 0
 
 

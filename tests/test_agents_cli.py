@@ -54,15 +54,17 @@ def test_train_ppo_smoke_run_writes_a_loadable_model(ppo_run):
 
     out, proc = ppo_run
     for name in ("model.zip", "vecnormalize.pkl", "best_model.zip", "best_vecnormalize.pkl",
-                 "config.yaml", "evaluations.npz", "timing.json"):
+                 "config.yaml", "evaluations.npz", "train_0.monitor.csv",
+                 "FlexArm2BT-v0/config.yml", "FlexArm2BT-v0/vecnormalize.pkl"):
         assert (out / name).is_file(), name
     assert list((out / "checkpoints").glob("rl_model_*_steps.zip"))
     model = PPO.load(out / "model.zip", device="cpu")
     assert model.num_timesteps >= 256
     config = yaml.safe_load((out / "config.yaml").read_text())
     assert config["seed"] == 3 and config["algo"] == "ppo" and config["n_envs"] == 2
-    assert config["hyperparams"]["n_steps"] == 64
+    assert config["hyperparams"]["n_steps"] == 64 and config["vec_env"] == "native"
     assert config["env_kwargs"] == {"max_episode_steps": 40}
+    assert config["hyperparams"]["policy_kwargs"].startswith("dict(")  # as zoo read it
     assert "seed 3" in proc.stdout
     events = list((out / "tb").rglob("events.out.tfevents.*"))
     assert events and b"reward_terms/reward_tip" in events[0].read_bytes()
@@ -80,7 +82,10 @@ def test_train_resume_continues_the_step_count(ppo_run, tmp_path):
     assert proc.returncode == 0, proc.stderr
     after = PPO.load(out / "model.zip", device="cpu").num_timesteps
     assert after >= 512 and after > before
-    assert len(json.loads((out / "timing.json").read_text())) == 2
+    import yaml
+
+    commands = yaml.safe_load((out / "config.yaml").read_text())["commands"]
+    assert len(commands) == 2 and "--resume" in commands[1]
 
 
 def test_train_sac_smoke_run(tmp_path):
@@ -111,12 +116,22 @@ def test_train_refuses_to_overwrite_a_run_without_force(ppo_run):
                                                                "learning_rat"]),
     (["--algo", "ppo", "--hyperparams", "oops"], ["KEY=VALUE"]),
     (["--algo", "dqn"], ["invalid choice"]),
+    (["--algo", "ppo", "--hyperparams-file", "nope.yaml"], ["nope.yaml"]),
     (["--resume"], ["holds no run to resume"]),
 ])
 def test_train_bad_input_is_one_line(tmp_path, args, words):
     proc = run("agents.train", *args, "--out", tmp_path / "x", "--timesteps", 64)
     one_line_error(proc, *words)
     assert not (tmp_path / "x" / "model.zip").exists()
+
+
+def test_train_zoo_file_without_the_env_id_is_one_line(tmp_path):
+    conf = tmp_path / "other.yaml"
+    conf.write_text("Pendulum-v1:\n  n_timesteps: 100\n  policy: MlpPolicy\n")
+    proc = run("agents.train", "--algo", "ppo", "--hyperparams-file", conf, "--out",
+               tmp_path / "x")
+    one_line_error(proc, "Hyperparameters not found", "FlexArm2BT-v0")
+    assert not (tmp_path / "x").exists()
 
 
 def test_train_help():
