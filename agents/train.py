@@ -24,7 +24,8 @@ Run folder ``--out``: ``config.yaml`` (the resolved run, written before training
 zoo's own record ``<env id>/`` with ``<env id>.zip`` (links to the final model), which
 ``rl_zoo3.enjoy`` reads. ``python -m agents.evaluate --policy
 <algo>:<folder>`` loads it. A folder holding a run is not overwritten without ``--force``;
-``--resume`` continues it to the total ``--timesteps``; Ctrl-C saves and exits with 130.
+``--resume`` continues it to the total ``--timesteps``; Ctrl-C or SIGTERM saves and exits
+with 130.
 
 Seeds: ``--seed`` (random when omitted; printed and saved) goes to ``set_random_seed`` and the
 model; training env ``i`` is seeded ``seed + steps done + i``, evaluation env ``i``
@@ -37,6 +38,7 @@ import argparse
 import os
 import shlex
 import shutil
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -476,6 +478,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if not (args.resume or optimize or args.force) and paths.holds_run():
         raise TrainingError(f"{args.out} already holds a run; pass --resume to continue it "
                             "or --force to overwrite it")
+    # SIGTERM (a session or job scheduler ending) saves like Ctrl-C.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     if args.torch_threads > 0:
         torch.set_num_threads(args.torch_threads)
     set_random_seed(run["seed"])

@@ -142,7 +142,8 @@ def test_train_help():
         assert flag in proc.stdout
 
 
-def test_train_ctrl_c_saves_and_resume_loses_nothing(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_train_ctrl_c_saves_and_resume_loses_nothing(tmp_path, sig):
     from stable_baselines3 import PPO
 
     out = tmp_path / "ppo"
@@ -157,7 +158,7 @@ def test_train_ctrl_c_saves_and_resume_loses_nothing(tmp_path):
     deadline = time.time() + 120
     while time.time() < deadline and not list((out / "checkpoints").glob("*.zip")):
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     assert "interrupted at" in stdout and "--resume" in stdout
