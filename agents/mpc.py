@@ -120,7 +120,7 @@ class MPCConfig:
     solver : SolverSettings
     """
 
-    horizon: int = _positive(30)
+    horizon: int = _positive(20)
     linearization_step: float = _positive(0.1)
     target_radius: float = field(default=0.05, metadata={"ge": 0})
     weights: LQRWeights | None = None

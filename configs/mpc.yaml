@@ -9,11 +9,25 @@
 # solver: OSQP tolerances (on the cost scaled to unit mean Hessian diagonal), iterations before
 #   a solve falls back to the saturated LQR action, and the (fixed) ADMM step size.
 FlexArm2BT-v0: &flexarm
-  horizon: 30
+  horizon: 20            # 0.2 s; reach: 20 and 30 both settled 16/16 tuning episodes, 15 15/16
   linearization_step: 0.1
   target_radius: 0.05
-  weights: null
-  suppress_weights: null
+  weights: null          # reach: the LQR weights
+  # suppress: Bryson bounds on the vibration the evaluation measures (tip deflections and the
+  # in-plane rate), loose joint bounds for detectability, torque 10x cheaper than LQR's; on
+  # the tuning episodes (seeds 100-115) 0.0855 mm RMS against the optimum's 0.0822 (LQR's
+  # weights in MPC: 0.104)
+  suppress_weights:
+    tip: null
+    joint_angle: 1.0
+    joint_rate: 10.0
+    inplane: 1.0e-4
+    outplane: 1.0e-4
+    twist: null
+    inplane_rate: 0.05
+    outplane_rate: null
+    twist_rate: null
+    torque: 10.0
   solver:
     eps_abs: 1.0e-7
     eps_rel: 1.0e-7

@@ -1,0 +1,241 @@
+"""A network distilled from MPC: behaviour cloning with DAgger on the batched env.
+
+Usage::
+
+    python -m agents.distill --task reach --iterations 8 --arms 32 --seed 0 \\
+        --out runs/distill_reach [--force]
+
+The expert is full-state MPC (:class:`agents.mpc.MPCPolicy`, privileged); the student is the
+actor of an SB3 PPO ``MlpPolicy`` that sees only the observations. DAgger (Ross, Gordon and
+Bagnell, "A reduction of imitation learning and structured prediction to no-regret online
+learning", AISTATS 2011): iteration ``i`` runs one episode on each of ``--arms`` arms of the
+natively batched env, executing the expert's action with probability ``beta^i`` and the
+student's otherwise (``beta`` = ``--beta``; iteration 0 is the expert alone), labels *every*
+visited state with the expert's action, adds the pairs to the data set, and refits the
+student's mean action to all the data so far (mean squared error, Adam). Iteration ``i`` uses
+episode seeds ``seed + 1000 i + arm``; keep them away from the evaluation seeds.
+
+Outputs in ``--out``: ``model.zip`` (an SB3 PPO model: ``python -m agents.evaluate --policy
+ppo:DIR`` runs it like any trained agent, and PPO can continue from it, as a starting point for
+RL fine-tuning: ``python -m rl_zoo3.train --algo ppo -i DIR/model.zip ...``) and
+``distill.json`` (settings, data set size, the loss and the expert-agreement of each iteration,
+wall times). The observations are fed as the env scales them (no ``VecNormalize``).
+
+Written by hand because the libraries that offer DAgger (the ``imitation`` package) wrap
+Gymnasium envs one step at a time, while the expert here reads the batched env's privileged
+state and labels all arms in one call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from agents.cliutils import OneLineErrorParser
+
+__all__ = ["build_parser", "collect", "distill", "main"]
+
+OUTPUT_FILES = ("model.zip", "distill.json")
+
+
+def _student(task: str, env_id: str, seed: int, net_arch: Sequence[int]) -> Any:
+    """A fresh SB3 PPO model whose actor is the student."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import PPO
+
+    from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+    kwargs = dict(gym.spec(env_id).kwargs)
+    kwargs["task"] = task
+    spaces_env = FlexArmSB3VecEnv(1, **kwargs)
+    model = PPO("MlpPolicy", spaces_env, seed=seed, device="cpu", verbose=0,
+                policy_kwargs={"net_arch": {"pi": list(net_arch), "vf": [64, 64]},
+                               "activation_fn": torch.nn.ReLU, "log_std_init": -2.0})
+    spaces_env.close()
+    return model
+
+
+def _mean_action(model: Any, obs: Any) -> Any:
+    """The student's mean action (the deterministic one before clipping), differentiable."""
+    features = model.policy.extract_features(obs, model.policy.pi_features_extractor)
+    return model.policy.action_net(model.policy.mlp_extractor.forward_actor(features))
+
+
+def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
+            rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
+    """One episode on every arm of `venv`: executed actions from the expert with probability
+    `beta`, else from the student; returns the observations, the expert's labels and episode
+    statistics (success rate, terminations, steps)."""
+    import torch
+
+    n = venv.num_envs
+    obs, _ = venv.reset(seed=seed)
+    active = np.ones(n, dtype=bool)
+    start = np.ones(n, dtype=bool)
+    observations, labels = [], []
+    success = np.zeros(n, dtype=bool)
+    terminated_any = np.zeros(n, dtype=bool)
+    for _ in range(int(venv.unwrapped.max_episode_steps)):
+        label, _ = expert.predict(obs, None, start)
+        start = np.zeros(n, dtype=bool)
+        observations.append(obs[active].copy())
+        labels.append(np.asarray(label)[active].copy())
+        if beta >= 1.0:
+            act = label
+        else:
+            with torch.no_grad():
+                own = _mean_action(student, torch.as_tensor(obs, dtype=torch.float32)).numpy()
+            own = np.clip(own, -1.0, 1.0)
+            act = np.where((rng.random(n) < beta)[:, None], label, own)
+        obs, _, terminated, truncated, info = venv.step(np.asarray(act, dtype=np.float32))
+        success[active] = np.asarray(info["is_success"], dtype=bool)[active]
+        terminated_any |= active & terminated
+        active &= ~(terminated | truncated)
+        if not active.any():
+            break
+    stats = {"success_rate": float(np.mean(success & ~terminated_any)),
+             "terminated_rate": float(np.mean(terminated_any))}
+    return np.concatenate(observations), np.concatenate(labels), stats
+
+
+def _fit(model: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch: int, lr: float,
+         rng: np.random.Generator) -> float:
+    """Refit the student's mean action to the labels; returns the final epoch's mean loss."""
+    import torch
+
+    params = (list(model.policy.mlp_extractor.policy_net.parameters())
+              + list(model.policy.action_net.parameters()))
+    optimiser = torch.optim.Adam(params, lr=lr)
+    Xt = torch.as_tensor(X, dtype=torch.float32)
+    Yt = torch.as_tensor(Y, dtype=torch.float32)
+    loss_sum = 0.0
+    for _ in range(epochs):
+        order = torch.as_tensor(rng.permutation(len(X)))
+        loss_sum = 0.0
+        for i in range(0, len(X), batch):
+            idx = order[i: i + batch]
+            loss = torch.mean((_mean_action(model, Xt[idx]) - Yt[idx]) ** 2)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            loss_sum += float(loss.detach()) * len(idx)
+    return loss_sum / len(X)
+
+
+def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms: int = 32,
+            seed: int = 0, beta: float = 0.5, epochs: int = 10, batch: int = 256,
+            lr: float = 1e-3, net_arch: Sequence[int] = (256, 256), verbose: bool = True
+            ) -> tuple[Any, dict[str, Any]]:
+    """Run DAgger; returns the student (an SB3 PPO model) and the record of the run."""
+    import gymnasium as gym
+    import torch
+    from tqdm.auto import tqdm
+
+    import flexarm_env  # noqa: F401 - registers the ids
+    from agents.controller_config import load_controller_config
+    from agents.mpc import MPCPolicy, load_mpc_config
+
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    venv = gym.make_vec(env_id, num_envs=arms, vectorization_mode="vector_entry_point",
+                        task=task)
+    expert = MPCPolicy.from_env(venv, load_controller_config(env_id), load_mpc_config(env_id))
+    student = _student(task, env_id, seed, net_arch)
+    X = np.zeros((0, venv.single_observation_space.shape[0]), dtype=np.float32)
+    Y = np.zeros((0, 2), dtype=np.float32)
+    record: dict[str, Any] = {
+        "env_id": env_id, "task": task, "iterations": iterations, "arms": arms, "seed": seed,
+        "beta": beta, "epochs": epochs, "batch": batch, "lr": lr, "net_arch": list(net_arch),
+        "history": []}
+    started = time.perf_counter()
+    for i in tqdm(range(iterations), desc=f"DAgger {task}", disable=not verbose):
+        t0 = time.perf_counter()
+        Xi, Yi, stats = collect(expert, student, venv, seed + 1000 * i, beta**i, rng)
+        t1 = time.perf_counter()
+        X, Y = np.concatenate([X, Xi]), np.concatenate([Y, Yi])
+        loss = _fit(student, X, Y, epochs, batch, lr, rng)
+        entry = {"iteration": i, "beta": beta**i, "samples": int(len(X)), "loss": loss,
+                 "collect_s": t1 - t0, "fit_s": time.perf_counter() - t1, **stats}
+        record["history"].append(entry)
+        if verbose:
+            tqdm.write(f"iteration {i}: beta {beta**i:.3f}, rollout success "
+                       f"{stats['success_rate']:.2f}, terminated {stats['terminated_rate']:.2f}, "
+                       f"{len(X)} samples, loss {loss:.2e}")
+    record["wall_time_s"] = time.perf_counter() - started
+    record["expert_fallbacks"] = int(expert.law.fallbacks)
+    venv.close()
+    return student, record
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineErrorParser(
+        prog="python -m agents.distill",
+        description="Distil full-state MPC into an observation-only network by DAgger on the "
+                    "batched FlexArm env; writes an SB3 PPO model.zip that agents.evaluate "
+                    "runs as ppo:DIR.")
+    parser.add_argument("--task", choices=("reach", "suppress"), default="reach")
+    parser.add_argument("--env", default="FlexArm2BT-v0", help="env id (default %(default)s)")
+    parser.add_argument("--iterations", type=int, default=8, help="DAgger iterations")
+    parser.add_argument("--arms", type=int, default=32, help="episodes an iteration")
+    parser.add_argument("--seed", type=int, default=0, help="episode seeds seed + 1000 i + arm")
+    parser.add_argument("--beta", type=float, default=0.5,
+                        help="expert share of executed actions decays as beta^iteration")
+    parser.add_argument("--epochs", type=int, default=10, help="epochs a refit")
+    parser.add_argument("--net-arch", type=int, nargs="+", default=[256, 256],
+                        help="hidden layer sizes of the actor")
+    parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing model")
+    parser.add_argument("--torch-threads", type=int, default=1,
+                        help="torch.set_num_threads (default %(default)s; 0: torch's default)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    checks = [(args.iterations >= 1, "--iterations must be >= 1"),
+              (args.arms >= 1, "--arms must be >= 1"),
+              (0.0 <= args.beta <= 1.0, "--beta must lie in [0, 1]"),
+              (args.epochs >= 1, "--epochs must be >= 1"),
+              (args.lr > 0, "--lr must be > 0"),
+              (all(w >= 1 for w in args.net_arch), "--net-arch sizes must be >= 1")]
+    for ok, message in checks:
+        if not ok:
+            print(f"python -m agents.distill: error: {message}", file=sys.stderr)
+            return 2
+    existing = [f for f in OUTPUT_FILES if os.path.exists(os.path.join(args.out, f))]
+    if existing and not args.force:
+        print(f"python -m agents.distill: error: {os.path.join(args.out, existing[0])} "
+              "exists; pass --force to overwrite", file=sys.stderr)
+        return 2
+    import torch
+
+    if args.torch_threads > 0:
+        torch.set_num_threads(args.torch_threads)
+    try:
+        student, record = distill(args.task, args.env, args.iterations, args.arms, args.seed,
+                                  args.beta, args.epochs, lr=args.lr, net_arch=args.net_arch)
+    except ValueError as exc:
+        print(f"python -m agents.distill: error: {exc}", file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    student.save(os.path.join(args.out, "model.zip"))
+    record["command"] = "python -m agents.distill " + " ".join(sys.argv[1:] if argv is None
+                                                              else argv)
+    with open(os.path.join(args.out, "distill.json"), "w", encoding="utf-8") as stream:
+        json.dump(record, stream, indent=2)
+        stream.write("\n")
+    print(f"wrote {os.path.join(args.out, 'model.zip')} ({record['wall_time_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
