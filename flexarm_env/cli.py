@@ -5,8 +5,9 @@ Each subcommand lives in its own module under :mod:`flexarm_env.commands` and ex
 arguments and returning an exit status. Heavy imports (matplotlib, scipy.integrate) happen inside
 those callables so that ``flexarm --help`` stays fast.
 
-Errors a user can cause (a missing file, an invalid config, a bad option value) print one line on
-stderr and exit with status 2; they never print a traceback.
+Errors a user can cause (a missing or unreadable file, an invalid config, a bad option value,
+a size beyond :mod:`flexarm_env.limits`) print one line on stderr and exit with status 2; they
+never print a traceback.
 """
 
 from __future__ import annotations
@@ -52,6 +53,12 @@ def positive_int(value: str | None, option: str) -> int | None:
     return n
 
 
+def option_error(exc: ConfigError, option: str, value: str) -> UsageError:
+    """``exc`` (about a config key an option overrides) restated for the command-line
+    ``option`` and the ``value`` given."""
+    return UsageError(f"{option} {exc.problem}, got {value!r}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="flexarm",
@@ -85,6 +92,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FileNotFoundError as exc:
         name = exc.filename if exc.filename is not None else str(exc)
         print(f"flexarm {args.command}: error: no such file: {name}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a directory given as a file, no permission, disk full, ...
+        where = f": {exc.filename}" if exc.filename is not None else ""
+        print(f"flexarm {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"flexarm {args.command}: interrupted", file=sys.stderr)

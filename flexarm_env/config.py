@@ -57,6 +57,8 @@ from typing import Any, Literal, Union, overload
 import numpy as np
 import yaml
 
+from flexarm_env.limits import fe_bytes, over_limit
+
 
 def _shipped_config_dir() -> Path:
     """Where the shipped YAML configurations are: inside the installed package (wheels carry
@@ -310,8 +312,9 @@ def _fail(problem: str, path: str, value: Any) -> Any:
 
 
 def _check_bounds(value: Any, metadata: Mapping[str, Any], path: str) -> None:
-    """Apply the ``gt`` / ``ge`` bounds of a field's metadata (entrywise for tuples)."""
-    if value is None or not ("gt" in metadata or "ge" in metadata):
+    """Apply the ``gt`` / ``ge`` / ``le`` bounds of a field's metadata (entrywise for
+    tuples)."""
+    if value is None or not ("gt" in metadata or "ge" in metadata or "le" in metadata):
         return
     if isinstance(value, tuple):
         for i, item in enumerate(value):
@@ -321,6 +324,8 @@ def _check_bounds(value: Any, metadata: Mapping[str, Any], path: str) -> None:
         raise ConfigError(f"must be > {_fmt(metadata['gt'])}", path, value)
     if "ge" in metadata and not value >= metadata["ge"]:
         raise ConfigError(f"must be >= {_fmt(metadata['ge'])}", path, value)
+    if "le" in metadata and not value <= metadata["le"]:
+        raise ConfigError(f"must be <= {_fmt(metadata['le'])}", path, value)
 
 
 def _validate_fields(obj: Any) -> None:
@@ -738,7 +743,9 @@ class Discretization(_Validated):
         ``"plane"``: plane-frame element, in-plane bending (and axial) only.
         ``"space"``: space-frame element, in- and out-of-plane bending and torsion (and axial).
     elements_per_link : int
-        Elements along each link, >= 1.
+        Elements along each link, >= 1, and few enough that the dense FE matrices stay within
+        :data:`flexarm_env.limits.MAX_ARRAY_BYTES` (642 space-frame or 1286 plane-frame
+        elements).
     axial : bool
         Whether axial DOFs are kept (off by default: the links are near-inextensible and
         axial modes are stiff).
@@ -753,6 +760,11 @@ class Discretization(_Validated):
     modes: ModalReduction | None = None
 
     def _check(self) -> None:
+        n = self.elements_per_link
+        too_large = over_limit(fe_bytes(self.element, n), f"the modal analysis of {n} "
+                               f"{self.element}-frame elements a link")
+        if too_large:
+            raise ConfigError(too_large, "elements_per_link", n)
         modes = self.modes
         if modes is None:
             return
@@ -1074,4 +1086,18 @@ def read_yaml(path: str | os.PathLike) -> Any:
     try:
         return yaml.load(text, Loader=_ConfigLoader)  # a SafeLoader subclass
     except yaml.YAMLError as exc:
-        raise ConfigError(f"is not valid YAML: {exc}", "", source=None, subject=name) from None
+        raise ConfigError(f"is not valid YAML: {_yaml_problem(exc)}", "", source=None,
+                          subject=name) from None
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """One line of a YAML error: the problem and where (1-based line and column)."""
+    problem = getattr(exc, "problem", None)
+    mark = getattr(exc, "problem_mark", None)
+    if not problem:
+        return " ".join(str(exc).split())
+    context = getattr(exc, "context", None)
+    text = f"{context}, {problem}" if context else problem
+    if mark is not None:
+        text += f" (line {mark.line + 1}, column {mark.column + 1})"
+    return text

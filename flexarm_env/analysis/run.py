@@ -27,10 +27,16 @@ from typing import Any
 
 import numpy as np
 
-from flexarm_env.config import ArmConfig, ModalReduction, config_to_dict
+from flexarm_env.config import ArmConfig, ConfigError, ModalReduction, config_to_dict
 from flexarm_env.dynamics import kinematics as kin
-from flexarm_env.dynamics.integrate import Trajectory, initial_state, simulate
+from flexarm_env.dynamics.integrate import (
+    Trajectory,
+    check_linearisable,
+    initial_state,
+    simulate,
+)
 from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.limits import full_model_coordinates, linearisation_bytes, over_limit
 
 __all__ = [
     "COLUMNS",
@@ -168,7 +174,8 @@ def build_model(cfg: ArmConfig, *, elements: int | None = None, modes: str = "co
     and the resolved config (its discretization is what the model uses).
 
     Raises :class:`~flexarm_env.config.ConfigError` when the choice is invalid for the mesh
-    (e.g. more modes than a 1-element link has).
+    (e.g. more modes than a 1-element link has) or the mesh too fine for
+    :data:`flexarm_env.limits.MAX_ARRAY_BYTES` (every run linearises its model).
     """
     if modes not in MODES:
         raise ValueError(f"modes must be one of {MODES}, got {modes!r}")
@@ -180,6 +187,13 @@ def build_model(cfg: ArmConfig, *, elements: int | None = None, modes: str = "co
     elif modes == "reduced":
         changes["modes"] = REDUCED
     resolved = cfg.with_discretization(**changes) if changes else cfg
+    disc = resolved.discretization
+    if disc.modes is None:
+        nq = full_model_coordinates(disc.element, disc.elements_per_link, disc.axial)
+        too_large = over_limit(linearisation_bytes(nq),
+                               f"linearising the {nq}-coordinate full FE model")
+        if too_large:
+            raise ConfigError(too_large, "elements_per_link", disc.elements_per_link)
     return FlexArmModel(resolved), resolved
 
 
@@ -280,6 +294,7 @@ def modal_frequencies(model: FlexArmModel, state: np.ndarray | None = None,
     frequencies are the ones a spectrum of the run shows. The config's initial state by
     default.
     """
+    check_linearisable(model)
     x0 = initial_state(model) if state is None else np.asarray(state, dtype=float)
     A, _ = model.linearize(x0, np.zeros(2))
     lam = np.linalg.eigvals(A)
@@ -420,9 +435,11 @@ def summarize(sc: Scenario, wall_time: float | None = None) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------------------- files
 def check_out_dir(out: str | os.PathLike[str], force: bool) -> Path:
-    """``out`` as a Path, after checking it may be written: it must not be a file, and an
-    existing non-empty directory needs ``force``. Raises ``FileExistsError`` otherwise;
+    """``out`` as a Path, after checking it may be written: it must be named, must not be a
+    file, and an existing non-empty directory needs ``force``. Raises ``FileExistsError`` otherwise;
     creates nothing."""
+    if not os.fspath(out):
+        raise FileExistsError("--out must name a directory, got ''")
     path = Path(out)
     if path.exists() and not path.is_dir():
         raise FileExistsError(f"--out {path} exists and is not a directory")

@@ -43,7 +43,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--theta2", metavar="DEG", default="0", help="joint-2 angle in degrees (default: 0)"
     )
-    parser.add_argument("--count", metavar="K", help="print only the lowest K modes")
+    parser.add_argument("--count", metavar="K",
+                        help="print only the lowest K modes (all of them if there are fewer)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(func=run)
     return parser
@@ -69,10 +70,17 @@ def run(args: argparse.Namespace) -> int:
     """Compute and print the modes; returns the exit status."""
     elements, count, joints, theta2_deg = _options(args)
 
-    from flexarm_env.config import load_config
+    from flexarm_env.cli import option_error
+    from flexarm_env.config import ConfigError, load_config
+    from flexarm_env.fem.link import check_mesh_size
     from flexarm_env.fem.modal import arm_modes
 
     cfg = load_config(args.config)
+    if elements is not None:
+        try:
+            check_mesh_size(cfg.discretization.element, elements)
+        except ConfigError as exc:
+            raise option_error(exc, "--elements", args.elements) from None
     res = arm_modes(cfg, joints, math.radians(theta2_deg), elements_per_link=elements, count=count)
     asm = res.assembly
     assert asm is not None

@@ -548,6 +548,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - one straight script of
     except FileExistsError as exc:
         raise UsageError(str(exc)) from None
     configs = Path(args.configs)
+    if not configs.is_dir():
+        raise UsageError(f"--configs {configs} is not a directory")
     cfgs = {k: load_config(configs / f"paper_{k}.yaml") for k in ("table2", "table3", "table5")}
     plan = PLAN[bool(args.quick)]
     out.mkdir(parents=True, exist_ok=True)

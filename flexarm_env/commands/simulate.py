@@ -31,6 +31,12 @@ a modally reduced model (--modes reduced, or a config with discretization.modes)
 
 METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk4")
 
+#: Smallest ``--rtol``: what :func:`scipy.integrate.solve_ivp` raises smaller ones to.
+MIN_RTOL = 100 * sys.float_info.epsilon
+
+#: Smallest ``--atol``: below about 1e-200 the implicit integrators' error norm overflows.
+MIN_ATOL = 1e-30
+
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``simulate`` subcommand to the ``flexarm`` parser."""
@@ -53,9 +59,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         help=f"integrator, one of {', '.join(METHODS)} (default: auto = Radau "
                              "for the full FE model, RK45 for a reduced one)")
     parser.add_argument("--rtol", metavar="R", default="1e-8",
-                        help="relative tolerance (default: 1e-8)")
+                        help="relative tolerance, 2.2e-14 to below 1 (default: 1e-8)")
     parser.add_argument("--atol", metavar="A", default="1e-10",
-                        help="absolute tolerance (default: 1e-10)")
+                        help="absolute tolerance, >= 1e-30 (default: 1e-10)")
     parser.add_argument("--dt-out", metavar="S", default="0.001",
                         help="sample interval of the outputs in seconds (default: 0.001)")
     parser.add_argument("--out", metavar="DIR",
@@ -80,6 +86,12 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
         "atol": positive_float(args.atol, "--atol"),
         "dt_out": positive_float(args.dt_out, "--dt-out"),
     }
+    if not opts["rtol"] < 1.0 or opts["rtol"] < MIN_RTOL:
+        raise UsageError(f"--rtol must be in [{MIN_RTOL:.3g}, 1) (solve_ivp's smallest), "
+                         f"got {args.rtol!r}")
+    if opts["atol"] < MIN_ATOL:
+        raise UsageError(f"--atol must be >= {MIN_ATOL:g} (smaller ones underflow the "
+                         f"integrators' error norm), got {args.atol!r}")
     if args.method not in METHODS:
         raise UsageError(f"--method must be one of {', '.join(METHODS)}, got {args.method!r}")
     if args.modes not in MODES:
@@ -107,8 +119,9 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from flexarm_env.analysis.run import build_model, check_out_dir, run_scenario, write_outputs
-    from flexarm_env.cli import UsageError
-    from flexarm_env.config import load_config
+    from flexarm_env.cli import UsageError, option_error
+    from flexarm_env.config import ConfigError, load_config
+    from flexarm_env.limits import over_limit, trajectory_bytes
 
     cfg = load_config(args.config)
     out = args.out if args.out is not None else str(Path("runs") / cfg.name)
@@ -116,7 +129,16 @@ def run(args: argparse.Namespace) -> int:
         out_dir = check_out_dir(out, args.force)
     except FileExistsError as exc:
         raise UsageError(str(exc)) from None
-    model, resolved = build_model(cfg, elements=opts["elements"], modes=opts["modes"])
+    try:
+        model, resolved = build_model(cfg, elements=opts["elements"], modes=opts["modes"])
+    except ConfigError as exc:
+        if opts["elements"] is None or not exc.path.endswith("elements_per_link"):
+            raise
+        raise option_error(exc, "--elements", args.elements) from None
+    too_large = over_limit(trajectory_bytes(opts["duration"] / opts["dt_out"] + 1, model.nx),
+                           f"{opts['duration'] / opts['dt_out'] + 1:.3g} output samples")
+    if too_large:
+        raise UsageError(f"--duration / --dt-out {too_large}")
     start = time.perf_counter()
     try:
         sc = run_scenario(resolved, opts["duration"], model=model, method=opts["method"],

@@ -26,8 +26,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexarm_env.config import ConfigError
 from flexarm_env.dynamics import kernel, kernel_lanes
 from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.limits import (
+    MAX_SUBSTEPS,
+    linearisation_bytes,
+    over_limit,
+    trajectory_bytes,
+)
 
 TorqueFunction = Callable[[float], np.ndarray]
 
@@ -81,17 +88,37 @@ class Trajectory:
         return total - total[0] - self.work_input + self.work_damping
 
 
+def check_linearisable(model: FlexArmModel) -> None:
+    """Raise a :class:`~flexarm_env.config.ConfigError` naming ``elements_per_link`` when
+    linearising ``model`` (:meth:`FlexArmModel.linearize`) would take more than
+    :data:`flexarm_env.limits.MAX_ARRAY_BYTES` (the full FE model of a fine mesh)."""
+    too_large = over_limit(linearisation_bytes(model.nq),
+                           f"linearising the {model.nq}-coordinate model")
+    if too_large:
+        raise ConfigError(too_large, "elements_per_link", model.elements_per_link)
+
+
 def max_frequency(model: FlexArmModel, state: np.ndarray | None = None) -> float:
     """Highest natural angular frequency [rad/s] of the model linearised at ``state`` (rest by
     default)."""
+    check_linearisable(model)
     x = np.zeros(model.nx) if state is None else np.asarray(state, dtype=float)
     A, _ = model.linearize(x, np.zeros(2))
     return float(np.max(np.abs(np.linalg.eigvals(A).imag)))
 
 
 def stable_substeps(model: FlexArmModel, dt: float, omega_h: float = DEFAULT_OMEGA_H) -> int:
-    """Number of RK4 substeps of a period ``dt`` so that ``omega_max * h <= omega_h``."""
-    return max(1, math.ceil(dt * max_frequency(model) / omega_h))
+    """Number of RK4 substeps of a period ``dt`` so that ``omega_max * h <= omega_h``.
+
+    Raises a :class:`~flexarm_env.config.ConfigError` naming ``control_period`` when that is
+    more than :data:`flexarm_env.limits.MAX_SUBSTEPS`.
+    """
+    needed = dt * max_frequency(model) / omega_h
+    if not needed <= MAX_SUBSTEPS:
+        raise ConfigError(f"needs {needed:.3g} RK4 substeps a period (omega h <= {omega_h:g}), "
+                          f"above the limit of {MAX_SUBSTEPS} "
+                          "(flexarm_env.limits.MAX_SUBSTEPS)", "control_period", dt)
+    return max(1, math.ceil(needed))
 
 
 def _rk4(f: Callable[[float, np.ndarray], np.ndarray], t: float, y: np.ndarray, h: float
@@ -130,6 +157,14 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    if not (np.isfinite(dt_out) and dt_out > 0):
+        raise ValueError(f"dt_out must be a positive number of seconds, got {dt_out!r}")
+    too_large = over_limit(trajectory_bytes(duration / dt_out + 1, model.nx),
+                           f"{duration / dt_out + 1:.3g} output samples")
+    if too_large:
+        raise ValueError(f"duration / dt_out {too_large}")
+    if method in ("Radau", "BDF", "LSODA"):
+        check_linearisable(model)
     torque = torque or config_torques(model)
     x0 = initial_state(model) if x0 is None else np.asarray(x0, dtype=float)
     n_out = int(round(duration / dt_out)) + 1
@@ -267,6 +302,9 @@ class FixedStepper:
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         self.model = model
         self.dt = float(dt)
+        if substeps and not 1 <= substeps <= MAX_SUBSTEPS:
+            raise ConfigError(f"must be between 1 and {MAX_SUBSTEPS} "
+                              "(flexarm_env.limits.MAX_SUBSTEPS)", "substeps", substeps)
         self.substeps = int(substeps) if substeps else stable_substeps(model, dt, omega_h)
         self._params = model.kernel_params() if kernel.available() else None
         #: Batches at least this large are split over ``threads`` threads.

@@ -30,6 +30,7 @@ from flexarm_env.config import (
     dataclass_from_mapping,
     read_yaml,
 )
+from flexarm_env.limits import MAX_SUBSTEPS
 
 __all__ = [
     "CONFIG_DIR",
@@ -157,7 +158,8 @@ class EnvSettings:
     control_period : float
         Time between actions [s], > 0.
     substeps : int or None
-        RK4 substeps a control period (>= 1). None: automatic
+        RK4 substeps a control period (1 to :data:`flexarm_env.limits.MAX_SUBSTEPS`). None:
+        automatic
         (:func:`flexarm_env.envs.core.auto_substeps`: ``omega h <= 0.5`` for the fastest mode
         of the stretched-out arm and ``omega h <= 1.8`` for the fastest over elbow angles).
     torque_limits : (float, float) or None
@@ -215,7 +217,7 @@ class EnvSettings:
 
     task: Literal["reach", "suppress"] = "reach"
     control_period: float = _gt0(0.01)
-    substeps: int | None = field(default=None, metadata={"ge": 1})
+    substeps: int | None = field(default=None, metadata={"ge": 1, "le": MAX_SUBSTEPS})
     torque_limits: tuple[float, float] | None = _gt0((1.25, 0.3))
     max_episode_steps: int = field(default=300, metadata={"ge": 1})
     theta_low: tuple[float, float] = (-math.pi, -2.5)

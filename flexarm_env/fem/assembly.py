@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexarm_env.fem import elements as el
-from flexarm_env.fem.link import DEFORMATION_KINDS, KIND_OF_DOF, _frozen
+from flexarm_env.fem.link import DEFORMATION_KINDS, KIND_OF_DOF, _frozen, check_mesh_size
 
 __all__ = ["JOINT1", "JOINT2", "ArmAssembly", "assemble_arm"]
 
@@ -187,6 +187,7 @@ def assemble_arm(
         raise ValueError(f"joint2 must be one of {JOINT2}, got {joint2!r}")
     if n < 1:
         raise ValueError(f"elements_per_link must be >= 1, got {n}")
+    check_mesh_size(element, n, links=2)
     r = _check_rotation(rotation, element)
     space = element == "space"
     dpn = 6 if space else 3

@@ -14,9 +14,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from flexarm_env import limits
+from flexarm_env.config import ConfigError
 from flexarm_env.fem import elements as el
 
-__all__ = ["DEFORMATION_KINDS", "KIND_OF_DOF", "LinkMesh", "mesh_link"]
+__all__ = ["DEFORMATION_KINDS", "KIND_OF_DOF", "LinkMesh", "check_mesh_size", "mesh_link"]
 
 #: Deformation kinds, in the column order of the strain-energy splits (the one definition:
 #: the modal reduction selects by kind and orders the kept modes by frequency).
@@ -179,6 +181,17 @@ def _section(link: Any) -> tuple[float, ...]:
     )
 
 
+def check_mesh_size(element: str, n_elements: int, links: int = 2) -> None:
+    """Raise a :class:`~flexarm_env.config.ConfigError` naming ``elements_per_link`` when the
+    dense matrices of ``links`` meshed links would exceed
+    :data:`flexarm_env.limits.MAX_ARRAY_BYTES` (checked before allocating them)."""
+    too_large = limits.over_limit(limits.fe_bytes(element, n_elements, links),
+                                  f"the modal analysis of {n_elements} {element}-frame "
+                                  "elements a link")
+    if too_large:
+        raise ConfigError(too_large, "elements_per_link", n_elements)
+
+
 def mesh_link(
     link: Any,
     n_elements: int,
@@ -214,6 +227,7 @@ def mesh_link(
     if int(n_elements) != n_elements or n_elements < 1:
         raise ValueError(f"n_elements must be an integer >= 1, got {n_elements!r}")
     n_elements = int(n_elements)
+    check_mesh_size(element, n_elements, links=1)
     length, E, G, rho, A, Iy, Iz, J, Ip = _section(link)
     h = length / n_elements
     names = el.ELEMENTS[element]
