@@ -434,7 +434,8 @@ def _run_settings(args: argparse.Namespace, paths: RunPaths) -> dict[str, Any]:
                                 "config.yaml and model.zip)")
         with open(paths.config, encoding="utf-8") as stream:
             saved = yaml.safe_load(stream)
-        if not isinstance(saved, dict) or not {"algo", "hyperparams"} <= set(saved):
+        if not (isinstance(saved, dict) and "algo" in saved
+                and "n_timesteps" in (saved.get("hyperparams") or {})):
             raise TrainingError(f"--resume: {paths.config} is not a run configuration of "
                                 "this version of agents.train")
         if args.algo not in (None, saved["algo"]):

@@ -125,6 +125,16 @@ def test_train_bad_input_is_one_line(tmp_path, args, words):
     assert not (tmp_path / "x" / "model.zip").exists()
 
 
+def test_train_resume_of_a_run_from_before_rl_zoo3_is_one_line(tmp_path):
+    out = tmp_path / "old"
+    out.mkdir()
+    (out / "config.yaml").write_text("algo: ppo\nn_envs: 8\nhyperparams: {n_steps: 256}\n")
+    (out / "model.zip").write_bytes(b"old")
+    one_line_error(run("agents.train", "--out", out, "--resume"),
+                   "not a run configuration of this version")
+    assert (out / "model.zip").read_bytes() == b"old"
+
+
 def test_train_zoo_file_without_the_env_id_is_one_line(tmp_path):
     conf = tmp_path / "other.yaml"
     conf.write_text("Pendulum-v1:\n  n_timesteps: 100\n  policy: MlpPolicy\n")
