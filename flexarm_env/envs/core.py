@@ -10,6 +10,13 @@ arm configuration (and cached, so many environments of one arm share it),
 :class:`~flexarm_env.dynamics.integrate.FixedStepper` to advance it and
 :mod:`flexarm_env.dynamics.kinematics` for tip positions and deflections. Nothing here derives
 dynamics; it only reads the model's outputs.
+
+The observation is defined once, by :data:`OBSERVATION_TABLE` (name, scale, bound of each
+entry); the labels, scales, bounds and the slices :meth:`FlexArmCore.observation` fills all
+derive from it. An absurd but finite state (``set_state``) may overflow: the environments run
+each ``reset`` and ``step`` inside one ``np.errstate(all="ignore")``, and so should any other
+caller of :meth:`FlexArmCore.advance`, :meth:`~FlexArmCore.measure`,
+:meth:`~FlexArmCore.observation` and :meth:`~FlexArmCore.info` that may meet such a state.
 """
 
 from __future__ import annotations
@@ -28,14 +35,17 @@ from flexarm_env.dynamics.integrate import FixedStepper, stable_substeps
 from flexarm_env.dynamics.kernel import njit
 from flexarm_env.dynamics.kinematics import tip_deflections, tip_motion, tip_position
 from flexarm_env.dynamics.model import FlexArmModel
-from flexarm_env.envs.settings import EnvSettings
+from flexarm_env.envs.settings import EnvSettings, load_env_config, settings_from_mapping
 
 __all__ = [
     "DEFLECTION_LABELS",
     "OBSERVATION_LABELS",
+    "OBSERVATION_TABLE",
     "RESET_OPTIONS",
     "FlexArmCore",
     "auto_substeps",
+    "build_core",
+    "keyword_overrides",
     "max_frequency_over_elbow_angles",
     "Measurements",
     "QuasiStaticShape",
@@ -48,23 +58,52 @@ DEFLECTION_LABELS = (
     "inplane_1", "inplane_2", "outplane_1", "outplane_2", "twist_1", "twist_2",
 )
 
-#: One name per observation entry, in order (the class docstring's table follows it).
-OBSERVATION_LABELS = (
-    "cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2",
-    "theta1_dot", "theta2_dot",
-    *DEFLECTION_LABELS,
-    *(f"{name}_rate" for name in DEFLECTION_LABELS),
-    "ob_error", "tip_offset_x", "tip_offset_y", "tip_offset_z",
-    "target_error_x", "target_error_y", "target_error_z",
-    "theta1_error", "theta2_error",
+#: Bound of every scaled observation entry (the entries are clipped to it).
+OBS_CLIP = 10.0
+
+#: The observation, entry by entry: ``(name, scale, bound)``. The entry is the physical
+#: quantity divided by `scale` (a number, or the name of an
+#: :class:`~flexarm_env.envs.settings.ObservationScales` field) and clipped to ``+-bound``.
+#: The environment's docstring documents the same table (a test compares them).
+OBSERVATION_TABLE: tuple[tuple[str, float | str, float], ...] = (
+    ("cos_theta1", 1.0, 1.0), ("sin_theta1", 1.0, 1.0),
+    ("cos_theta2", 1.0, 1.0), ("sin_theta2", 1.0, 1.0),
+    ("theta1_dot", "joint_rate", OBS_CLIP), ("theta2_dot", "joint_rate", OBS_CLIP),
+    *((name, name[:-2], OBS_CLIP) for name in DEFLECTION_LABELS),
+    *((f"{name}_rate", f"{name[:-2]}_rate", OBS_CLIP) for name in DEFLECTION_LABELS),
+    ("ob_error", "tip_offset", OBS_CLIP),
+    *((f"tip_offset_{axis}", "tip_offset", OBS_CLIP) for axis in "xyz"),
+    *((f"target_error_{axis}", "target", OBS_CLIP) for axis in "xyz"),
+    ("theta1_error", math.pi, 1.0), ("theta2_error", math.pi, 1.0),
 )
+
+#: One name per observation entry, in order (the class docstring's table follows it).
+OBSERVATION_LABELS = tuple(name for name, _, _ in OBSERVATION_TABLE)
+
+
+def _entries(*names: str) -> slice:
+    """The slice of the observation holding the entries `names`, evenly spaced, in order."""
+    index = [OBSERVATION_LABELS.index(name) for name in names]
+    step = index[1] - index[0] if len(index) > 1 else 1
+    if step < 1 or index != list(range(index[0], index[-1] + 1, step)):
+        raise ValueError(f"observation entries {names} are not evenly spaced")
+    return slice(index[0], index[-1] + 1, step)
+
+
+#: Where :meth:`FlexArmCore.observation` writes each quantity.
+_COS = _entries("cos_theta1", "cos_theta2")
+_SIN = _entries("sin_theta1", "sin_theta2")
+_JOINT_RATE = _entries("theta1_dot", "theta2_dot")
+_DEFLECTION = _entries(*DEFLECTION_LABELS)
+_DEFLECTION_RATE = _entries(*(f"{name}_rate" for name in DEFLECTION_LABELS))
+_OB_ERROR = OBSERVATION_LABELS.index("ob_error")
+_TIP_OFFSET = _entries("tip_offset_x", "tip_offset_y", "tip_offset_z")
+_TARGET_ERROR = _entries("target_error_x", "target_error_y", "target_error_z")
+_ANGLE_ERROR = _entries("theta1_error", "theta2_error")
 
 #: Keys accepted in ``reset(options=...)``.
 RESET_OPTIONS = ("theta_low", "theta_high", "start_theta", "target_theta",
                  "deflection_amplitude")
-
-#: Bound of every scaled observation entry (the entries are clipped to it).
-OBS_CLIP = 10.0
 
 #: ``omega_max h`` the automatic substep count keeps to (RK4 is stable up to 2.83).
 SUBSTEP_OMEGA_H = 1.8
@@ -251,6 +290,22 @@ def _physics(arm: ArmConfig, control_period: float, substeps: int | None) -> _Ph
     return _Physics(model, stepper, static, omega)
 
 
+def keyword_overrides(**kwargs: Any) -> dict[str, Any]:
+    """The environment keywords that were given (not None), as settings overrides."""
+    return {key: value for key, value in kwargs.items() if value is not None}
+
+
+def build_core(config: Any, overrides: Mapping[str, Any]) -> FlexArmCore:
+    """The core for `config` (see :func:`~flexarm_env.envs.settings.load_env_config`) with the
+    settings `overrides` (:func:`keyword_overrides` of an environment's keywords)."""
+    arm, settings = load_env_config(config)
+    if "torque_limits" in overrides and np.ndim(overrides["torque_limits"]) == 1:
+        overrides = {**overrides, "torque_limits": tuple(np.asarray(overrides["torque_limits"]
+                                                                    ).tolist())}
+    settings = settings_from_mapping(settings, overrides)
+    return FlexArmCore(arm, settings)
+
+
 @dataclass(eq=False, slots=True)
 class Measurements:
     """What the observation, reward, termination and ``info`` are computed from (arrays over B).
@@ -337,23 +392,15 @@ class FlexArmCore:
         self._K_elastic = self.model.K[2:, 2:]
 
         sc = settings.observation_scales
-        scale = np.ones(len(OBSERVATION_LABELS))
-        scale[4:6] = sc.joint_rate
-        scale[6:12] = [sc.inplane, sc.inplane, sc.outplane, sc.outplane, sc.twist, sc.twist]
-        scale[12:18] = [sc.inplane_rate, sc.inplane_rate, sc.outplane_rate, sc.outplane_rate,
-                        sc.twist_rate, sc.twist_rate]
-        scale[18:22] = sc.tip_offset
-        scale[22:25] = sc.target
-        scale[25:27] = np.pi
+        scale = np.array([getattr(sc, s) if isinstance(s, str) else s
+                          for _, s, _ in OBSERVATION_TABLE], dtype=float)
         self.observation_scale = scale
         self._inv_scale = 1.0 / scale
         rs = settings.reward_scales.for_task(settings.task)
         self.reward_scales = rs
         self._deflection_inv_scale = 1.0 / np.array([rs.deflection] * 4 + [rs.twist] * 2)
         self._rate_inv_scale = 1.0 / np.array([rs.deflection_rate] * 4 + [rs.twist_rate] * 2)
-        high = np.full(len(OBSERVATION_LABELS), OBS_CLIP)
-        high[:4] = 1.0
-        high[25:27] = 1.0
+        high = np.array([bound for _, _, bound in OBSERVATION_TABLE], dtype=float)
         self._obs_low, self._obs_high = -high, high
         self.observation_space = spaces.Box(-high.astype(np.float32), high.astype(np.float32),
                                             dtype=np.float32)
@@ -497,10 +544,6 @@ class FlexArmCore:
 
         A row whose new state is not finite keeps its old state and is flagged ``diverged``.
         """
-        with np.errstate(all="ignore"):
-            return self._advance(states, actions)
-
-    def _advance(self, states, actions):
         new = self.stepper.step(states, actions * self.torque_limits)
         diverged = ~np.isfinite(new).all(axis=1)
         if diverged.any():
@@ -510,10 +553,6 @@ class FlexArmCore:
     def measure(self, states: np.ndarray, target_theta: np.ndarray, target_tip: np.ndarray
                 ) -> Measurements:
         """Everything derived from a batch of states (see :class:`Measurements`)."""
-        with np.errstate(all="ignore"):  # a finite but absurd state (set_state) may overflow
-            return self._measure(states, target_theta, target_tip)
-
-    def _measure(self, states, target_theta, target_tip) -> Measurements:
         nq = self.layout.nq
         # Tip B, its velocity, the rigid tip and target - tip, and their norms in one einsum
         # (faster than np.linalg.norm for small batches).
@@ -533,21 +572,17 @@ class FlexArmCore:
             ob_rigid=ob_rigid, ob_error=ob - ob_rigid, tip_error=lengths[:, 3])
 
     def observation(self, m: Measurements) -> np.ndarray:
-        """Scaled, clipped float32 observations ``(B, 27)`` (:data:`OBSERVATION_LABELS`)."""
-        with np.errstate(all="ignore"):
-            return self._observation(m)
-
-    def _observation(self, m: Measurements) -> np.ndarray:
+        """Scaled, clipped float32 observations ``(B, 27)`` (:data:`OBSERVATION_TABLE`)."""
         raw = np.empty((m.theta.shape[0], len(OBSERVATION_LABELS)))
-        np.cos(m.theta, out=raw[:, 0:4:2])
-        np.sin(m.theta, out=raw[:, 1:4:2])
-        raw[:, 4:6] = m.theta_dot
-        raw[:, 6:12] = m.deflection
-        raw[:, 12:18] = m.deflection_rate
-        raw[:, 18] = m.ob_error
-        np.subtract(m.tip, m.rigid_tip, out=raw[:, 19:22])
-        raw[:, 22:25] = m.target_offset
-        raw[:, 25:27] = wrap_angle(m.target_theta - m.theta)
+        np.cos(m.theta, out=raw[:, _COS])
+        np.sin(m.theta, out=raw[:, _SIN])
+        raw[:, _JOINT_RATE] = m.theta_dot
+        raw[:, _DEFLECTION] = m.deflection
+        raw[:, _DEFLECTION_RATE] = m.deflection_rate
+        raw[:, _OB_ERROR] = m.ob_error
+        np.subtract(m.tip, m.rigid_tip, out=raw[:, _TIP_OFFSET])
+        raw[:, _TARGET_ERROR] = m.target_offset
+        raw[:, _ANGLE_ERROR] = wrap_angle(m.target_theta - m.theta)
         raw *= self._inv_scale
         raw[np.isnan(raw)] = 0.0  # never NaN, even for an absurd state
         np.minimum(np.maximum(raw, self._obs_low, out=raw), self._obs_high, out=raw)
@@ -602,10 +637,6 @@ class FlexArmCore:
              terminated: np.ndarray, diverged: np.ndarray, out_of_range: np.ndarray,
              time: np.ndarray) -> dict[str, np.ndarray]:
         """The ``info`` entries as arrays over the batch (see the environment's docstring)."""
-        with np.errstate(all="ignore"):  # a finite but absurd state (set_state) may overflow
-            return self._info(m, terms, torques, terminated, diverged, out_of_range, time)
-
-    def _info(self, m, terms, torques, terminated, diverged, out_of_range, time):
         s = self.settings
         tip_error = m.tip_error
         success = ((tip_error <= s.success_tolerance) & (m.tip_speed <= s.success_speed)

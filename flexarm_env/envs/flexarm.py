@@ -9,25 +9,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.utils import EzPickle
 
-from flexarm_env.envs.core import FlexArmCore
-from flexarm_env.envs.settings import load_env_config, settings_from_mapping
+from flexarm_env.envs.core import build_core, keyword_overrides
 
 __all__ = ["FlexArm2BTEnv"]
-
-
-def _overrides(**kwargs: Any) -> dict[str, Any]:
-    """Keyword arguments that were given (not None), as settings overrides."""
-    return {key: value for key, value in kwargs.items() if value is not None}
-
-
-def build_core(config: Any, overrides: Mapping[str, Any]) -> FlexArmCore:
-    """The shared core for `config` (see :func:`load_env_config`) with keyword overrides."""
-    arm, settings = load_env_config(config)
-    if "torque_limits" in overrides and np.ndim(overrides["torque_limits"]) == 1:
-        overrides = {**overrides, "torque_limits": tuple(np.asarray(overrides["torque_limits"]
-                                                                    ).tolist())}
-    settings = settings_from_mapping(settings, overrides)
-    return FlexArmCore(arm, settings)
 
 
 def unbatch_info(info: Mapping[str, np.ndarray], row: int = 0) -> dict[str, Any]:
@@ -136,9 +120,8 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
     ``c`` of that step for each of the ``n_left`` steps of ``max_episode_steps`` the episode
     will not take, as if the arm stayed as it ended. Every other term is a cost, so without it
     ending early would pay; with it a termination costs more than staying in the state it ended
-    in for the rest of the episode. (Charging only the tip cost, as the env first did, was not
-    enough on ``suppress``: there a shaking arm's deflection costs dwarf the tip cost, and PPO
-    learned to end its episodes within 5 steps.) ``n_left`` counts to the env's own
+    in for the rest of the episode (``docs/results.md`` tells how learned policies exploited
+    the earlier, weaker terminations). ``n_left`` counts to the env's own
     ``max_episode_steps`` setting (300, the registered TimeLimit's); ``gym.make(...,
     max_episode_steps=N)`` changes only the TimeLimit wrapper, so give the env the same horizon
     through its config's ``env.max_episode_steps`` (the batched env's ``max_episode_steps`` sets
@@ -265,10 +248,10 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
-        overrides = _overrides(task=task, control_period=control_period,
-                               torque_limits=torque_limits, tip_weight=tip_weight,
-                               deflection_weight=deflection_weight, rate_weight=rate_weight,
-                               control_weight=control_weight, **settings)
+        overrides = keyword_overrides(task=task, control_period=control_period,
+                                    torque_limits=torque_limits, tip_weight=tip_weight,
+                                    deflection_weight=deflection_weight, rate_weight=rate_weight,
+                                    control_weight=control_weight, **settings)
         self.core = build_core(config, overrides)
         self.model = self.core.model
         self.settings = self.core.settings
@@ -293,9 +276,9 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         self._target_theta = target[None]
         self._target_tip = self.core.target_tips(self._target_theta)
         self._steps = 0
-        m = self.core.measure(self._state, self._target_theta, self._target_tip)
-        observation = self.core.observation(m)[0]
         with np.errstate(all="ignore"):
+            m = self.core.measure(self._state, self._target_theta, self._target_tip)
+            observation = self.core.observation(m)[0]
             info = self._info(m, None, np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1, bool),
                               np.zeros(1, bool))
         if self.render_mode == "human":
@@ -307,14 +290,12 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
             raise gym.error.ResetNeeded("call reset() before step()")
         core = self.core
         a = core.check_actions(action, (2,))[None]
-        # The core's public methods each ignore floating-point errors (an absurd but finite
-        # state may overflow); one context for the whole step is cheaper.
-        with np.errstate(all="ignore"):
-            state, diverged = core._advance(self._state, a)
+        with np.errstate(all="ignore"):  # an absurd but finite state (set_state) may overflow
+            state, diverged = core.advance(self._state, a)
             self._state = state
             self._steps += 1
-            m = core._measure(state, self._target_theta, self._target_tip)
-            observation = core._observation(m)[0]
+            m = core.measure(state, self._target_theta, self._target_tip)
+            observation = core.observation(m)[0]
             out_of_range = core.out_of_range(m)
             terminated = out_of_range | diverged
             reward, terms = core.reward(m, a, terminated, np.array([self._steps]))
@@ -325,9 +306,8 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
         return observation, float(reward[0]), bool(terminated[0]), False, info
 
     def _info(self, m, terms, torques, terminated, diverged, out_of_range) -> dict[str, Any]:
-        """This arm's ``info`` (call inside ``np.errstate(all="ignore")``, as the core's public
-        methods do)."""
-        info = self.core._info(m, terms or {}, torques, terminated, diverged, out_of_range,
+        """This arm's ``info`` (call inside ``np.errstate(all="ignore")``)."""
+        info = self.core.info(m, terms or {}, torques, terminated, diverged, out_of_range,
                                np.array([self._steps * self.dt]))
         return unbatch_info(info)
 

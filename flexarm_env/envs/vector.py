@@ -11,7 +11,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from flexarm_env.envs.flexarm import _overrides, build_core
+from flexarm_env.envs.core import build_core, keyword_overrides
 
 __all__ = ["FlexArm2BTVectorEnv"]
 
@@ -103,11 +103,11 @@ class FlexArm2BTVectorEnv(VectorEnv):
             autoreset_mode)
         if not isinstance(mode, AutoresetMode):
             raise ValueError(f"autoreset_mode must be an AutoresetMode, got {autoreset_mode!r}")
-        overrides = _overrides(task=task, control_period=control_period,
-                               torque_limits=torque_limits, tip_weight=tip_weight,
-                               deflection_weight=deflection_weight, rate_weight=rate_weight,
-                               control_weight=control_weight,
-                               max_episode_steps=max_episode_steps, **settings)
+        overrides = keyword_overrides(task=task, control_period=control_period,
+                                    torque_limits=torque_limits, tip_weight=tip_weight,
+                                    deflection_weight=deflection_weight, rate_weight=rate_weight,
+                                    control_weight=control_weight,
+                                    max_episode_steps=max_episode_steps, **settings)
         self.core = build_core(config, overrides)
         self.model = self.core.model
         self.settings = self.core.settings
@@ -168,10 +168,11 @@ class FlexArm2BTVectorEnv(VectorEnv):
             if seeds[i] is not None:
                 self.np_randoms[i] = seeding.np_random(seeds[i])[0]
         self._reset_rows(rows, parsed)
-        m = self.core.measure(self._states, self._target_theta, self._target_tip)
-        observations = self.core.observation(m)
-        info = self._info(m, None, np.zeros((n, 2)), np.zeros(n, bool), np.zeros(n, bool),
-                          np.zeros(n, bool), rows_reset=None)
+        with np.errstate(all="ignore"):  # an absurd but finite state may overflow
+            m = self.core.measure(self._states, self._target_theta, self._target_tip)
+            observations = self.core.observation(m)
+            info = self._info(m, None, np.zeros((n, 2)), np.zeros(n, bool), np.zeros(n, bool),
+                              np.zeros(n, bool), rows_reset=None)
         self._needs_reset[rows] = False
         self._was_reset = True
         return observations, info
@@ -199,56 +200,64 @@ class FlexArm2BTVectorEnv(VectorEnv):
                 "with autoreset_mode DISABLED call reset(options={'reset_mask': ...}) first")
         autoreset = self._needs_reset.copy() if mode == AutoresetMode.NEXT_STEP else (
             np.zeros(n, dtype=bool))
-        states, diverged = self.core.advance(self._states, a)
-        self._states = states
-        self._steps += 1
-        reset_rows = np.flatnonzero(autoreset)
-        if len(reset_rows):
-            self._reset_rows(reset_rows, self._default_options)
-            diverged[reset_rows] = False
-            a = a.copy()
-            a[reset_rows] = 0.0
+        with np.errstate(all="ignore"):  # an absurd but finite state may overflow
+            states, diverged = self.core.advance(self._states, a)
+            self._states = states
+            self._steps += 1
+            reset_rows = np.flatnonzero(autoreset)
+            if len(reset_rows):
+                self._reset_rows(reset_rows, self._default_options)
+                diverged[reset_rows] = False
+                a = a.copy()
+                a[reset_rows] = 0.0
 
-        m = self.core.measure(self._states, self._target_theta, self._target_tip)
-        observations = self.core.observation(m)
-        out_of_range = self.core.out_of_range(m)
-        terminated = out_of_range | diverged
-        truncated = self._steps >= self.max_episode_steps
-        if len(reset_rows):
-            terminated[reset_rows] = False
-            truncated[reset_rows] = False
-            out_of_range[reset_rows] = False
-        rewards, terms = self.core.reward(m, a, terminated, self._steps)
-        if len(reset_rows):
-            rewards[reset_rows] = 0.0
-        info = self._info(m, terms, a * self.torque_limits, terminated, diverged, out_of_range,
-                          rows_reset=reset_rows)
-        done = terminated | truncated
-
-        if mode == AutoresetMode.SAME_STEP and done.any():
-            rows = np.flatnonzero(done)
-            final_obs = np.full(n, None, dtype=object)
-            for i in rows:
-                final_obs[i] = observations[i].copy()
-            final_info = dict(info)
-            final_info.update({f"_{key}": done.copy() for key in info if not key.startswith("_")})
-            self._reset_rows(rows, self._default_options)
-            m_new = self.core.measure(self._states[rows], self._target_theta[rows],
-                                      self._target_tip[rows])
-            observations[rows] = self.core.observation(m_new)
-            fresh = self.core.info(m_new, {}, np.zeros((len(rows), 2)),
-                                   np.zeros(len(rows), bool), np.zeros(len(rows), bool),
-                                   np.zeros(len(rows), bool), self._steps[rows] * self.dt)
-            info = {key: value.copy() for key, value in info.items()}
-            for key, value in fresh.items():
-                info[key][rows] = value
-            for key in _REWARD_KEYS:
-                info[f"_{key}"][rows] = False
-            info["final_obs"], info["_final_obs"] = final_obs, done.copy()
-            info["final_info"], info["_final_info"] = final_info, done.copy()
-            done = np.zeros(n, dtype=bool)
+            m = self.core.measure(self._states, self._target_theta, self._target_tip)
+            observations = self.core.observation(m)
+            out_of_range = self.core.out_of_range(m)
+            terminated = out_of_range | diverged
+            truncated = self._steps >= self.max_episode_steps
+            if len(reset_rows):
+                terminated[reset_rows] = False
+                truncated[reset_rows] = False
+                out_of_range[reset_rows] = False
+            rewards, terms = self.core.reward(m, a, terminated, self._steps)
+            if len(reset_rows):
+                rewards[reset_rows] = 0.0
+            info = self._info(m, terms, a * self.torque_limits, terminated, diverged,
+                              out_of_range, rows_reset=reset_rows)
+            done = terminated | truncated
+            if mode == AutoresetMode.SAME_STEP and done.any():
+                observations, info = self._reset_same_step(done, observations, info)
+                done = np.zeros(n, dtype=bool)
         self._needs_reset = done
         return observations, rewards, terminated, truncated, info
+
+    def _reset_same_step(self, done: np.ndarray, observations: np.ndarray,
+                         info: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]]:
+        """``SAME_STEP`` autoreset of the arms `done`: their new first observations and
+        ``info`` entries, the last ones in ``final_obs`` and ``final_info``."""
+        n = self.num_envs
+        rows = np.flatnonzero(done)
+        final_obs = np.full(n, None, dtype=object)
+        for i in rows:
+            final_obs[i] = observations[i].copy()
+        final_info = dict(info)
+        final_info.update({f"_{key}": done.copy() for key in info if not key.startswith("_")})
+        self._reset_rows(rows, self._default_options)
+        m_new = self.core.measure(self._states[rows], self._target_theta[rows],
+                                  self._target_tip[rows])
+        observations[rows] = self.core.observation(m_new)
+        fresh = self.core.info(m_new, {}, np.zeros((len(rows), 2)),
+                               np.zeros(len(rows), bool), np.zeros(len(rows), bool),
+                               np.zeros(len(rows), bool), self._steps[rows] * self.dt)
+        info = {key: value.copy() for key, value in info.items()}
+        for key, value in fresh.items():
+            info[key][rows] = value
+        for key in _REWARD_KEYS:
+            info[f"_{key}"][rows] = False
+        info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+        info["final_info"], info["_final_info"] = final_info, done.copy()
+        return observations, info
 
     def _info(self, m, terms, torques, terminated, diverged, out_of_range, rows_reset):
         info = self.core.info(m, terms or {}, torques, terminated, diverged, out_of_range,
