@@ -43,12 +43,9 @@ def test_prediction_matrices_match_a_direct_simulation():
 
 
 @pytest.fixture(scope="module")
-def arm():
-    env = gym.make("FlexArm2BT-v0", task="suppress")
-    env.reset(seed=0)
-    u = env.unwrapped
-    yield u.model, u.dt, np.asarray(u.torque_limits, dtype=float)
-    env.close()
+def arm(suppress_env):
+    u = suppress_env.unwrapped
+    return u.model, u.dt, np.asarray(u.torque_limits, dtype=float)
 
 
 def _metric(model, q):

@@ -131,21 +131,8 @@ def test_zoh_matches_scipy_cont2discrete():
 
 
 # ---------------------------------------------------------------------------- the arm
-@pytest.fixture(scope="module")
-def env():
-    e = gym.make("FlexArm2BT-v0", task="reach")
-    e.reset(seed=0)
-    yield e
-    e.close()
-
-
-@pytest.fixture(scope="module")
-def config():
-    return load_controller_config("FlexArm2BT-v0")
-
-
-def test_operating_point_is_an_equilibrium(env):
-    model = env.unwrapped.model
+def test_operating_point_is_an_equilibrium(reach_env):
+    model = reach_env.unwrapped.model
     point = operating_point(model, [0.4, 1.2])
     assert np.max(np.abs(model.rhs(point.state, point.torque))) < 1e-9
     assert np.all(point.state[model.nq:] == 0.0)
@@ -154,9 +141,9 @@ def test_operating_point_is_an_equilibrium(env):
 
 
 @pytest.mark.parametrize("theta", [(0.0, 0.0), (0.4, 1.2), (-2.5, -2.0), (3.0, 0.3)])
-def test_closed_loop_eigenvalues_inside_the_unit_circle(env, config, theta):
-    u = env.unwrapped
-    sol = design_lqr(u.model, theta, u.dt, u.torque_limits, config.weights)
+def test_closed_loop_eigenvalues_inside_the_unit_circle(reach_env, controller_config, theta):
+    u = reach_env.unwrapped
+    sol = design_lqr(u.model, theta, u.dt, u.torque_limits, controller_config.weights)
     assert sol.K.shape == (2, u.model.nx)
     assert np.all(np.abs(sol.eigenvalues) < 1.0)
     np.testing.assert_allclose(np.sort(np.abs(sol.eigenvalues)),
@@ -164,8 +151,9 @@ def test_closed_loop_eigenvalues_inside_the_unit_circle(env, config, theta):
                                rtol=1e-8)
 
 
-def test_designs_are_cached_per_target_and_relinearised_for_a_new_one(env, config):
-    policy = FullStateLQR.from_env(env, config)
+def test_designs_are_cached_per_target_and_relinearised_for_a_new_one(reach_env,
+                                                                       controller_config):
+    policy = FullStateLQR.from_env(reach_env, controller_config)
     a = policy.solution([0.1, 0.5])
     assert policy.solution([0.1, 0.5]) is a
     assert policy.solution([0.1 + 2 * np.pi, 0.5]) is a  # angles are wrapped
@@ -173,19 +161,19 @@ def test_designs_are_cached_per_target_and_relinearised_for_a_new_one(env, confi
     assert b is not a and not np.allclose(a.K, b.K)
 
 
-def test_predict_contract_and_saturation(env, config):
-    policy = FullStateLQR.from_env(env, config)
-    obs, _ = env.reset(seed=3)
+def test_predict_contract_and_saturation(reach_env, controller_config):
+    policy = FullStateLQR.from_env(reach_env, controller_config)
+    obs, _ = reach_env.reset(seed=3)
     actions, state = policy.predict(obs, state=None, episode_start=np.array([True]))
     assert actions.shape == (2,) and actions.dtype == np.float32 and state is None
     # A large error saturates at the torque limits.
-    u = env.unwrapped
+    u = reach_env.unwrapped
     sol = policy.solution(u.target)
     far = sol.point.state.copy()
     far[0] += 1.0
     assert np.all(np.abs(policy.act(far[None], u.target[None])) <= 1.0)
     assert np.max(np.abs(policy.act(far[None], u.target[None]))) == 1.0
-    for p in (ZeroPolicy(), PDPolicy.from_env(env, config)):
+    for p in (ZeroPolicy(), PDPolicy.from_env(reach_env, controller_config)):
         a, _ = p.predict(np.stack([obs, obs]))
         assert a.shape == (2, 2) and a.dtype == np.float32 and np.all(np.abs(a) <= 1.0)
 
@@ -206,10 +194,11 @@ def test_controller_config_errors_name_the_problem(tmp_path):
 
 # ---------------------------------------------------------------------------- closed loop
 @pytest.fixture(scope="module")
-def suppress_runs(config):
+def suppress_runs(controller_config):
     venv = gym.make_vec("FlexArm2BT-v0", num_envs=8, vectorization_mode="vector_entry_point",
                         task="suppress")
     runs = {}
+    config = controller_config
     for name, policy in (("zero", ZeroPolicy()), ("lqr", FullStateLQR.from_env(venv, config)),
                          ("lqr-output", OutputFeedbackLQR.from_env(venv, config)),
                          ("pd", PDPolicy.from_env(venv, config))):
@@ -257,7 +246,7 @@ def test_lqr_suppresses_vibration_against_zero_torque(suppress_runs):
 
 
 @pytest.fixture(scope="module")
-def suppress_optimum(config):
+def suppress_optimum(controller_config):
     """The torque-limited optimum (agents/bound.py) of each of suppress_runs' episodes, and its
     torques replayed on the nonlinear env."""
     venv = gym.make_vec("FlexArm2BT-v0", num_envs=8, vectorization_mode="vector_entry_point",
@@ -314,20 +303,21 @@ def test_lqr_gets_most_of_the_reduction_the_torque_limits_allow(suppress_runs,
     assert 0.88 * best <= lqr <= 1.05 * best, (lqr, best)
 
 
-def test_output_feedback_lqr_stays_stable_and_suppresses(suppress_runs, env, config):
+def test_output_feedback_lqr_stays_stable_and_suppresses(suppress_runs, reach_env,
+                                                          controller_config):
     rows = suppress_runs["lqr-output"]
     assert not any(r["terminated"] for r in rows)
     assert _rms(suppress_runs["zero"]) / _rms(rows) >= SUPPRESS_RATIO_OUTPUT
-    policy = OutputFeedbackLQR.from_env(env, config)
+    policy = OutputFeedbackLQR.from_env(reach_env, controller_config)
     kf = policy.kalman([0.4, 1.2])
     assert np.all(np.abs(kf.eigenvalues) < 1.0)
     assert np.all(np.abs(kf.controller_eigenvalues) < 1.0)
 
 
 @pytest.mark.parametrize("cls", [FullStateLQR, OutputFeedbackLQR])
-def test_lqr_settles_on_small_reach_moves(cls, config):
+def test_lqr_settles_on_small_reach_moves(cls, controller_config):
     env = gym.make("FlexArm2BT-v0", task="reach")
-    policy = cls.from_env(env, config)
+    policy = cls.from_env(env, controller_config)
     for k, (start, target) in enumerate([((0.3, 0.8), (0.45, 0.7)), ((-1.0, -1.5),
                                                                      (-1.1, -1.35))]):
         obs, info = env.reset(seed=k, options={"start_theta": start, "target_theta": target})
@@ -345,13 +335,13 @@ def test_lqr_settles_on_small_reach_moves(cls, config):
 
 
 @pytest.mark.parametrize("seed", [1011, 1024])
-def test_output_feedback_estimate_holds_on_large_reach_moves(config, seed):
+def test_output_feedback_estimate_holds_on_large_reach_moves(controller_config, seed):
     """Moves of 2-3 rad, on which the filter fed every observation entry lost the joint
     angles (measured 2.9-3.0 rad of estimate error) and the arm hit the link-rate limit
     within 0.45 s. On the filtered entries the estimate stays within 0.12 rad (measured
     0.097 and 0.116) and the move ends in success."""
     env = gym.make("FlexArm2BT-v0", task="reach")
-    policy = OutputFeedbackLQR.from_env(env, config)
+    policy = OutputFeedbackLQR.from_env(env, controller_config)
     obs, info = env.reset(seed=seed)
     memory, start, worst = None, True, 0.0
     for _ in range(300):
@@ -369,12 +359,12 @@ def test_output_feedback_estimate_holds_on_large_reach_moves(config, seed):
 
 
 @pytest.mark.parametrize("theta", [(0.0, 0.0), (0.4, 1.2), (-2.5, -2.0), (3.0, 0.3)])
-def test_sampled_pd_loop_is_stable(env, config, theta):
+def test_sampled_pd_loop_is_stable(reach_env, controller_config, theta):
     """The PD's linearised loop, sampled at the control period, has every eigenvalue inside
     the unit circle (with the earlier damping ratio 1.5 one sat at |z| = 1.11)."""
-    u = env.unwrapped
-    sol = design_lqr(u.model, theta, u.dt, u.torque_limits, config.weights)
-    policy = PDPolicy.from_env(env, config)
+    u = reach_env.unwrapped
+    sol = design_lqr(u.model, theta, u.dt, u.torque_limits, controller_config.weights)
+    policy = PDPolicy.from_env(reach_env, controller_config)
     _, kp, kd = policy._design(np.asarray(theta, dtype=float))
     nq = u.model.layout.nq
     K = np.zeros((2, 2 * nq))
@@ -383,7 +373,8 @@ def test_sampled_pd_loop_is_stable(env, config, theta):
     assert np.max(np.abs(np.linalg.eigvals(sol.Ad - sol.Bd @ K))) < 1.0
 
 
-def test_kalman_noise_is_chosen_per_task(config):
+def test_kalman_noise_is_chosen_per_task(controller_config):
+    config = controller_config
     assert config.kalman_for("suppress") is config.suppress_kalman is not None
     assert config.kalman_for("reach") is config.kalman is config.kalman_for(None)
     assert config.kalman.observation < config.suppress_kalman.observation

@@ -21,7 +21,6 @@ from flexarm_env.dynamics.kinematics import tip_deflections, tip_position
 from flexarm_env.envs.core import OBSERVATION_LABELS, default_torque_limits
 from flexarm_env.envs.flexarm import FlexArm2BTEnv
 from flexarm_env.envs.settings import (
-    CONFIG_DIR,
     TASK_REWARD_SCALES,
     EnvSettings,
     RewardScales,
@@ -164,8 +163,8 @@ def test_invalid_settings_name_the_key():
         FlexArm2BTEnv(render_mode="ascii")
 
 
-def test_invalid_yaml_env_section_names_file_and_key(tmp_path):
-    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+def test_invalid_yaml_env_section_names_file_and_key(env_yaml, tmp_path):
+    data = env_yaml()
     data["env"]["max_twist"] = 0.0
     path = tmp_path / "arm.yaml"
     path.write_text(yaml.safe_dump(data))
@@ -180,8 +179,8 @@ def test_invalid_yaml_env_section_names_file_and_key(tmp_path):
         FlexArm2BTEnv(config="nope")
 
 
-def test_keyword_and_dict_config_overrides():
-    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+def test_keyword_and_dict_config_overrides(env_yaml):
+    data = env_yaml()
     data["env"]["task"] = "suppress"
     env = FlexArm2BTEnv(config=data, control_period=0.02, torque_limits=[2.0, 0.5],
                         rate_weight=0.5)
@@ -306,13 +305,13 @@ def test_reward_counts_bending_in_metres_alike_in_and_out_of_plane(task):
         assert r == pytest.approx(-wr * (0.03 / scales.twist_rate) ** 2, rel=1e-12)
 
 
-def test_reward_scales_override_entry_by_entry_over_the_task_defaults():
+def test_reward_scales_override_entry_by_entry_over_the_task_defaults(env_yaml):
     env = FlexArm2BTEnv(task="suppress", reward_scales={"deflection": 5e-3})
     assert env.core.reward_scales == dataclasses.replace(TASK_REWARD_SCALES["suppress"],
                                                          deflection=5e-3)
     assert env.settings.reward_scales == RewardScales(deflection=5e-3)
     # Unset entries follow the task, also when a config's scales meet a task given later.
-    reach = FlexArm2BTEnv(config={**yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text()),
+    reach = FlexArm2BTEnv(config={**env_yaml(),
                                   "env": {"reward_scales": {"twist": 0.05}}}, task="suppress")
     assert reach.core.reward_scales == dataclasses.replace(TASK_REWARD_SCALES["suppress"],
                                                            twist=0.05)
@@ -389,17 +388,28 @@ def test_render_rgb_array_and_warnings():
         assert quiet.render() is None
 
 
-def test_render_human_under_a_non_interactive_backend():
+def test_render_human_draws_every_reset_and_step_into_a_window_paced_at_render_fps(
+        monkeypatch):
     import matplotlib
+    import matplotlib.pyplot as plt
 
     if matplotlib.get_backend().lower() != "agg":
         pytest.skip("needs the Agg backend (no window)")
+    pauses = []
+    monkeypatch.setattr(plt, "pause", pauses.append)
     env = FlexArm2BTEnv(render_mode="human")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # "FigureCanvasAgg is non-interactive"
-        env.reset(seed=0)
+        env.reset(seed=0, options={"start_theta": [0.0, 1.5]})
         env.step(np.zeros(2))
+        assert env.render() is None  # human mode draws, returns nothing
+    figure = env._renderer.figure
+    assert plt.fignum_exists(figure.number)  # a pyplot window, not an off-screen canvas
+    frame = np.asarray(figure.canvas.buffer_rgba())[..., :3]
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 10  # the arm was drawn
+    assert pauses == [1.0 / env.metadata["render_fps"]] * 3  # reset, step and render
     env.close()
+    assert not plt.fignum_exists(figure.number)
 
 
 # ---------------------------------------------------------------------------- documentation
@@ -446,8 +456,8 @@ def test_documented_observation_table_matches_the_space():
     np.testing.assert_allclose([float(row[4]) for row in rows], env.observation_space.high)
 
 
-def test_settings_defaults_equal_the_default_yaml_env_section():
-    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+def test_settings_defaults_equal_the_default_yaml_env_section(env_yaml):
+    data = env_yaml()
     section = dict(data["env"])
     defaults = EnvSettings()
     for key, value in section.items():
@@ -458,9 +468,9 @@ def test_settings_defaults_equal_the_default_yaml_env_section():
             tuple(value) == expected), key
 
 
-def test_bending_only_config_is_the_same_arm():
-    both = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
-    plane = yaml.safe_load((CONFIG_DIR / "flexarm2b_v0.yaml").read_text())
+def test_bending_only_config_is_the_same_arm(env_yaml):
+    both = env_yaml()
+    plane = env_yaml("FlexArm2B-v0")
     for data in (both, plane):
         for key in ("name", "description", "discretization"):
             data.pop(key)

@@ -6,17 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
 
 from flexarm_env.dynamics import kernel
 from flexarm_env.envs.core import FlexArmCore
 from flexarm_env.envs.flexarm import FlexArm2BTEnv
-from flexarm_env.envs.settings import CONFIG_DIR
 from flexarm_env.envs.vector import FlexArm2BTVectorEnv
-
-
-def default_yaml() -> dict:
-    return yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
 
 
 def vibration(info) -> float:
@@ -25,8 +19,8 @@ def vibration(info) -> float:
     return float(np.linalg.norm(d - info["static_deflection"]))
 
 
-def test_suppress_with_zero_torque_decays_only_by_structural_damping():
-    undamped_cfg = default_yaml()
+def test_suppress_with_zero_torque_decays_only_by_structural_damping(env_yaml):
+    undamped_cfg = env_yaml()
     undamped_cfg["damping"] = {"kelvin_voigt": 0.0, "rayleigh_alpha": 0.0, "rayleigh_beta": 0.0}
     runs = {}
     for name, config in (("damped", None), ("undamped", undamped_cfg)):
@@ -241,3 +235,32 @@ def test_compiled_tip_kinematics_match_the_model_frames(config):
     rigid = np.stack([L1 * np.cos(a1) + L2 * np.cos(a12), L1 * np.sin(a1) + L2 * np.sin(a12),
                       np.zeros_like(a1)], axis=-1)
     np.testing.assert_array_equal(points[:, 2], rigid)
+
+
+def test_without_numba_the_env_runs_on_the_numpy_model_and_agrees():
+    # FLEXARM_NO_NUMBA=1 makes the kernel unavailable: the env then steps the numpy model.
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = """
+import json, numpy as np, gymnasium as gym, flexarm_env
+from flexarm_env.dynamics import kernel
+env = gym.make("FlexArm2BT-v0", task="suppress")
+obs, _ = env.reset(seed=5)
+rewards = []
+for _ in range(5):
+    obs, reward, *_ = env.step(np.array([0.3, -0.2], dtype=np.float32))
+    rewards.append(reward)
+print(json.dumps([kernel.available(), obs.tolist(), rewards]))
+"""
+    result = {}
+    for flag in ("1", "0"):
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=300, env={**os.environ, "FLEXARM_NO_NUMBA": flag})
+        assert proc.returncode == 0, proc.stderr
+        result[flag] = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["1"][0] is False and result["0"][0] is kernel.available()
+    np.testing.assert_allclose(result["1"][1], result["0"][1], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(result["1"][2], result["0"][2], rtol=1e-9)
