@@ -219,3 +219,26 @@ def test_compiled_kernel_matches_numpy_with_the_coupled_basis():
     ref = model.rhs(X, T)
     got = kernel.rhs_batch(X, T, kernel.pack(model))
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+# ----------------------------------------------------------------------------- time domain
+@pytest.mark.slow
+def test_coupled_basis_tracks_table5_with_four_modes_a_link():
+    """The Table 5 criterion of ``tests/test_dynamics.py`` (plane element, both joints free,
+    tip deflections within 1 % of the full model's peak over 5 s) with 4 in-plane modes a
+    link, one fewer than the clamped basis needs. Measured 0.10 % (link 1) and 0.61 %
+    (link 2); the clamped basis with 4 modes: 0.46 %, 1.8 %."""
+    from flexarm_env.config import load_config
+    from flexarm_env.dynamics.integrate import simulate
+    from flexarm_env.dynamics.kinematics import tip_deflections
+
+    cfg = load_config(CONFIGS / "paper_table5.yaml")
+    deflections = []
+    for model in (FlexArmModel(cfg, modes=None),
+                  FlexArmModel(cfg, modes={"inplane": 4}, basis="coupled")):
+        traj = simulate(model, 5.0, method="DOP853", rtol=1e-9, atol=1e-11, dt_out=2e-3)
+        d = tip_deflections(model, traj.states[:, : model.nq])
+        deflections.append(np.stack([d.inplane[0], d.inplane[1]]))
+    ref, got = deflections
+    errors = np.abs(got - ref).max(axis=1) / np.abs(ref).max(axis=1)
+    assert np.all(errors < 0.01), errors

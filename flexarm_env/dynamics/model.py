@@ -385,7 +385,7 @@ class FlexArmModel:
         return kept
 
     def _reduce(self, full):
-        """Project both links onto the reduced basis ``self.basis`` (see the class notes)."""
+        """Project both links onto the reduced basis ``self.basis`` (the ``basis`` parameter)."""
         counts = (_link_counts(self.modes, 0), _link_counts(self.modes, 1))
         if self.basis == "coupled":
             bases, kinds, freqs = coupled_basis(full, counts)
