@@ -61,6 +61,10 @@ class EnvSpec:
     task : str
     max_episode_steps : int
         Steps of a full episode (the batched env's own, else the settings').
+    max_link_rate : float
+        [rad/s] link angular rate beyond which the env terminates.
+    max_deflection : ndarray (2,)
+        [m] tip deflection of each link beyond which the env terminates.
     """
 
     model: Any
@@ -71,6 +75,8 @@ class EnvSpec:
     target_from_observation: Callable[[np.ndarray], np.ndarray]
     task: str
     max_episode_steps: int
+    max_link_rate: float
+    max_deflection: np.ndarray
 
 
 def env_spec(env: Any) -> EnvSpec:
@@ -106,7 +112,10 @@ def env_spec(env: Any) -> EnvSpec:
                    target_from_observation=target_from_observation,
                    task=str(base.settings.task),
                    max_episode_steps=int(getattr(base, "max_episode_steps",
-                                                 base.settings.max_episode_steps)))
+                                                 base.settings.max_episode_steps)),
+                   max_link_rate=float(base.settings.max_link_rate),
+                   max_deflection=float(base.settings.max_deflection)
+                   * np.asarray(core.link_lengths, dtype=float))
 
 
 def privileged_state(env: Any) -> tuple[np.ndarray, np.ndarray]:

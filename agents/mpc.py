@@ -69,6 +69,7 @@ __all__ = [
     "OutputFeedbackMPC",
     "SolverSettings",
     "load_mpc_config",
+    "validity_constraints",
 ]
 
 #: The MPC settings shipped with the project (``configs/mpc.yaml``).
@@ -117,6 +118,14 @@ class MPCConfig:
     weights, suppress_weights : LQRWeights or None
         Stage weights for ``reach`` (and any task without its own) and ``suppress``; None takes
         the LQR weights of ``configs/lqr.yaml`` for the task.
+    constraint_margin : float or None
+        The predicted link rates (``theta1_dot``, ``theta1_dot + theta2_dot``) and in-plane tip
+        deflections of both links are kept within this fraction of the env's validity limits
+        (``max_link_rate``, ``max_deflection``), softly: one slack variable, the largest
+        violation as a fraction of the limits, costs ``constraint_penalty`` (linear and
+        quadratic, on the cost scaled to unit mean Hessian diagonal: an exact penalty, so the
+        constraints hold wherever they can). None: no state constraints.
+    constraint_penalty : float
     solver : SolverSettings
     """
 
@@ -125,6 +134,8 @@ class MPCConfig:
     target_radius: float = field(default=0.05, metadata={"ge": 0})
     weights: LQRWeights | None = None
     suppress_weights: LQRWeights | None = None
+    constraint_margin: float | None = _positive(0.7)
+    constraint_penalty: float = _positive(1e4)
     solver: SolverSettings = SolverSettings()
 
     def weights_for(self, task: str | None, controller: ControllerConfig) -> LQRWeights:
@@ -172,6 +183,11 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
 
 
+def _shift(values: np.ndarray, width: int) -> np.ndarray:
+    """A horizon's stacked per-step values moved one step on (the last step repeated)."""
+    return np.concatenate([values[width:], values[len(values) - width:]]) if width else values
+
+
 @dataclass(eq=False)
 class _CondensedQP:
     """The horizon about one operating point as a QP in the stacked normalised actions ``a``.
@@ -179,7 +195,9 @@ class _CondensedQP:
     ``1/2 a^T P a + q^T a`` with ``q = Fe e0 + Fw w - Fr tau*`` equals ``scale / 2 (J(a) -
     J(0))``, with ``J`` the MPC cost from the deviation ``e0`` to the target (rest state ``x*``,
     holding torque ``tau*``) and ``w = (Ad - I)(x* - x_c) - Bd tau_c`` the operating point's
-    offset from the target; `solver` solves it under ``-1 <= a <= 1``.
+    offset from the target; `solver` solves it under ``-1 <= a <= 1``, with the slack ``s``
+    (the QP's last variable) and the constrained quantities of the horizon, as fractions of
+    their limits, ``z = Ge a + Ze e0 + Zw w + z*`` within ``+-(margin + s)``.
     """
 
     plant: LQRSolution
@@ -187,16 +205,22 @@ class _CondensedQP:
     Fe: np.ndarray
     Fw: np.ndarray
     Fr: np.ndarray
+    Ge: np.ndarray
+    Ze: np.ndarray
+    Zw: np.ndarray
     scale: float
     solver: Any
 
-    def linear_term(self, e0: np.ndarray, target: LQRSolution) -> np.ndarray:
-        """``q`` for the deviation `e0` from the rest state of the design `target`."""
+    def offset(self, target: LQRSolution) -> np.ndarray:
+        """``w`` for the design `target`."""
         plant = self.plant
         d = target.point.state - plant.point.state
         d[:2] = _wrap(d[:2])
-        w = plant.Ad @ d - d - plant.Bd @ plant.point.torque
-        return self.Fe @ e0 + self.Fw @ w - self.Fr @ target.point.torque
+        return plant.Ad @ d - d - plant.Bd @ plant.point.torque
+
+    def linear_term(self, e0: np.ndarray, target: LQRSolution) -> np.ndarray:
+        """``q`` (of the actions) for the deviation `e0` from the rest state of `target`."""
+        return self.Fe @ e0 + self.Fw @ self.offset(target) - self.Fr @ target.point.torque
 
 
 class MPCLaw:
@@ -220,6 +244,10 @@ class MPCLaw:
     design : callable
         ``theta (2,) -> LQRSolution`` (cached by the caller): the plant, weights and Riccati
         solution at rest at joint angles ``theta``; the target's is also the fallback gain.
+    constraints : tuple (Cz (p, nx), zmax (p,)) or None
+        Quantities ``z = Cz x`` of the state to keep within ``config.constraint_margin *
+        zmax`` over the horizon (:meth:`MPCPolicy.from_env` passes the link rates and in-plane
+        tip deflections with the env's validity limits); None: none.
 
     Attributes
     ----------
@@ -235,7 +263,8 @@ class MPCLaw:
     cache_size = 4096
 
     def __init__(self, model: Any, dt: float, torque_limits: Any, config: MPCConfig,
-                 design: Callable[[np.ndarray], LQRSolution]):
+                 design: Callable[[np.ndarray], LQRSolution],
+                 constraints: tuple[np.ndarray, np.ndarray] | None = None):
         self.model = model
         self.dt = float(dt)
         self.limits = np.asarray(torque_limits, dtype=float).reshape(2)
@@ -243,6 +272,12 @@ class MPCLaw:
         self.design = design
         self.horizon = int(config.horizon)
         self.step = float(config.linearization_step)
+        nx = 2 * model.layout.nq
+        if constraints is None or config.constraint_margin is None:
+            self._Cz = np.zeros((0, nx))
+        else:
+            Cz, zmax = (np.asarray(c, dtype=float) for c in constraints)
+            self._Cz = Cz / zmax[:, None]  # as fractions of the limits
         gravity = np.asarray(model.config.gravity, dtype=float)
         #: The dynamics do not depend on theta1 when gravity lies along the joint axes (z).
         self.theta1_invariant = bool(np.allclose(gravity[:2], 0.0))
@@ -311,17 +346,32 @@ class MPCLaw:
         scale = 1.0 / float(np.mean(np.diag(P)))
         # tau* enters through R: (L a - tau*)^T R (L a - tau*) -> -2 (L R tau*)^T a.
         Fr = np.tile(self.limits[:, None] * plant.R, (H, 1))
+        Cz = self._Cz
+        Ge = np.matmul(Cz, Gamma.reshape(H, nx, H * m)).reshape(-1, H * m)
+        Ze = np.matmul(Cz, Phi).reshape(-1, nx)
+        Zw = np.matmul(Cz, Psi).reshape(-1, nx)
+        # Variables [a (2H), s]; rows: the action box, s >= 0, z - s <= margin, z + s >= -margin.
+        n, rows = H * m, Ge.shape[0]
+        penalty = self.config.constraint_penalty
+        P_ext = np.zeros((n + 1, n + 1))
+        P_ext[:n, :n] = scale * P
+        P_ext[n, n] = penalty
+        A = sp.vstack([sp.identity(n + 1, format="csc"),
+                       sp.csc_matrix(np.hstack([Ge, -np.ones((rows, 1))])),
+                       sp.csc_matrix(np.hstack([Ge, np.ones((rows, 1))]))], format="csc")
+        inf = np.full(rows, np.inf)
+        lower = np.concatenate([-np.ones(n), [0.0], -inf, np.zeros(rows)])
+        upper = np.concatenate([np.ones(n), [np.inf], np.zeros(rows), inf])
         solver = osqp.OSQP()
         s_cfg = self.config.solver
-        solver.setup(sp.csc_matrix(np.triu(scale * P)), np.zeros(H * m),
-                     sp.identity(H * m, format="csc"), -np.ones(H * m), np.ones(H * m),
+        solver.setup(sp.csc_matrix(np.triu(P_ext)), np.zeros(n + 1), A, lower, upper,
                      verbose=False, warm_starting=True, polishing=False,
                      eps_abs=s_cfg.eps_abs, eps_rel=s_cfg.eps_rel, max_iter=s_cfg.max_iter,
                      adaptive_rho=False, rho=s_cfg.rho)
         return _CondensedQP(plant=plant, P=scale * P,
                             Fe=scale * (QG.T @ Phi.reshape(H * nx, nx)),
                             Fw=scale * (QG.T @ Psi.reshape(H * nx, nx)), Fr=scale * Fr,
-                            scale=scale, solver=solver)
+                            Ge=Ge, Ze=Ze, Zw=Zw, scale=scale, solver=solver)
 
     # ------------------------------------------------------------------ the law
     def reset(self, arm: int) -> None:
@@ -337,9 +387,17 @@ class MPCLaw:
         e0 = state - lqr.point.state
         e0[:2] = _wrap(e0[:2])
         qp = self.qp(state[:2], target)
-        n = qp.P.shape[0]
-        x0, y0 = self._warm.get(arm, (np.zeros(n), np.zeros(n)))
-        qp.solver.update(q=qp.linear_term(e0, lqr))
+        n, rows = qp.P.shape[0], qp.Ge.shape[0]
+        x0, y0 = self._warm.get(arm, (np.zeros(n + 1), np.zeros(n + 1 + 2 * rows)))
+        w = qp.offset(lqr)
+        z_free = qp.Ze @ e0 + qp.Zw @ w + np.tile(self._Cz @ lqr.point.state, self.horizon)
+        margin = self.config.constraint_margin or 0.0
+        inf = np.full(rows, np.inf)
+        penalty = self.config.constraint_penalty
+        qp.solver.update(
+            q=np.concatenate([qp.Fe @ e0 + qp.Fw @ w - qp.Fr @ lqr.point.torque, [penalty]]),
+            l=np.concatenate([-np.ones(n), [0.0], -inf, -margin - z_free]),
+            u=np.concatenate([np.ones(n), [np.inf], margin - z_free, inf]))
         qp.solver.warm_start(x=x0, y=y0)
         result = qp.solver.solve(raise_error=False)  # a failure falls back to LQR below
         self.solves += 1
@@ -349,9 +407,12 @@ class MPCLaw:
             self._warm.pop(arm, None)
             tau = np.clip(lqr.point.torque - lqr.K @ e0, -self.limits, self.limits)
         else:
-            a = np.clip(a, -1.0, 1.0)
+            a = np.clip(a[:n], -1.0, 1.0)
             y = np.asarray(result.y)
-            self._warm[arm] = (np.concatenate([a[2:], a[-2:]]), np.concatenate([y[2:], y[-2:]]))
+            p = self._Cz.shape[0]
+            self._warm[arm] = (np.concatenate([a[2:], a[-2:], result.x[n:]]), np.concatenate(
+                [y[2:n], y[n - 2:n + 1], _shift(y[n + 1: n + 1 + rows], p),
+                 _shift(y[n + 1 + rows:], p)]))
             tau = self.limits * a[:2]
         self.action_times.append(time.perf_counter() - start)
         return tau
@@ -359,6 +420,26 @@ class MPCLaw:
 
 def _mpc_weights(config: ControllerConfig, mpc: MPCConfig, task: str | None) -> LQRWeights:
     return mpc.weights_for(task, config)
+
+
+def validity_constraints(model: Any, max_link_rate: float, max_deflection: Any
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """``(Cz (4, nx), zmax (4,))``: the link rates ``theta1_dot``, ``theta1_dot +
+    theta2_dot`` and the in-plane tip deflections of both links as linear maps of the state,
+    with the env's validity limits on them (`max_deflection` (2,) [m] a link)."""
+    from flexarm_env.dynamics.kinematics import tip_deflections
+
+    nq = model.layout.nq
+    Cz = np.zeros((4, 2 * nq))
+    Cz[0, nq] = 1.0
+    Cz[1, nq: nq + 2] = 1.0
+    Cz[2:, :nq] = np.array(tip_deflections(model, np.eye(nq)).inplane)
+    limits = np.concatenate([[max_link_rate] * 2, np.asarray(max_deflection, dtype=float)])
+    return Cz, limits
+
+
+def _constraints_of(spec: Any) -> tuple[np.ndarray, np.ndarray]:
+    return validity_constraints(spec.model, spec.max_link_rate, spec.max_deflection)
 
 
 class MPCPolicy(FullStateLQR):
@@ -371,16 +452,21 @@ class MPCPolicy(FullStateLQR):
         has none).
     mpc : MPCConfig, optional
         Horizon, weights and solver settings (default: ``MPCConfig()``).
+    constraints : tuple (Cz, zmax), optional
+        State constraints of :class:`MPCLaw` (:meth:`from_env` passes
+        :func:`validity_constraints` with the env's limits).
     """
 
     def __init__(self, model: Any, dt: float, torque_limits: Any,
                  config: ControllerConfig | None = None,
                  state_source: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
-                 task: str | None = None, mpc: MPCConfig | None = None):
+                 task: str | None = None, mpc: MPCConfig | None = None,
+                 constraints: tuple[np.ndarray, np.ndarray] | None = None):
         super().__init__(model, dt, torque_limits, config, state_source, task)
         self.mpc_config = mpc or MPCConfig()
         self.weights = _mpc_weights(self.config, self.mpc_config, task)
-        self.law = MPCLaw(model, dt, self.torque_limits, self.mpc_config, self.solution)
+        self.law = MPCLaw(model, dt, self.torque_limits, self.mpc_config, self.solution,
+                          constraints)
 
     @classmethod
     def from_env(cls, env: Any, config: ControllerConfig | None = None,
@@ -391,7 +477,7 @@ class MPCPolicy(FullStateLQR):
         spec = envutils.env_spec(env)
         return cls(spec.model, spec.dt, spec.torque_limits, config,
                    state_source=lambda: envutils.privileged_state(env), task=spec.task,
-                   mpc=mpc)
+                   mpc=mpc, constraints=_constraints_of(spec))
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -424,14 +510,27 @@ class OutputFeedbackMPC(OutputFeedbackLQR):
     task, channels, periods
         As :class:`agents.lqr.OutputFeedbackLQR`.
     mpc : MPCConfig, optional
+    constraints : tuple (Cz, zmax), optional
+        As :class:`MPCPolicy`.
     """
 
-    def __init__(self, *args: Any, mpc: MPCConfig | None = None, **kwargs: Any):
+    def __init__(self, *args: Any, mpc: MPCConfig | None = None,
+                 constraints: tuple[np.ndarray, np.ndarray] | None = None, **kwargs: Any):
         super().__init__(*args, **kwargs)
         self.mpc_config = mpc or MPCConfig()
         self.weights = _mpc_weights(self.config, self.mpc_config, self.task)
         self.law = MPCLaw(self.model, self.dt, self.torque_limits, self.mpc_config,
-                          self.solution)
+                          self.solution, constraints)
+
+    @classmethod
+    def from_env(cls, env: Any, config: ControllerConfig | None = None,
+                 **kwargs: Any) -> OutputFeedbackMPC:
+        """Build one for a FlexArm env (as :meth:`OutputFeedbackLQR.from_env`), with the
+        env's validity limits as state constraints."""
+        from agents import envutils
+
+        kwargs.setdefault("constraints", _constraints_of(envutils.env_spec(env)))
+        return super().from_env(env, config, **kwargs)
 
     def control_torque(self, arm: int, estimate: np.ndarray, target: np.ndarray,
                        start: bool) -> np.ndarray:

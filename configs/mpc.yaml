@@ -28,6 +28,10 @@ FlexArm2BT-v0: &flexarm
     outplane_rate: null
     twist_rate: null
     torque: 10.0
+  # state constraints, softened by one slack (exact penalty): the predicted link rates and
+  # in-plane tip deflections within this fraction of the env's validity limits
+  constraint_margin: 0.7
+  constraint_penalty: 1.0e+4
   solver:
     eps_abs: 1.0e-7
     eps_rel: 1.0e-7

@@ -16,7 +16,13 @@ from hypothesis import strategies as st
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.controller_config import load_controller_config
 from agents.evaluate import run_episodes
-from agents.mpc import MPCConfig, MPCPolicy, OutputFeedbackMPC, load_mpc_config
+from agents.mpc import (
+    MPCConfig,
+    MPCPolicy,
+    OutputFeedbackMPC,
+    load_mpc_config,
+    validity_constraints,
+)
 from flexarm_env.config import ConfigError
 
 ENV_ID = "FlexArm2BT-v0"
@@ -67,8 +73,10 @@ def test_condensed_cost_equals_the_simulated_linear_model(policy):
     e0 = state - lqr.point.state
     e0[:2] = _wrap(e0[:2])
 
-    def direct_cost(a):
-        x, J = state.copy(), 0.0
+    Cz, zmax = validity_constraints(policy.model, 10.0, [0.05, 0.05])
+
+    def simulate(a):
+        x, J, z = state.copy(), 0.0, []
         for k in range(H):
             tau = limits * a[2 * k: 2 * k + 2]
             J += (tau - lqr.point.torque) @ plant.R @ (tau - lqr.point.torque)
@@ -77,15 +85,19 @@ def test_condensed_cost_equals_the_simulated_linear_model(policy):
             e = x - lqr.point.state
             e[:2] = _wrap(e[:2])
             J += e @ (plant.X if k == H - 1 else plant.Q) @ e
-        return J
+            z.append(Cz @ x / zmax)
+        return J, np.concatenate(z)
 
     q = qp.linear_term(e0, lqr)
+    z_free = qp.Ze @ e0 + qp.Zw @ qp.offset(lqr) + np.tile(Cz @ lqr.point.state / zmax, H)
     rng = np.random.default_rng(0)
-    base = direct_cost(np.zeros(2 * H))
+    base, _ = simulate(np.zeros(2 * H))
     for _ in range(3):
         a = rng.uniform(-1, 1, 2 * H)
-        expected = 0.5 * qp.scale * (direct_cost(a) - base)
-        assert 0.5 * a @ qp.P @ a + q @ a == pytest.approx(expected, rel=1e-9)
+        J, z = simulate(a)
+        assert 0.5 * a @ qp.P @ a + q @ a == pytest.approx(0.5 * qp.scale * (J - base),
+                                                           rel=1e-9)
+        np.testing.assert_allclose(qp.Ge @ a + z_free, z, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("target", [(0.3, 1.2), (-2.0, -0.4), (1.0, 2.4)])
@@ -140,6 +152,33 @@ def test_actions_within_the_limits_for_any_state(policy, theta, target, rates, e
     tau = policy.law.torque(0, x, np.array(target))
     assert np.all(np.isfinite(tau))
     assert np.all(np.abs(tau) <= policy.torque_limits * (1 + 1e-12))
+
+
+def test_state_constraints_keep_a_large_move_within_the_link_rate_limit(config, mpc_config):
+    """A 3.6 rad move of joint 1 with joint 2 swinging 3 rad: without state constraints MPC
+    drives link 2 past the env's 10 rad/s limit within 0.6 s (measured 10.35 rad/s, the
+    episode terminated); with them the link rates stay within the limit."""
+    env = gym.make(ENV_ID, task="reach")
+    peaks = {}
+    for margin in (None, mpc_config.constraint_margin):
+        policy = MPCPolicy.from_env(env, config,
+                                    dataclasses.replace(mpc_config, constraint_margin=margin))
+        obs, _ = env.reset(seed=0, options={"start_theta": (-2.69, 1.58),
+                                            "target_theta": (0.90, -1.52)})
+        peak, start = 0.0, True
+        for _ in range(100):
+            action, _ = policy.predict(obs, None, np.array([start]))
+            start = False
+            obs, _, terminated, _, _ = env.step(action)
+            rates = env.unwrapped.get_state()[policy.nq: policy.nq + 2]
+            peak = max(peak, abs(rates[0]), abs(rates[0] + rates[1]))
+            if terminated:
+                break
+        peaks[margin] = peak
+    limit = env.unwrapped.settings.max_link_rate
+    assert peaks[None] > limit
+    assert peaks[mpc_config.constraint_margin] < limit
+    env.close()
 
 
 def test_deterministic_given_the_seed(config, mpc_config):
