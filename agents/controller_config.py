@@ -23,6 +23,7 @@ __all__ = [
     "LQRWeights",
     "PDGains",
     "load_controller_config",
+    "load_env_entry",
 ]
 
 #: The controller config shipped with the project (``configs/lqr.yaml``, found installed or
@@ -158,6 +159,35 @@ class ControllerConfig:
         return self.kalman
 
 
+def load_env_entry(cls: type, env_id: str, path: str | os.PathLike[str]) -> Any:
+    """The dataclass `cls` from the entry ``env_id`` of a YAML file keyed by env id (the
+    layout of ``configs/lqr.yaml`` and ``configs/mpc.yaml``).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ConfigError
+        For invalid YAML, a missing env id or an invalid entry (the message names the key).
+    """
+    import yaml
+
+    name = os.fspath(path)
+    with open(name, encoding="utf-8") as stream:
+        try:
+            data = yaml.safe_load(stream)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"is not valid YAML: {exc}", subject=name) from None
+    if not isinstance(data, Mapping) or env_id not in data:
+        known = ", ".join(map(str, data)) if isinstance(data, Mapping) else "none"
+        raise ConfigError(f"has no entry for env id {env_id!r} (entries: {known})",
+                          subject=name)
+    try:
+        return dataclass_from_mapping(cls, data[env_id] or {}, env_id)
+    except ConfigError as exc:
+        raise exc.from_source(name) from None
+
+
 def load_controller_config(env_id: str, path: str | os.PathLike[str] | None = None
                            ) -> ControllerConfig:
     """The controller settings of ``env_id`` from a YAML file keyed by env id.
@@ -171,24 +201,7 @@ def load_controller_config(env_id: str, path: str | os.PathLike[str] | None = No
 
     Raises
     ------
-    FileNotFoundError
-        If the file does not exist.
-    ConfigError
-        For invalid YAML, a missing env id or an invalid entry (the message names the key).
+    FileNotFoundError, ConfigError
+        As :func:`load_env_entry`.
     """
-    import yaml
-
-    name = os.fspath(path) if path is not None else DEFAULT_CONFIG
-    with open(name, encoding="utf-8") as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"is not valid YAML: {exc}", subject=name) from None
-    if not isinstance(data, Mapping) or env_id not in data:
-        known = ", ".join(map(str, data)) if isinstance(data, Mapping) else "none"
-        raise ConfigError(f"has no entry for env id {env_id!r} (entries: {known})",
-                          subject=name)
-    try:
-        return dataclass_from_mapping(ControllerConfig, data[env_id] or {}, env_id)
-    except ConfigError as exc:
-        raise exc.from_source(name) from None
+    return load_env_entry(ControllerConfig, env_id, DEFAULT_CONFIG if path is None else path)

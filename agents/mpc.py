@@ -51,15 +51,15 @@ import math
 import os
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from agents.controller_config import ControllerConfig, LQRWeights
+from agents.controller_config import ControllerConfig, LQRWeights, load_env_entry
 from agents.lqr import FullStateLQR, LQRSolution, OutputFeedbackLQR
-from flexarm_env.config import CONFIG_DIR, ConfigError, dataclass_from_mapping
+from flexarm_env.config import CONFIG_DIR
 
 __all__ = [
     "DEFAULT_MPC_CONFIG",
@@ -156,27 +156,10 @@ def load_mpc_config(env_id: str, path: str | os.PathLike[str] | None = None) -> 
 
     Raises
     ------
-    FileNotFoundError
-        If the file does not exist.
-    ConfigError
-        For invalid YAML, a missing env id or an invalid entry (the message names the key).
+    FileNotFoundError, ConfigError
+        As :func:`agents.controller_config.load_env_entry`.
     """
-    import yaml
-
-    name = os.fspath(path) if path is not None else DEFAULT_MPC_CONFIG
-    with open(name, encoding="utf-8") as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"is not valid YAML: {exc}", subject=name) from None
-    if not isinstance(data, Mapping) or env_id not in data:
-        known = ", ".join(map(str, data)) if isinstance(data, Mapping) else "none"
-        raise ConfigError(f"has no entry for env id {env_id!r} (entries: {known})",
-                          subject=name)
-    try:
-        return dataclass_from_mapping(MPCConfig, data[env_id] or {}, env_id)
-    except ConfigError as exc:
-        raise exc.from_source(name) from None
+    return load_env_entry(MPCConfig, env_id, DEFAULT_MPC_CONFIG if path is None else path)
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
