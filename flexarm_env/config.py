@@ -1,4 +1,4 @@
-"""Configuration of the two-link flexible arm: frozen dataclasses, YAML loading, validation.
+"""Configuration of the two-link flexible arm: its frozen dataclasses and their YAML layout.
 
 An :class:`ArmConfig` describes one physical case: two links (material and section), hubs and
 payload, gravity, damping, the finite-element discretization and the joint-torque inputs used by
@@ -35,29 +35,39 @@ Notes
 - With ``element: plane`` only in-plane bending (and axial, if enabled) exists; the
   ``outplane`` and ``torsion`` counts of :class:`ModalReduction` are then ignored.
 - The YAML reader is PyYAML's safe loader with two changes: ``7e10`` and ``7.0e10`` are read as
-  floats (YAML 1.2; plain YAML 1.1 reads them as strings), and duplicate keys are an error.
+  floats (YAML 1.2; plain YAML 1.1 reads them as strings), and duplicate keys are an error
+  (:func:`flexarm_env.yamlio.read_yaml`). The validation is :mod:`flexarm_env.validation`'s;
+  this module re-exports its :class:`ConfigError` and :func:`dataclass_from_mapping`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import errno
 import math
 import numbers
 import os
-import re
-import types
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
-from typing import Any, Literal, Union, overload
+from typing import Any, Literal, overload
 
 import numpy as np
-import yaml
 
 from flexarm_env.limits import fe_bytes, over_limit
+from flexarm_env.validation import (
+    ConfigError,
+    Validated,
+    check_bounds,
+    coerce,
+    dataclass_from_mapping,
+    format_key,
+    format_value,
+    non_negative,
+    positive,
+    replace_validated,
+)
+from flexarm_env.yamlio import read_yaml
 
 
 def _shipped_config_dir() -> Path:
@@ -72,6 +82,7 @@ def _shipped_config_dir() -> Path:
 CONFIG_DIR = _shipped_config_dir()
 
 __all__ = [
+    "CONFIG_DIR",
     "ArmConfig",
     "ConfigError",
     "Damping",
@@ -88,374 +99,6 @@ __all__ = [
     "load_config",
     "read_yaml",
 ]
-
-_NO_VALUE: Any = object()
-_MAX_SHOWN = 200
-
-
-# --------------------------------------------------------------------------------------------
-# Errors and value formatting
-# --------------------------------------------------------------------------------------------
-
-
-def _fmt(value: Any) -> str:
-    """Short text for a value: floats exact and shortest (``-2e+11``), strings quoted."""
-    if isinstance(value, (bool, np.bool_)):
-        return repr(bool(value))
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    if isinstance(value, numbers.Real):
-        number = float(value)
-        if math.isfinite(number) and number != 0.0 and not 1e-4 <= abs(number) < 1e6:
-            return np.format_float_scientific(number, unique=True, trim="-")
-        return repr(number)
-    if isinstance(value, np.ndarray):
-        return _fmt(value.tolist())
-    if isinstance(value, Mapping):
-        return "{" + ", ".join(f"{_fmt(k)}: {_fmt(v)}" for k, v in value.items()) + "}"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    return repr(value)
-
-
-def _show(value: Any) -> str:
-    """:func:`_fmt` plus the type name for anything that is not a plain number or None."""
-    text = _fmt(value)
-    if len(text) > _MAX_SHOWN:
-        text = text[: _MAX_SHOWN - 3] + "..."
-    plain_number = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-    if value is None or plain_number:
-        return text
-    return f"{text} ({type(value).__name__})"
-
-
-def _join(prefix: str, path: str) -> str:
-    """Join key paths: ``links[1]`` + ``E`` -> ``links[1].E``; ``a`` + ``[0]`` -> ``a[0]``."""
-    if not prefix:
-        return path
-    if not path:
-        return prefix
-    if path.startswith("["):
-        return prefix + path
-    return f"{prefix}.{path}"
-
-
-class ConfigError(ValueError):
-    """An invalid configuration; one message naming the key path and the offending value.
-
-    The message reads ``"[source: ]path problem[, got value]"``, for example
-    ``"configs/arm.yaml: links[1].E must be > 0, got -2e+11"``.
-
-    Parameters
-    ----------
-    problem : str
-        What is wrong, phrased to follow the path (``"must be > 0"``). A complete sentence
-        works too when `path` is empty.
-    path : str, optional
-        Key path of the offending entry, e.g. ``"links[1].E"``.
-    value : object, optional
-        The offending value, appended as ``", got <value>"``.
-    source : str, optional
-        Where the configuration came from (a file name), prefixed to the message.
-    subject : str, optional
-        Word used in place of an empty `path` (e.g. a class name for an object-level error).
-
-    Attributes
-    ----------
-    problem, path, value, source, subject
-        As given; ``value`` is absent (an internal sentinel) when none was given.
-    """
-
-    def __init__(
-        self,
-        problem: str,
-        path: str = "",
-        value: Any = _NO_VALUE,
-        source: str | None = None,
-        subject: str | None = None,
-    ) -> None:
-        self.problem = problem
-        self.path = path
-        self.value = value
-        self.source = source
-        self.subject = subject
-        super().__init__(self._compose())
-
-    def _compose(self) -> str:
-        who = self.path or self.subject or ""
-        text = f"{who} {self.problem}" if who else self.problem
-        if self.value is not _NO_VALUE:
-            text += f", got {_show(self.value)}"
-        if self.source:
-            text = f"{self.source}: {text}"
-        return text
-
-    def _copy(self, **changes: Any) -> ConfigError:
-        fields_ = {
-            "problem": self.problem,
-            "path": self.path,
-            "value": self.value,
-            "source": self.source,
-            "subject": self.subject,
-        }
-        fields_.update(changes)
-        return ConfigError(**fields_)
-
-    def at(self, prefix: str) -> ConfigError:
-        """Return a copy whose path is prefixed by `prefix` (the path of the enclosing object)."""
-        if not prefix:
-            return self
-        return self._copy(path=_join(prefix, self.path))
-
-    def from_source(self, source: str | None) -> ConfigError:
-        """Return a copy naming `source` (e.g. the YAML file) at the start of the message."""
-        if not source:
-            return self
-        return self._copy(source=source)
-
-
-# --------------------------------------------------------------------------------------------
-# Generic, type-hint-driven validation
-# --------------------------------------------------------------------------------------------
-
-
-def _positive(**kwargs: Any) -> Any:
-    """A dataclass field whose value (or each entry, for a tuple) must be > 0."""
-    return field(metadata={"gt": 0}, **kwargs)
-
-
-def _non_negative(**kwargs: Any) -> Any:
-    """A dataclass field whose value (or each entry, for a tuple) must be >= 0."""
-    return field(metadata={"ge": 0}, **kwargs)
-
-
-@cache
-def _type_hints(cls: type) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
-
-
-def _is_sequence(value: Any) -> bool:
-    if isinstance(value, np.ndarray):
-        return value.ndim == 1
-    return isinstance(value, (list, tuple))
-
-
-def _coerce(value: Any, hint: Any, path: str) -> Any:
-    """Check `value` against the type `hint` and return it normalised.
-
-    Ints are accepted (and converted) for floats, bools never count as numbers, floats must be
-    finite, sequences become tuples, mappings become the hinted dataclass. Raises
-    :class:`ConfigError` with `path`; raises TypeError for a hint it does not support.
-    """
-    if hint is Any:
-        return value
-    origin = typing.get_origin(hint)
-    if origin is Literal:
-        choices = typing.get_args(hint)
-        if isinstance(value, str) and value in choices:
-            return value
-        return _fail(f"must be one of {', '.join(repr(c) for c in choices)}", path, value)
-    if origin in (Union, types.UnionType):
-        args = typing.get_args(hint)
-        others = [a for a in args if a is not type(None)]
-        if value is None and len(others) < len(args):
-            return None
-        if len(others) == 1:
-            return _coerce(value, others[0], path)
-        raise TypeError(f"unsupported type hint {hint!r} for {path!r}")
-    if origin is tuple:
-        return _coerce_tuple(value, typing.get_args(hint), path)
-    if hint is float:
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-            return _fail("must be a number", path, value)
-        number = float(value)
-        if not math.isfinite(number):
-            return _fail("must be finite", path, value)
-        return number
-    if hint is int:
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-            return _fail("must be an integer", path, value)
-        return int(value)
-    if hint is bool:
-        if not isinstance(value, (bool, np.bool_)):
-            return _fail("must be true or false", path, value)
-        return bool(value)
-    if hint is str:
-        if not isinstance(value, str):
-            return _fail("must be a string", path, value)
-        return value
-    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
-        if isinstance(value, hint):
-            return value
-        return dataclass_from_mapping(hint, value, path)
-    raise TypeError(f"unsupported type hint {hint!r} for {path!r}")
-
-
-def _coerce_tuple(value: Any, args: tuple[Any, ...], path: str) -> tuple[Any, ...]:
-    variable = len(args) == 2 and args[1] is Ellipsis
-    if not _is_sequence(value):
-        kind = "a list" if variable else f"a list of exactly {len(args)} entries"
-        return _fail(f"must be {kind}", path, value)
-    items = list(value)
-    if not variable and len(items) != len(args):
-        return _fail(
-            f"must be a list of exactly {len(args)} entries (found {len(items)})", path, value
-        )
-    hints = [args[0]] * len(items) if variable else list(args)
-    return tuple(
-        _coerce(v, h, f"{path}[{i}]") for i, (v, h) in enumerate(zip(items, hints, strict=True))
-    )
-
-
-def _fail(problem: str, path: str, value: Any) -> Any:
-    raise ConfigError(problem, path, value)
-
-
-def _check_bounds(value: Any, metadata: Mapping[str, Any], path: str) -> None:
-    """Apply the ``gt`` / ``ge`` / ``le`` bounds of a field's metadata (entrywise for
-    tuples)."""
-    if value is None or not ("gt" in metadata or "ge" in metadata or "le" in metadata):
-        return
-    if isinstance(value, tuple):
-        for i, item in enumerate(value):
-            _check_bounds(item, metadata, f"{path}[{i}]")
-        return
-    if "gt" in metadata and not value > metadata["gt"]:
-        raise ConfigError(f"must be > {_fmt(metadata['gt'])}", path, value)
-    if "ge" in metadata and not value >= metadata["ge"]:
-        raise ConfigError(f"must be >= {_fmt(metadata['ge'])}", path, value)
-    if "le" in metadata and not value <= metadata["le"]:
-        raise ConfigError(f"must be <= {_fmt(metadata['le'])}", path, value)
-
-
-def _validate_fields(obj: Any) -> None:
-    """Coerce and bound-check every field of the dataclass instance `obj` in place."""
-    hints = _type_hints(type(obj))
-    for f in dataclasses.fields(obj):
-        value = _coerce(getattr(obj, f.name), hints[f.name], f.name)
-        _check_bounds(value, f.metadata, f.name)
-        object.__setattr__(obj, f.name, value)
-
-
-class _Validated:
-    """Mixin for the config dataclasses: normalise, type-check and bound-check on construction.
-
-    Subclasses may override ``_normalize`` (runs before the type checks) and ``_check``
-    (cross-field rules, runs after); both raise :class:`ConfigError` with paths relative to the
-    object.
-    """
-
-    def __post_init__(self) -> None:
-        self._normalize()
-        _validate_fields(self)
-        self._check()
-
-    def _normalize(self) -> None:
-        pass
-
-    def _check(self) -> None:
-        pass
-
-
-def _allowed_keys(cls: type) -> list[str]:
-    return [f.name for f in dataclasses.fields(cls) if f.init]
-
-
-def dataclass_from_mapping(cls: type, data: Mapping[str, Any], path: str = "") -> Any:
-    """Build the dataclass `cls` from a mapping, validating it against the type hints.
-
-    Keys must be field names; fields without a default are required. Each value is checked
-    against its field's type hint: ``float`` (ints accepted, bools and strings rejected, finite
-    only), ``int``, ``bool``, ``str``, ``Literal[...]``, ``X | None``, ``tuple[X, Y]`` (exact
-    length) and ``tuple[X, ...]`` (from a list), ``Any``, and nested dataclasses (from nested
-    mappings). Field metadata ``{"gt": a}`` / ``{"ge": a}`` bounds a number (each entry of a
-    tuple). The dataclass's own ``__post_init__`` then runs; a ValueError it raises is reported
-    as a ConfigError at `path`.
-
-    Parameters
-    ----------
-    cls : type
-        A dataclass type. A class may take over its own parsing with a classmethod
-        ``_config_from_mapping(data)`` (as :class:`Section` does for ``b, h``).
-    data : Mapping
-        Raw values, e.g. parsed YAML.
-    path : str
-        Key path of `data` in the whole document (``"links[1]"``); prefixed to error paths.
-
-    Returns
-    -------
-    object
-        The validated `cls` instance.
-
-    Raises
-    ------
-    ConfigError
-        For an unknown or missing key, a wrong type, a non-finite number or a violated bound;
-        the message names the full key path and the value.
-    """
-    if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
-        raise TypeError(f"{cls!r} is not a dataclass type")
-    try:
-        custom = getattr(cls, "_config_from_mapping", None)
-        if custom is not None:
-            return custom(data)
-        return _generic_from_mapping(cls, data)
-    except ConfigError as exc:
-        if path:
-            raise exc.at(path) from None
-        if not exc.path and not exc.subject:
-            raise exc._copy(subject=cls.__name__) from None
-        raise
-
-
-def _generic_from_mapping(cls: type, data: Any) -> Any:
-    if not isinstance(data, Mapping):
-        raise ConfigError("must be a mapping", "", data)
-    allowed = _allowed_keys(cls)
-    for key in data:
-        if not isinstance(key, str) or key not in allowed:
-            raise ConfigError(
-                f"is not a valid key; allowed keys: {', '.join(allowed)}", _fmt_key(key)
-            )
-    hints = _type_hints(cls)
-    kwargs: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        if not f.init:
-            continue
-        if f.name not in data:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise ConfigError("is required (missing)", f.name)
-            continue
-        if issubclass(cls, _Validated):
-            kwargs[f.name] = data[f.name]  # the class validates itself in __post_init__
-        else:
-            value = _coerce(data[f.name], hints[f.name], f.name)
-            _check_bounds(value, f.metadata, f.name)
-            kwargs[f.name] = value
-    try:
-        return cls(**kwargs)
-    except ConfigError:
-        raise
-    except ValueError as exc:
-        raise ConfigError(f"is invalid: {exc}", "") from exc
-
-
-def _fmt_key(key: Any) -> str:
-    return key if isinstance(key, str) else _fmt(key)
-
-
-def _replace_validated(obj: Any, changes: Mapping[str, Any], path: str) -> Any:
-    allowed = _allowed_keys(type(obj))
-    for key in changes:
-        if key not in allowed:
-            raise ConfigError(
-                f"is not a valid key; allowed keys: {', '.join(allowed)}", _join(path, key)
-            )
-    try:
-        return dataclasses.replace(obj, **changes)
-    except ConfigError as exc:
-        raise exc.at(path) from None
-
 
 # --------------------------------------------------------------------------------------------
 # Sections and links
@@ -487,7 +130,7 @@ def _rectangle_torsion_constant(b: float, h: float) -> float:
 
 
 @dataclass(frozen=True)
-class Section(_Validated):
+class Section(Validated):
     """Cross-section properties of a link.
 
     Attributes
@@ -509,11 +152,11 @@ class Section(_Validated):
     ``{b, h}`` (see :meth:`rectangle`); mixing the two is an error.
     """
 
-    area: float = _positive()
-    Iy: float = _positive()
-    Iz: float = _positive()
-    J: float = _positive()
-    Ip: float = _positive()
+    area: float = positive()
+    Iy: float = positive()
+    Iz: float = positive()
+    J: float = positive()
+    Ip: float = positive()
 
     _EXPLICIT_KEYS: typing.ClassVar[tuple[str, ...]] = ("A", "Iy", "Iz", "J", "Ip")
     _RECTANGLE_KEYS: typing.ClassVar[tuple[str, ...]] = ("b", "h")
@@ -521,7 +164,7 @@ class Section(_Validated):
     def _check(self) -> None:
         if self.J > self.Ip:
             raise ConfigError(
-                f"must be <= Ip = {_fmt(self.Ip)} (a torsion constant never exceeds the "
+                f"must be <= Ip = {format_value(self.Ip)} (a torsion constant never exceeds the "
                 "polar moment)",
                 "J",
                 self.J,
@@ -543,10 +186,10 @@ class Section(_Validated):
             exact Saint-Venant series (about ``0.1406 a^4`` for a square of side a, and
             ``a c^3/3 (1 - 0.630 c/a)`` for a thin strip with sides a >> c).
         """
-        b = _coerce(b, float, "b")
-        _check_bounds(b, {"gt": 0}, "b")
-        h = _coerce(h, float, "h")
-        _check_bounds(h, {"gt": 0}, "h")
+        b = coerce(b, float, "b")
+        check_bounds(b, {"gt": 0}, "b")
+        h = coerce(h, float, "h")
+        check_bounds(h, {"gt": 0}, "h")
         iy = b * h**3 / 12.0
         iz = h * b**3 / 12.0
         return cls(area=b * h, Iy=iy, Iz=iz, J=_rectangle_torsion_constant(b, h), Ip=iy + iz)
@@ -559,7 +202,7 @@ class Section(_Validated):
             raise ConfigError(f"must be a mapping with {either}", "", data)
         for key in data:
             if key not in explicit and key not in rect:
-                raise ConfigError(f"is not a valid key; allowed keys: {either}", _fmt_key(key))
+                raise ConfigError(f"is not a valid key; allowed keys: {either}", format_key(key))
         given_rect = [k for k in rect if k in data]
         given_explicit = [k for k in explicit if k in data]
         if given_rect and given_explicit:
@@ -583,12 +226,12 @@ class Section(_Validated):
             return cls(area=data["A"], Iy=data["Iy"], Iz=data["Iz"], J=data["J"], Ip=data["Ip"])
         except ConfigError as exc:
             if exc.path == "area":
-                raise exc._copy(path="A") from None
+                raise exc.with_path("A") from None
             raise
 
 
 @dataclass(frozen=True)
-class Link(_Validated):
+class Link(Validated):
     """One flexible link: an Euler-Bernoulli beam of uniform material and section.
 
     Attributes
@@ -606,10 +249,10 @@ class Link(_Validated):
         Cross-section.
     """
 
-    length: float = _positive()
-    E: float = _positive()
-    G: float = _positive()
-    rho: float = _positive()
+    length: float = positive()
+    E: float = positive()
+    G: float = positive()
+    rho: float = positive()
     section: Section
 
     @property
@@ -654,7 +297,7 @@ class Link(_Validated):
 
 
 @dataclass(frozen=True)
-class RigidBody(_Validated):
+class RigidBody(Validated):
     """A hub or payload: a rigid body at a node of a link.
 
     Attributes
@@ -667,8 +310,8 @@ class RigidBody(_Validated):
         A single number (in YAML or here) means ``(0, 0, value)``: the joint-axis (z) moment.
     """
 
-    mass: float = _non_negative(default=0.0)
-    inertia: tuple[float, float, float] = _non_negative(default=(0.0, 0.0, 0.0))
+    mass: float = non_negative(default=0.0)
+    inertia: tuple[float, float, float] = non_negative(default=(0.0, 0.0, 0.0))
 
     def _normalize(self) -> None:
         value = self.inertia
@@ -677,7 +320,7 @@ class RigidBody(_Validated):
 
 
 @dataclass(frozen=True)
-class Damping(_Validated):
+class Damping(Validated):
     """Structural damping of the elastic coordinates (all coefficients >= 0).
 
     The damping matrix acts on the elastic block only:
@@ -696,13 +339,13 @@ class Damping(_Validated):
         Stiffness-proportional coefficient [s].
     """
 
-    kelvin_voigt: float = _non_negative(default=0.0)
-    rayleigh_alpha: float = _non_negative(default=0.0)
-    rayleigh_beta: float = _non_negative(default=0.0)
+    kelvin_voigt: float = non_negative(default=0.0)
+    rayleigh_alpha: float = non_negative(default=0.0)
+    rayleigh_beta: float = non_negative(default=0.0)
 
 
 @dataclass(frozen=True)
-class ModalReduction(_Validated):
+class ModalReduction(Validated):
     """Number of clamped-free link modes kept per link, per deformation kind (all >= 0).
 
     At least one count must be positive. With the plane element ``outplane`` and ``torsion``
@@ -717,10 +360,10 @@ class ModalReduction(_Validated):
     and the cost of each count in RK4 substeps. Configs that need speed state fewer modes.
     """
 
-    inplane: int = _non_negative(default=5)
-    outplane: int = _non_negative(default=5)
-    torsion: int = _non_negative(default=1)
-    axial: int = _non_negative(default=0)
+    inplane: int = non_negative(default=5)
+    outplane: int = non_negative(default=5)
+    torsion: int = non_negative(default=1)
+    axial: int = non_negative(default=0)
 
     def _check(self) -> None:
         counts = dataclasses.asdict(self)
@@ -734,7 +377,7 @@ class ModalReduction(_Validated):
 
 
 @dataclass(frozen=True)
-class Discretization(_Validated):
+class Discretization(Validated):
     """Finite-element mesh of each link and optional modal reduction.
 
     Attributes
@@ -797,7 +440,7 @@ _SWITCH_SNAP = 1e-9
 
 
 @dataclass(frozen=True)
-class TorqueProfile(_Validated):
+class TorqueProfile(Validated):
     """Open-loop joint torque tau(t) [N m]; zero before `start`.
 
     Kinds (``s = t - start``):
@@ -816,8 +459,8 @@ class TorqueProfile(_Validated):
     kind: Literal["zero", "step", "square", "half_sine"] = "zero"
     amplitude: float = 0.0
     start: float = 0.0
-    period: float | None = _positive(default=None)
-    duration: float | None = _positive(default=None)
+    period: float | None = positive(default=None)
+    duration: float | None = positive(default=None)
 
     def _check(self) -> None:
         kind = self.kind
@@ -866,7 +509,7 @@ class TorqueProfile(_Validated):
 
 
 @dataclass(frozen=True)
-class InitialState(_Validated):
+class InitialState(Validated):
     """Initial joint angles [rad] and rates [rad/s]; the links start undeformed and at rest
     relative to their frames."""
 
@@ -880,7 +523,7 @@ class InitialState(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True)
-class ArmConfig(_Validated):
+class ArmConfig(Validated):
     """One physical case of the two-link flexible arm (keyword-only construction).
 
     Attributes
@@ -927,7 +570,7 @@ class ArmConfig(_Validated):
         ConfigError
             For an unknown field name or an invalid value.
         """
-        return _replace_validated(self, changes, "")
+        return replace_validated(self, changes, "")
 
     def with_discretization(self, **changes: Any) -> ArmConfig:
         """Return a copy with discretization fields replaced.
@@ -936,7 +579,7 @@ class ArmConfig(_Validated):
         --------
         >>> cfg.with_discretization(elements_per_link=10, element="plane")  # doctest: +SKIP
         """
-        discretization = _replace_validated(self.discretization, changes, "discretization")
+        discretization = replace_validated(self.discretization, changes, "discretization")
         return dataclasses.replace(self, discretization=discretization)
 
 
@@ -1002,50 +645,6 @@ def config_to_dict(cfg: ArmConfig) -> dict[str, Any]:
     return _to_plain(cfg)
 
 
-class _ConfigLoader(yaml.SafeLoader):
-    """SafeLoader reading ``7e10`` and ``7.0e10`` as floats and rejecting duplicate keys."""
-
-
-_ConfigLoader.yaml_implicit_resolvers = {
-    key: list(resolvers) for key, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_ConfigLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."),
-)
-
-
-def _construct_unique_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict:
-    loader.flatten_mapping(node)
-    mapping: dict[Any, Any] = {}
-    for key_node, value_node in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        try:
-            duplicate = key in mapping
-        except TypeError:
-            raise yaml.constructor.ConstructorError(
-                "while constructing a mapping",
-                node.start_mark,
-                f"found an unhashable key {key!r}",
-                key_node.start_mark,
-            ) from None
-        if duplicate:
-            raise yaml.constructor.ConstructorError(
-                "while constructing a mapping",
-                node.start_mark,
-                f"found duplicate key {key!r}",
-                key_node.start_mark,
-            )
-        mapping[key] = loader.construct_object(value_node, deep=True)
-    return mapping
-
-
-_ConfigLoader.add_constructor(
-    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping
-)
-
-
 def load_config(path: str | os.PathLike[str]) -> ArmConfig:
     """Read and validate an :class:`ArmConfig` from a YAML file.
 
@@ -1070,34 +669,3 @@ def load_config(path: str | os.PathLike[str]) -> ArmConfig:
     return config_from_dict(read_yaml(name), source=name)
 
 
-def read_yaml(path: str | os.PathLike) -> Any:
-    """The YAML document in ``path`` read with the project's loader (a ``SafeLoader`` that
-    reads YAML 1.2 floats such as ``7e10`` as numbers and rejects duplicate keys).
-
-    Raises ``FileNotFoundError`` naming the path, or ``ConfigError`` naming the file and
-    position for invalid YAML.
-    """
-    name = os.fspath(path)
-    try:
-        with open(name, encoding="utf-8") as stream:
-            text = stream.read()
-    except FileNotFoundError:
-        raise FileNotFoundError(errno.ENOENT, "configuration file not found", name) from None
-    try:
-        return yaml.load(text, Loader=_ConfigLoader)  # a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"is not valid YAML: {_yaml_problem(exc)}", "", source=None,
-                          subject=name) from None
-
-
-def _yaml_problem(exc: yaml.YAMLError) -> str:
-    """One line of a YAML error: the problem and where (1-based line and column)."""
-    problem = getattr(exc, "problem", None)
-    mark = getattr(exc, "problem_mark", None)
-    if not problem:
-        return " ".join(str(exc).split())
-    context = getattr(exc, "context", None)
-    text = f"{context}, {problem}" if context else problem
-    if mark is not None:
-        text += f" (line {mark.line + 1}, column {mark.column + 1})"
-    return text

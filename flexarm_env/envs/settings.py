@@ -4,8 +4,8 @@ reward scales.
 The arm itself is an :class:`~flexarm_env.config.ArmConfig`; everything the environment adds on
 top of the physics lives in :class:`EnvSettings`, read from the ``env:`` section of the same YAML
 file (``configs/flexarm2bt_v0.yaml``) and overridable by constructor keywords. Validation uses
-:func:`~flexarm_env.config.dataclass_from_mapping`, so a bad value raises a
-:class:`~flexarm_env.config.ConfigError` (a ``ValueError``) naming the key, e.g.
+:func:`~flexarm_env.validation.dataclass_from_mapping`, so a bad value raises a
+:class:`~flexarm_env.validation.ConfigError` (a ``ValueError``) naming the key, e.g.
 ``configs/arm.yaml: env.tip_weight must be >= 0, got -1.0``.
 
 Every field of :class:`EnvSettings` is an optional key of the ``env:`` section; the defaults
@@ -22,15 +22,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from flexarm_env.config import (
-    CONFIG_DIR,
-    ArmConfig,
-    ConfigError,
-    config_from_dict,
-    dataclass_from_mapping,
-    read_yaml,
-)
+from flexarm_env.config import CONFIG_DIR, ArmConfig, config_from_dict
 from flexarm_env.limits import MAX_SUBSTEPS
+from flexarm_env.validation import ConfigError, dataclass_from_mapping
+from flexarm_env.yamlio import read_yaml
 
 __all__ = [
     "CONFIG_DIR",
