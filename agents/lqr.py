@@ -41,7 +41,7 @@ import numpy as np
 from agents.controller_config import ControllerConfig, LQRWeights
 from agents.linalg import dlqe, dlqr
 from agents.plant import DiscretePlant, discrete_plant, observation_jacobian, output_matrices
-from flexarm_env.envs.core import wrap_angle
+from flexarm_env.envs.physics import wrap_angle
 
 __all__ = [
     "FILTERED_OBSERVATIONS",

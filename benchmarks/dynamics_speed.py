@@ -38,7 +38,7 @@ def time_reference(model, duration: float, repeats: int, method: str) -> tuple[f
 
 def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, float, int, float]]:
     """Time the fixed-step path at the library's substeps (``omega h <= 0.5`` at rest) and at
-    the environments' rule (:func:`flexarm_env.envs.core.auto_substeps`: ``omega h <= 1.8``
+    the environments' rule (:func:`flexarm_env.envs.physics.auto_substeps`: ``omega h <= 1.8``
     for the fastest mode over elbow angles, at least the former), each with its accuracy.
 
     Returns ``(label, wall s per simulated s, substeps, error)`` rows, the error being the
@@ -54,7 +54,7 @@ def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, fl
         stable_substeps,
     )
     from flexarm_env.dynamics.kinematics import tip_deflections
-    from flexarm_env.envs.core import (
+    from flexarm_env.envs.physics import (
         QuasiStaticShape,
         auto_substeps,
         max_frequency_over_elbow_angles,

@@ -11,7 +11,7 @@ mesh and of a finer mesh (``flexarm_env.fem.modal.arm_modes``). Then the sweep's
 
 the number of elastic coordinates, and the fastest mode of the free-joint arm at rest over
 elbow angles with the RK4 substeps it sets at the control period
-(``flexarm_env.envs.core.auto_substeps``, the environments' rule). Usage::
+(``flexarm_env.envs.physics.auto_substeps``, the environments' rule). Usage::
 
     python benchmarks/reduced_basis.py [--config configs/flexarm2bt_v0.yaml]
         [--basis clamped|coupled] [--modes 2,1,1] [--modes2 3,0,1] [--angles 11]
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from flexarm_env.config import config_from_dict
     from flexarm_env.dynamics.model import FlexArmModel, rest_frequencies
-    from flexarm_env.envs.core import (
+    from flexarm_env.envs.physics import (
         QuasiStaticShape,
         auto_substeps,
         max_frequency_over_elbow_angles,

@@ -18,8 +18,9 @@ import yaml
 import flexarm_env
 from flexarm_env.config import ConfigError
 from flexarm_env.dynamics.kinematics import tip_deflections, tip_position
-from flexarm_env.envs.core import OBSERVATION_LABELS, default_torque_limits
+from flexarm_env.envs.core import OBSERVATION_LABELS
 from flexarm_env.envs.flexarm import FlexArm2BTEnv
+from flexarm_env.envs.physics import default_torque_limits
 from flexarm_env.envs.settings import (
     TASK_REWARD_SCALES,
     EnvSettings,
@@ -522,7 +523,7 @@ def test_in_plane_gravity_superposition_is_first_order_exact():
     """A vertical arm (gravity in the plane): the tabulated shape depends on theta1 too and is
     superposed linearly, so its error is second order in the sag."""
     from flexarm_env.dynamics.model import FlexArmModel
-    from flexarm_env.envs.core import QuasiStaticShape
+    from flexarm_env.envs.physics import QuasiStaticShape
 
     arm, _ = load_env_config()
     theta = np.array([[0.3, 0.8], [-1.2, -2.0], [2.5, 0.1]])

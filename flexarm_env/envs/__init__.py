@@ -8,6 +8,8 @@
   Stable-Baselines3 ``VecEnv`` adapter (needs stable-baselines3).
 - :mod:`flexarm_env.envs.core`: the array logic both environments share (tasks, observation,
   reward, termination, info).
+- :mod:`flexarm_env.envs.physics`: the model, stepper and quasi-static shape built once per arm
+  and shared, the torque sizing and the substep rule.
 - :mod:`flexarm_env.envs.settings`: :class:`~flexarm_env.envs.settings.EnvSettings` and the
   configuration loading.
 - :mod:`flexarm_env.envs.render`: drawing (matplotlib, imported lazily by ``render``).

@@ -5,11 +5,11 @@ Everything here works on batches (a leading axis over arms): the single environm
 (:mod:`flexarm_env.envs.vector`) with all of them, so both run exactly the same code for the
 task sampling, the physics step, the observation, the reward, termination and ``info``.
 
-The physics is the model's: :class:`~flexarm_env.dynamics.model.FlexArmModel` built once per
-arm configuration (and cached, so many environments of one arm share it),
-:class:`~flexarm_env.dynamics.integrate.FixedStepper` to advance it and
-:mod:`flexarm_env.dynamics.kinematics` for tip positions and deflections. Nothing here derives
-dynamics; it only reads the model's outputs.
+The physics is the model's: the objects :mod:`flexarm_env.envs.physics` builds once per arm
+configuration and shares (the :class:`~flexarm_env.dynamics.model.FlexArmModel`, the
+:class:`~flexarm_env.dynamics.integrate.FixedStepper` that advances it, the quasi-static shape)
+and :mod:`flexarm_env.dynamics.kinematics` for tip positions and deflections. Nothing here
+derives dynamics; it only reads the model's outputs.
 
 The observation is defined once, by :data:`OBSERVATION_TABLE` (name, scale, bound of each
 entry); the labels, scales, bounds and the slices :meth:`FlexArmCore.observation` fills all
@@ -21,7 +21,6 @@ caller of :meth:`FlexArmCore.advance`, :meth:`~FlexArmCore.measure`,
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -31,10 +30,13 @@ import numpy as np
 from gymnasium import spaces
 
 from flexarm_env.config import ArmConfig
-from flexarm_env.dynamics.integrate import FixedStepper, stable_substeps
-from flexarm_env.dynamics.kernel import njit
-from flexarm_env.dynamics.kinematics import tip_deflections, tip_motion, tip_position
-from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.dynamics.kinematics import tip_motion, tip_position
+from flexarm_env.envs.physics import (
+    default_torque_limits,
+    deflection_matrix,
+    shared_physics,
+    wrap_angle,
+)
 from flexarm_env.envs.settings import EnvSettings, load_env_config, settings_from_mapping
 
 __all__ = [
@@ -43,14 +45,9 @@ __all__ = [
     "OBSERVATION_TABLE",
     "RESET_OPTIONS",
     "FlexArmCore",
-    "auto_substeps",
+    "Measurements",
     "build_core",
     "keyword_overrides",
-    "max_frequency_over_elbow_angles",
-    "Measurements",
-    "QuasiStaticShape",
-    "default_torque_limits",
-    "wrap_angle",
 ]
 
 #: Order of the six tip quantities used throughout (deflections [m] and twists [rad]).
@@ -105,189 +102,8 @@ _ANGLE_ERROR = _entries("theta1_error", "theta2_error")
 RESET_OPTIONS = ("theta_low", "theta_high", "start_theta", "target_theta",
                  "deflection_amplitude")
 
-#: ``omega_max h`` the automatic substep count keeps to (RK4 is stable up to 2.83).
-SUBSTEP_OMEGA_H = 1.8
-
-#: Elbow angles of the quasi-static table (1 degree apart over a full turn).
-_STATIC_POINTS = 361
-
 #: Time step of the central difference giving the tip velocity [s].
 _TIP_VELOCITY_STEP = 1e-5
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped to ``[-pi, pi)``."""
-    return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
-
-
-_wrap_scalar = njit(cache=True)(wrap_angle)
-
-
-@njit(cache=True)
-def _interpolate_rows(tables, angle, step, points):
-    """Rows of ``tables (points, k)`` (a grid from -pi, `step` apart) interpolated linearly at
-    the wrapped angles ``angle (B,)``: ``(B, k)``, NaN rows for NaN angles."""
-    out = np.empty((angle.shape[0], tables.shape[1]))
-    for b in range(angle.shape[0]):
-        u = (_wrap_scalar(angle[b]) + np.pi) / step
-        if not u >= 0.0:
-            out[b, :] = np.nan
-            continue
-        i = min(int(u), points - 2)
-        w = u - i
-        for j in range(tables.shape[1]):
-            lower = tables[i, j]
-            out[b, j] = lower + w * (tables[i + 1, j] - lower)
-    return out
-
-
-def default_torque_limits(model: FlexArmModel, move_time: float = 1.0,
-                          angle: float = 0.5 * np.pi) -> np.ndarray:
-    """Joint torque limits [N m] for a bang-bang move of `angle` [rad] in `move_time` [s].
-
-    The acceleration of such a move is ``alpha = 4 angle / move_time**2``. With the arm stretched
-    out and undeformed (the largest inertia about joint 1), joint 1 needs ``M11 alpha``; joint 2
-    needs the larger of ``M22 alpha`` (moving link 2 alone) and ``|M12| alpha`` (holding link 2
-    straight while joint 1 accelerates). ``M`` is the model's mass matrix at ``q = 0``.
-    """
-    M = model.mass_matrix(np.zeros(model.nq))
-    alpha = 4.0 * angle / move_time**2
-    return np.array([M[0, 0] * alpha, max(M[1, 1], abs(M[0, 1])) * alpha])
-
-
-def _deflection_matrix(model: FlexArmModel) -> np.ndarray:
-    """``C (6, nq)`` with ``C q`` the six tip quantities of :data:`DEFLECTION_LABELS`.
-
-    Tip deflections and twists are linear in the elastic coordinates, so ``C qd`` are their
-    rates.
-    """
-    d = tip_deflections(model, np.eye(model.nq))
-    return np.array([*d.inplane, *d.outplane, *d.twist])
-
-
-class QuasiStaticShape:
-    """The arm's elastic shape at rest under gravity with the joints held, tabulated.
-
-    With gravity along the joint axis (z) or none, the shape depends on the elbow angle only and
-    is tabulated exactly (:meth:`FlexArmModel.static_equilibrium`, geometrically nonlinear) on a
-    1 degree grid over a full turn and interpolated linearly (relative error ~1e-5 for the
-    default arm). An in-plane gravity component also depends on ``theta1``; its response is
-    superposed linearly from two more tables (responses to gravity along link 1's local x and
-    y), which is exact to first order in the deformation.
-
-    Parameters
-    ----------
-    model : FlexArmModel
-    points : int
-        Grid points over ``[-pi, pi]``.
-    """
-
-    def __init__(self, model: FlexArmModel, points: int = _STATIC_POINTS):
-        self.model = model
-        self.points = int(points)
-        self._grid = np.linspace(-np.pi, np.pi, self.points)
-        self._step = self._grid[1] - self._grid[0]
-        g = np.asarray(model.gravity, dtype=float)
-        g_xy = math.hypot(g[0], g[1])
-        self._psi0 = math.atan2(g[1], g[0])
-        tables = []
-        if g_xy == 0.0:
-            tables.append(self._table(model) if g[2] != 0.0 else None)
-        else:
-            cfg = model.config
-            for gravity in ((0.0, 0.0, g[2]), (g_xy, 0.0, 0.0), (0.0, g_xy, 0.0)):
-                if not any(gravity):
-                    tables.append(None)
-                    continue
-                variant = FlexArmModel(cfg.replace(gravity=gravity),
-                                       elements_per_link=model.elements_per_link,
-                                       element=model.element, axial=model.axial,
-                                       modes=model.modes)
-                tables.append(self._table(variant))
-        ne = model.nq - 2
-        stacked = np.stack([np.zeros((self.points, ne)) if t is None else t for t in tables])
-        C = _deflection_matrix(model)[:, 2:]
-        self._superposed = g_xy != 0.0
-        # (points, k * n): the k tables side by side, so one row lookup serves all of them.
-        self._tables = np.concatenate(list(stacked), axis=1)
-        self._deflection_tables = np.concatenate(list(stacked @ C.T), axis=1)
-
-    def _table(self, model: FlexArmModel) -> np.ndarray:
-        theta = np.zeros((self.points, 2))
-        theta[:, 1] = self._grid
-        return model.static_equilibrium(theta)[:, 2:]
-
-    def _interpolate(self, tables: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        values = _interpolate_rows(tables, theta[:, 1], self._step, self.points)  # (B, k * n)
-        if not self._superposed:
-            return values
-        n = values.shape[1] // 3
-        psi = self._psi0 - theta[:, 0]
-        return (values[:, :n] + np.cos(psi)[:, None] * values[:, n:2 * n]
-                + np.sin(psi)[:, None] * values[:, 2 * n:])
-
-    def elastic(self, theta: np.ndarray) -> np.ndarray:
-        """Elastic coordinates ``(B, nq - 2)`` at rest for joint angles ``theta (B, 2)``."""
-        return self._interpolate(self._tables, np.atleast_2d(theta))
-
-    def deflections(self, theta: np.ndarray) -> np.ndarray:
-        """The six tip quantities ``(B, 6)`` of the quasi-static shape
-        (:data:`DEFLECTION_LABELS` order)."""
-        return self._interpolate(self._deflection_tables, np.atleast_2d(theta))
-
-    def coordinates(self, theta: np.ndarray) -> np.ndarray:
-        """Generalised coordinates ``q (B, nq)`` at rest for ``theta (B, 2)``."""
-        theta = np.atleast_2d(np.asarray(theta, dtype=float))
-        return np.concatenate([theta, self.elastic(theta)], axis=1)
-
-
-def max_frequency_over_elbow_angles(model: FlexArmModel, static: QuasiStaticShape) -> float:
-    """Highest natural angular frequency [rad/s] of the model linearised at rest (free joints)
-    over elbow angles in ``[0, pi]``."""
-    omega = 0.0
-    for th2 in np.linspace(0.0, np.pi, 9):
-        x = np.zeros(model.nx)
-        x[: model.nq] = static.coordinates(np.array([[0.0, th2]]))[0]
-        A, _ = model.linearize(x, np.zeros(2))
-        omega = max(omega, float(np.max(np.abs(np.linalg.eigvals(A).imag))))
-    return omega
-
-
-def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) -> int:
-    """RK4 substeps a control period: accurate at rest stretched out and stable everywhere.
-
-    The larger of :func:`~flexarm_env.dynamics.integrate.stable_substeps` (``omega h <= 0.5``
-    for the fastest mode at ``q = 0``: phase and amplitude errors 2.4e-4 and 1.1e-4 a step,
-    which the default arm's damping keeps from accumulating) and the count keeping
-    ``omega_max h <= 1.8`` (:data:`SUBSTEP_OMEGA_H`, inside RK4's stability limit 2.83)
-    for `omega_max`, the fastest mode over elbow angles
-    (:func:`max_frequency_over_elbow_angles`). A reduced model can have a stiff mode at some
-    elbow angles that the straight arm lacks (the default arm's reaches 689 Hz at
-    ``theta2 = 90`` deg); the second rule keeps it stable.
-    """
-    return max(stable_substeps(model, control_period),
-               math.ceil(control_period * omega_max / SUBSTEP_OMEGA_H))
-
-
-@dataclass(frozen=True, eq=False)
-class _Physics:
-    """The objects built once per (arm, control period, substeps) and shared."""
-
-    model: FlexArmModel
-    stepper: FixedStepper
-    static: QuasiStaticShape
-    omega_max: float
-
-
-@functools.lru_cache(maxsize=16)
-def _physics(arm: ArmConfig, control_period: float, substeps: int | None) -> _Physics:
-    model = FlexArmModel(arm)
-    static = QuasiStaticShape(model)
-    omega = max_frequency_over_elbow_angles(model, static)
-    if substeps is None:
-        substeps = auto_substeps(model, control_period, omega)
-    stepper = FixedStepper(model, control_period, substeps=substeps)
-    return _Physics(model, stepper, static, omega)
 
 
 def keyword_overrides(**kwargs: Any) -> dict[str, Any]:
@@ -370,7 +186,7 @@ class FlexArmCore:
     def __init__(self, arm: ArmConfig, settings: EnvSettings):
         self.arm = arm
         self.settings = settings
-        physics = _physics(arm, float(settings.control_period), settings.substeps)
+        physics = shared_physics(arm, float(settings.control_period), settings.substeps)
         self.model = physics.model
         self.stepper = physics.stepper
         self.static = physics.static
@@ -384,7 +200,7 @@ class FlexArmCore:
         self.link_lengths = np.array([link.length for link in arm.links])
 
         nq, nx = self.layout.nq, self.layout.nx
-        C = _deflection_matrix(self.model)
+        C = deflection_matrix(self.model)
         self._C_state = np.zeros((12, nx))
         self._C_state[:6, :nq] = C
         self._C_state[6:, nq:] = C
