@@ -22,8 +22,8 @@ Run folder ``--out``: ``config.yaml`` (the resolved run, written before training
 (off-policy), ``best_model.zip`` and ``best_vecnormalize.pkl`` with ``evaluations.npz``,
 ``checkpoints/``, ``tb/``, ``train_<steps>.monitor.csv`` (episodes, for zoo's plots), and
 zoo's own record ``<env id>/`` with ``<env id>.zip`` (links to the final model), which
-``rl_zoo3.enjoy`` reads. ``python -m agents.evaluate --policy
-<algo>:<folder>`` loads it. A folder holding a run is not overwritten without ``--force``;
+``rl_zoo3.enjoy`` reads; ``python -m agents.evaluate --policy ppo:<folder>`` (or ``sac:``)
+loads it. A folder holding a run is not overwritten without ``--force``;
 ``--resume`` continues it to the total ``--timesteps``; Ctrl-C or SIGTERM saves and exits
 with 130.
 
@@ -35,6 +35,7 @@ model; training env ``i`` is seeded ``seed + steps done + i``, evaluation env ``
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import shlex
 import shutil
@@ -120,6 +121,7 @@ def parse_assignments(items: Sequence[str] | None, flag: str) -> dict[str, Any]:
     return out
 
 
+@functools.cache
 def _experiment_class() -> type:
     import gymnasium as gym
     import yaml
@@ -327,8 +329,7 @@ def __getattr__(name: str) -> Any:
     # FlexArmExperiment subclasses rl_zoo3's ExperimentManager (torch, SB3, optuna): built on
     # first use, so that importing this module stays cheap.
     if name == "FlexArmExperiment":
-        globals()[name] = _experiment_class()
-        return globals()[name]
+        return _experiment_class()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
