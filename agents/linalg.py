@@ -41,6 +41,19 @@ def _matrix(name: str, value: Any, shape: tuple[int, int] | None = None) -> np.n
     return a
 
 
+def _system(A: Any, B: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``A`` square and ``B`` (called `name`) with as many rows, both checked by
+    :func:`_matrix`, else ValueError."""
+    A = _matrix("A", A)
+    n = A.shape[0]
+    if A.shape != (n, n):
+        raise ValueError(f"A must be square, got shape {A.shape}")
+    B = _matrix(name, B)
+    if B.shape[0] != n:
+        raise ValueError(f"{name} must have {n} rows (as A), got shape {B.shape}")
+    return A, B
+
+
 def _symmetric(name: str, a: np.ndarray, definite: bool) -> np.ndarray:
     """Check that ``a`` is symmetric and positive (semi-)definite; return its symmetric part.
 
@@ -99,13 +112,8 @@ def zoh(A: Any, B: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
     >>> float(Ad[0, 0]), round(float(Bd[0, 0]), 12)
     (1.0, 0.1)
     """
-    A = _matrix("A", A)
+    A, B = _system(A, B, "B")
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
-    B = _matrix("B", B)
-    if B.shape[0] != n:
-        raise ValueError(f"B must have {n} rows (as A), got shape {B.shape}")
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
     m = B.shape[1]
@@ -180,13 +188,8 @@ def dlqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None
     >>> round(float(X[0, 0]), 12), round(float(K[0, 0]), 12)
     (1.61803398875, 0.61803398875)
     """
-    A = _matrix("A", A)
+    A, B = _system(A, B, "B")
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
-    B = _matrix("B", B)
-    if B.shape[0] != n:
-        raise ValueError(f"B must have {n} rows (as A), got shape {B.shape}")
     m = B.shape[1]
     Q = _symmetric("Q", _matrix("Q", Q, (n, n)), definite=False)
     R = _symmetric("R", _matrix("R", R, (m, m)), definite=True)
@@ -332,13 +335,8 @@ def dlqe(A: Any, G: Any, C: Any, QN: Any, RN: Any
     >>> round(float(P[0, 0]), 12), round(float(L[0, 0]), 12)
     (1.61803398875, 0.61803398875)
     """
-    A = _matrix("A", A)
+    A, G = _system(A, G, "G")
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
-    G = _matrix("G", G)
-    if G.shape[0] != n:
-        raise ValueError(f"G must have {n} rows (as A), got shape {G.shape}")
     C = _matrix("C", C)
     if C.shape[1] != n:
         raise ValueError(f"C must have {n} columns (as A), got shape {C.shape}")
