@@ -15,7 +15,6 @@ from agents.bound import (
     optimal_suppression,
     prediction_matrices,
 )
-from agents.controller_config import load_controller_config
 from agents.envutils import privileged_state
 from agents.lqr import design_lqr
 from agents.plant import operating_point
@@ -74,7 +73,7 @@ def test_metric_map_is_the_derivative_of_the_nonlinear_metric(arm):
 
 
 @pytest.fixture(scope="module")
-def episode(arm):
+def episode(arm, controller_config):
     model, dt, limits = arm
     venv = gym.make_vec("FlexArm2BT-v0", num_envs=1, vectorization_mode="vector_entry_point",
                         task="suppress")
@@ -82,7 +81,7 @@ def episode(arm):
     states, targets = privileged_state(venv)
     x0, theta = states[0], targets[0]
     venv.close()
-    weights = load_controller_config("FlexArm2BT-v0").weights_for("suppress")
+    weights = controller_config.weights_for("suppress")
     lqr = design_lqr(model, theta, dt, limits, weights)
     return lqr, x0, optimal_suppression(model, lqr, x0, limits, horizon=60)
 

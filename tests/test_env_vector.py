@@ -7,10 +7,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-import flexarm_env  # registers the ids
-from flexarm_env.config import read_yaml
+import flexarm_env  # noqa: F401 - registers the ids
 from flexarm_env.envs.flexarm import FlexArm2BTEnv
-from flexarm_env.envs.settings import CONFIG_DIR
 from flexarm_env.envs.vector import FlexArm2BTVectorEnv
 
 # Short episodes and a low link-rate limit, so that a few steps see both autoreset causes.
@@ -24,17 +22,17 @@ def held_actions(steps: int, num_envs: int, seed: int = 0) -> np.ndarray:
     return actions.astype(np.float32)
 
 
-def single_trajectories(env_id, seeds, actions, **kwargs):
+def single_trajectories(env_id, config, seeds, actions, **kwargs):
     """Per arm: observations, rewards, flags and states of single envs under NEXT_STEP
-    autoreset semantics (the step after an episode ends resets and ignores the action)."""
+    autoreset semantics (the step after an episode ends resets and ignores the action);
+    `config` is the env id's config as a dict (the ``env_yaml`` fixture)."""
     out = []
     for i, seed in enumerate(seeds):
         # gym.make's max_episode_steps sets only the TimeLimit; the env's own (the horizon its
         # termination charge counts to) comes from the config's env section
         steps = kwargs["max_episode_steps"]
-        config = read_yaml(CONFIG_DIR / f"{flexarm_env.ENV_IDS[env_id]}.yaml")
-        config["env"]["max_episode_steps"] = steps
-        env = gym.make(env_id, max_episode_steps=steps, config=config,
+        short = {**config, "env": {**(config.get("env") or {}), "max_episode_steps": steps}}
+        env = gym.make(env_id, max_episode_steps=steps, config=short,
                        **{k: v for k, v in kwargs.items() if k != "max_episode_steps"})
         obs, info = env.reset(seed=seed)
         rec = {"obs": [obs], "reward": [], "terminated": [], "truncated": [],
@@ -55,7 +53,7 @@ def single_trajectories(env_id, seeds, actions, **kwargs):
 
 
 @pytest.mark.parametrize("env_id", ["FlexArm2BT-v0", "FlexArm2B-v0"])
-def test_batched_equals_single_envs_including_autoreset(env_id):
+def test_batched_equals_single_envs_including_autoreset(env_yaml, env_id):
     n, steps, seed = 3, 16, 40
     actions = held_actions(steps, n)
     envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **SHORT)
@@ -68,7 +66,8 @@ def test_batched_equals_single_envs_including_autoreset(env_id):
                            ("truncated", truncated), ("state", info["state"])):
             batched[key].append(value)
     batched = {key: np.array(value) for key, value in batched.items()}
-    singles = single_trajectories(env_id, [seed + i for i in range(n)], actions, **SHORT)
+    singles = single_trajectories(env_id, env_yaml(env_id), [seed + i for i in range(n)],
+                                  actions, **SHORT)
     for i, single in enumerate(singles):
         np.testing.assert_allclose(batched["state"][:, i], single["state"], rtol=0, atol=1e-10)
         np.testing.assert_allclose(batched["reward"][:, i], single["reward"], rtol=0,
