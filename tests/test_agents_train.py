@@ -110,9 +110,9 @@ def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
          "--optimization-log-path", str(tmp_path / f"trials{i}")],
         cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         for i in range(2)]
-    for worker in workers:
-        output, _ = worker.communicate(timeout=300)
-        assert worker.returncode == 0, output[-3000:]
+    outputs = [worker.communicate(timeout=300)[0] for worker in workers]
+    assert [w.returncode for w in workers] == [0, 0], "\n----\n".join(
+        out[-2500:] for out in outputs)
     study = optuna.load_study(study_name="s", storage=storage)
     assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 2
     assert sorted(t.number for t in study.trials) == [0, 1]
