@@ -1,5 +1,6 @@
 # Model-based baselines of the FlexArm environments (agents/lqr.py, agents/baselines.py),
-# keyed by env id like rl-baselines3-zoo's hyperparameter files.
+# keyed by env id like rl-baselines3-zoo's hyperparameter files; read and validated by
+# agents/controller_config.py (ControllerConfig).
 #
 # weights: LQR weights by Bryson's rule. Each entry is the largest acceptable value of a
 #   physical quantity (deviation from the target's rest state); it adds C^T C / value^2 to Q.
