@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexarm_env.analysis.paper_figures import PALETTE
+from flexarm_env.analysis.spectra import match_mode, prominent_peaks
 from flexarm_env.cli import main
-from flexarm_env.commands.reproduce import PALETTE, match_mode, prominent_peaks
 from flexarm_env.config import load_config
 from flexarm_env.dynamics.decoupled import DecoupledModel
 

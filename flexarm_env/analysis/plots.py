@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from flexarm_env.analysis.fft import amplitude_spectrum
 
 __all__ = [
+    "figure",
     "plot_deflections",
     "plot_energy",
     "plot_joint_angles",
@@ -31,7 +32,8 @@ __all__ = [
 _AXES = ("X", "Y", "Z")
 
 
-def _figure(nrows: int = 1, height: float = 3.2, width: float = 7.5) -> tuple[Figure, list]:
+def figure(nrows: int = 1, height: float = 3.2, width: float = 7.5) -> tuple[Figure, list]:
+    """A figure of ``nrows`` stacked axes, ``height`` each [in], and the axes."""
     fig = Figure(figsize=(width, height * nrows), layout="constrained")
     axes = [fig.add_subplot(nrows, 1, i + 1) for i in range(nrows)]
     return fig, axes
@@ -45,7 +47,7 @@ def plot_joint_angles(t: np.ndarray, theta1: np.ndarray, theta2: np.ndarray,
                       dtheta: tuple[np.ndarray, np.ndarray] | None = None,
                       title: str | None = None, degrees: bool = True) -> Figure:
     """Joint angles (and rates, if given) against time."""
-    fig, axes = _figure(2 if dtheta is not None else 1)
+    fig, axes = figure(2 if dtheta is not None else 1)
     k, unit = (180.0 / np.pi, "deg") if degrees else (1.0, "rad")
     ax = axes[0]
     ax.plot(t, k * np.asarray(theta1), label=r"$\theta_1$")
@@ -67,7 +69,7 @@ def plot_deflections(t: np.ndarray, deflections: Mapping[str, np.ndarray],
                      twists: Mapping[str, np.ndarray] | None = None,
                      title: str | None = None) -> Figure:
     """Tip deflections [mm] (label -> array in m) and, if given, tip twists [mrad]."""
-    fig, axes = _figure(2 if twists else 1)
+    fig, axes = figure(2 if twists else 1)
     ax = axes[0]
     for label, y in deflections.items():
         ax.plot(t, 1e3 * np.asarray(y), label=label)
@@ -88,7 +90,7 @@ def plot_deflections(t: np.ndarray, deflections: Mapping[str, np.ndarray],
 def plot_tip_velocity(t: np.ndarray, velocity: np.ndarray,
                       angular: np.ndarray | None = None, title: str | None = None) -> Figure:
     """Tip B velocity ``(T, 3)`` [m/s] and, if given, angular velocity ``(T, 3)`` [rad/s]."""
-    fig, axes = _figure(2 if angular is not None else 1)
+    fig, axes = figure(2 if angular is not None else 1)
     v = np.asarray(velocity)
     for i, a in enumerate(_AXES):
         axes[0].plot(t, v[:, i], label=f"$v_{a}$")
@@ -110,7 +112,7 @@ def plot_tip_velocity(t: np.ndarray, velocity: np.ndarray,
 def plot_ob(t: np.ndarray, ob_flex: np.ndarray, ob_rigid: np.ndarray,
             title: str | None = None) -> Figure:
     """|OB| of the flexible and the rigid arm (paper Fig. 14), and their difference [mm]."""
-    fig, axes = _figure(2)
+    fig, axes = figure(2)
     axes[0].plot(t, ob_rigid, "--", label="rigid arm")
     axes[0].plot(t, ob_flex, label="flexible arm")
     axes[0].set(xlabel="t [s]", ylabel="|OB| [m]", title=_title("|OB| (paper eq. 16)", title))
@@ -150,7 +152,7 @@ def plot_spectrum(signals: Mapping[str, np.ndarray], dt: float,
     ``fmax`` defaults to 1.3 times the 8th modal frequency (or Nyquist). Amplitudes are shown
     in ``unit`` (``scale`` times the signal's unit; mm for signals in m).
     """
-    fig, axes = _figure(len(signals), height=2.4)
+    fig, axes = figure(len(signals), height=2.4)
     nyquist = 0.5 / dt
     modes = np.asarray([f for f in modal_hz if f > 0], dtype=float)
     if fmax is None:
@@ -175,7 +177,7 @@ def plot_energy(t: np.ndarray, kinetic: np.ndarray, potential: np.ndarray,
                 work_input: np.ndarray, work_damping: np.ndarray,
                 title: str | None = None) -> Figure:
     """Energies and works, and the balance error ``E - E0 - W_in + W_damp``."""
-    fig, axes = _figure(2)
+    fig, axes = figure(2)
     total = np.asarray(kinetic) + np.asarray(potential)
     ax = axes[0]
     ax.plot(t, kinetic, label="kinetic T")
