@@ -87,20 +87,29 @@ class SolverSettings:
     Attributes
     ----------
     eps_abs, eps_rel : float
-        OSQP's absolute and relative tolerances (on the cost scaled to unit mean Hessian
-        diagonal).
+        OSQP's absolute and relative tolerances of its ADMM iterations (on the cost scaled to
+        unit mean Hessian diagonal).
     max_iter : int
         Iterations before a solve counts as failed (and falls back to LQR).
     rho : float
-        OSQP's ADMM step size, fixed: OSQP's adaptation would carry a step size from one
-        solve (of any arm) into the next, so that an action would depend on the solves before
-        it; on these QPs a fixed 0.1 also needs no more iterations.
+        OSQP's initial ADMM step size.
+    adaptive_rho : bool
+        OSQP's step-size adaptation, every 25 iterations (a fixed interval, not OSQP's default
+        timed one, which would make solves depend on the machine's speed); the step size is
+        reset to `rho` after each solve that changed it, so no action depends on earlier
+        solves (of this arm or another).
+    polish : bool
+        OSQP's solution polishing: from the active set the iterations found, one linear
+        solve for the exact minimiser of the box- and constraint-bounded QP; where it fails
+        the ADMM iterate (at the tolerances) is used.
     """
 
-    eps_abs: float = _positive(1e-7)
-    eps_rel: float = _positive(1e-7)
+    eps_abs: float = _positive(1e-5)
+    eps_rel: float = _positive(1e-5)
     max_iter: int = _positive(4000)
     rho: float = _positive(0.1)
+    adaptive_rho: bool = True
+    polish: bool = True
 
 
 @dataclass(frozen=True)
@@ -348,9 +357,9 @@ class MPCLaw:
         solver = osqp.OSQP()
         s_cfg = self.config.solver
         solver.setup(sp.csc_matrix(np.triu(P_ext)), np.zeros(n + 1), A, lower, upper,
-                     verbose=False, warm_starting=True, polishing=False,
+                     verbose=False, warm_starting=True, polishing=s_cfg.polish,
                      eps_abs=s_cfg.eps_abs, eps_rel=s_cfg.eps_rel, max_iter=s_cfg.max_iter,
-                     adaptive_rho=False, rho=s_cfg.rho)
+                     adaptive_rho=s_cfg.adaptive_rho, adaptive_rho_interval=25, rho=s_cfg.rho)
         return _CondensedQP(plant=plant, P=scale * P,
                             Fe=scale * (QG.T @ Phi.reshape(H * nx, nx)),
                             Fw=scale * (QG.T @ Psi.reshape(H * nx, nx)), Fr=scale * Fr,
@@ -383,6 +392,8 @@ class MPCLaw:
             u=np.concatenate([np.ones(n), [np.inf], margin - z_free, inf]))
         qp.solver.warm_start(x=x0, y=y0)
         result = qp.solver.solve(raise_error=False)  # a failure falls back to LQR below
+        if result.info.rho_updates:
+            qp.solver.update_settings(rho=self.config.solver.rho)
         self.solves += 1
         a = result.x
         if result.info.status_val != 1 or a is None or not np.all(np.isfinite(a)):

@@ -6,8 +6,10 @@
 #   linearisation (LQR's) is used.
 # weights / suppress_weights: stage weights in the format of configs/lqr.yaml's (Bryson's
 #   rule); null takes the LQR weights of configs/lqr.yaml for the task.
-# solver: OSQP tolerances (on the cost scaled to unit mean Hessian diagonal), iterations before
-#   a solve falls back to the saturated LQR action, and the (fixed) ADMM step size.
+# solver: OSQP's ADMM tolerances (on the cost scaled to unit mean Hessian diagonal), iterations
+#   before a solve falls back to the saturated LQR action, the initial step size and its
+#   adaptation (reset after every solve), and polishing (the exact minimiser from the active
+#   set: with it MPC near the target equals LQR to 4e-13 of the torque limit).
 FlexArm2BT-v0: &flexarm
   horizon: 20            # 0.2 s; reach: 20 and 30 both settled 16/16 tuning episodes, 15 15/16
   linearization_step: 0.1
@@ -33,8 +35,10 @@ FlexArm2BT-v0: &flexarm
   constraint_margin: 0.7
   constraint_penalty: 1.0e+4
   solver:
-    eps_abs: 1.0e-7
-    eps_rel: 1.0e-7
+    eps_abs: 1.0e-5
+    eps_rel: 1.0e-5
     max_iter: 4000
     rho: 0.1
+    adaptive_rho: true
+    polish: true
 FlexArm2B-v0: *flexarm

@@ -103,8 +103,9 @@ def test_condensed_cost_equals_the_simulated_linear_model(policy):
 @pytest.mark.parametrize("target", [(0.3, 1.2), (-2.0, -0.4), (1.0, 2.4)])
 def test_first_action_equals_lqr_where_the_limits_are_inactive(policy, target):
     """Near the target MPC plans on LQR's plant with LQR's cost-to-go as terminal cost, so
-    with no active limit its first action is LQR's. OSQP at eps 1e-7 (on the scaled cost):
-    measured deviations below 2e-6 of the torque limit; the test allows 1e-5."""
+    with no active limit its first action is LQR's. OSQP's polishing returns the exact
+    minimiser on the active set (measured 4e-13 of the torque limit); the test allows
+    1e-9."""
     rng = np.random.default_rng(1)
     target = np.array(target)
     lqr = policy.solution(target)
@@ -117,7 +118,7 @@ def test_first_action_equals_lqr_where_the_limits_are_inactive(policy, target):
         policy.law.reset(0)
         tau_mpc = policy.law.torque(0, x, target)
         np.testing.assert_allclose(tau_mpc / policy.torque_limits,
-                                   tau_lqr / policy.torque_limits, atol=1e-5)
+                                   tau_lqr / policy.torque_limits, atol=1e-9)
 
 
 def test_mpc_saturates_where_lqr_would_exceed_the_limits(policy):
