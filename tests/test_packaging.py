@@ -22,6 +22,8 @@ def test_wheel_ships_every_config(tmp_path):
     with zipfile.ZipFile(wheel) as archive:
         for path in sorted((ROOT / "configs").glob("*.yaml")):
             assert archive.read(f"flexarm_env/configs/{path.name}") == path.read_bytes()
+        for path in sorted((ROOT / "flexarm_env" / "data").glob("*.json")):
+            assert archive.read(f"flexarm_env/data/{path.name}") == path.read_bytes()
 
 
 def test_config_dir_is_found_from_a_checkout():
@@ -42,7 +44,7 @@ def _installed_layout(site: Path) -> None:
 
 def test_commands_find_the_configs_of_an_installed_package(tmp_path):
     """Every config path the commands default to lies in the installed package, not beside it
-    (``site-packages/configs`` does not exist)."""
+    (``site-packages/configs`` does not exist), and the paper's numbers load from its data."""
     site = tmp_path / "site"
     _installed_layout(site)
     script = (
@@ -53,6 +55,8 @@ def test_commands_find_the_configs_of_an_installed_package(tmp_path):
         "from flexarm_env.config import CONFIG_DIR\n"
         "assert Path(flexarm_env.__file__).is_relative_to(sys.argv[1]), flexarm_env.__file__\n"
         "args = build_parser().parse_args(['reproduce'])\n"
+        "from flexarm_env.analysis import paper\n"
+        "assert paper.FFT_PEAKS_HZ['Z'] and paper.TABLE4_2FE_HZ\n"
         "print(CONFIG_DIR)\n"
         "print(args.configs)\n"
     )
