@@ -145,6 +145,111 @@ def _body(body: Any) -> tuple[float, NDArray[np.float64]]:
     return float(body.mass), np.asarray(body.inertia, dtype=float).reshape(3)
 
 
+def _translations(node: int, nt: int, dpn: int) -> slice:
+    """Full DOF indices of a node's ``nt`` translations."""
+    return slice(node * dpn, node * dpn + nt)
+
+
+def _rotations(node: int, nt: int, dpn: int) -> slice:
+    """Full DOF indices of a node's rotations."""
+    return slice(node * dpn + nt, node * dpn + dpn)
+
+
+def _assemble_elements(cfg: Any, n: int, space: bool, transforms: list, dpn: int, nfull: int):
+    """The unconstrained global stiffness and mass of both links' ``n`` elements each, and the
+    per-element lists (DOFs, transformation, local stiffness and mass, link)."""
+    lengths = tuple(float(link.length) for link in cfg.links)
+    k_full = np.zeros((nfull, nfull))
+    m_full = np.zeros((nfull, nfull))
+    e_dofs, e_t, e_k, e_m, e_link = [], [], [], [], []
+    for li, link in enumerate(cfg.links):
+        sec = link.section
+        h = lengths[li] / n
+        if space:
+            k_loc = el.space_frame_stiffness(link.E, link.G, sec.area, sec.Iy, sec.Iz, sec.J, h)
+            m_loc = el.space_frame_mass(link.rho, sec.area, sec.Ip, h)
+        else:
+            k_loc = el.plane_frame_stiffness(link.E, sec.area, sec.Iz, h)
+            m_loc = el.plane_frame_mass(link.rho, sec.area, h)
+        t = transforms[li]
+        kg, mg = t.T @ k_loc @ t, t.T @ m_loc @ t
+        for e in range(n):
+            a = li * (n + 1) + e
+            dofs = np.r_[a * dpn : a * dpn + 2 * dpn]
+            k_full[np.ix_(dofs, dofs)] += kg
+            m_full[np.ix_(dofs, dofs)] += mg
+            e_dofs.append(dofs)
+            e_t.append(t)
+            e_k.append(k_loc)
+            e_m.append(m_loc)
+            e_link.append(li + 1)
+    return k_full, m_full, (e_dofs, e_t, e_k, e_m, e_link)
+
+
+def _add_bodies(m_full: NDArray[np.float64], cfg: Any, n: int, space: bool, nt: int, dpn: int,
+                lams: list) -> None:
+    """Lump hub 1, hub 2 and the payload into ``m_full`` at their nodes, their inertias about
+    the local axes of the link they ride on."""
+    hubs = tuple(getattr(cfg, "hubs", None) or (None, None))
+    bodies = ((hubs[0], 0, 0), (hubs[1], n + 1, 1), (getattr(cfg, "payload", None), 2 * n + 1, 1))
+    for body, node, li in bodies:
+        mass, inertia = _body(body)
+        tr, rt = _translations(node, nt, dpn), _rotations(node, nt, dpn)
+        m_full[tr, tr] += mass * np.eye(nt)
+        if space:
+            m_full[rt, rt] += lams[li].T @ np.diag(inertia) @ lams[li]
+        else:
+            m_full[rt, rt] += inertia[2]
+
+
+def _constraint_map(n: int, axial: bool, joint1: str, joint2: str, nfull: int, nt: int,
+                    dpn: int, trans_names: tuple[str, ...], trans_axes: list,
+                    rot_names: tuple[str, ...], rot_axes: list, joint_axis: NDArray[np.float64]
+                    ) -> tuple[NDArray[np.float64], list[tuple[int, int, str]]]:
+    """The constraint map ``T`` (one column a retained DOF) and the retained DOFs' labels."""
+    cols: list[NDArray[np.float64]] = []
+    labels: list[tuple[int, int, str]] = []
+
+    def tr(node: int) -> slice:
+        return _translations(node, nt, dpn)
+
+    def rt(node: int) -> slice:
+        return _rotations(node, nt, dpn)
+
+    def new(label: tuple[int, int, str]) -> NDArray[np.float64]:
+        c = np.zeros(nfull)
+        cols.append(c)
+        labels.append(label)
+        return c
+
+    def link_nodes(li: int, first: int) -> None:
+        for j in range(1, n + 1):
+            node = first + j
+            for k, name in enumerate(trans_names):
+                if name == "u" and not axial:
+                    continue
+                new((li + 1, j, name))[tr(node)] = trans_axes[li][k]
+            for k, name in enumerate(rot_names):
+                new((li + 1, j, name))[rt(node)] = rot_axes[li][k]
+
+    if joint1 == "pinned":
+        new((1, 0, "tz"))[rt(0)] = joint_axis
+    link_nodes(0, 0)
+    for c in cols:  # link 2's root moves with link 1's tip ...
+        c[tr(n + 1)] = c[tr(n)]
+        c[rt(n + 1)] = c[rt(n)]
+    if joint2 == "pinned":  # ... plus a relative rotation about the hinge axis
+        new((2, 0, "tz"))[rt(n + 1)] = joint_axis
+    if not axial:  # inextensible link 2: axial displacement of its root at every node
+        e2 = trans_axes[1][0]
+        for c in cols:
+            along = e2 * (e2 @ c[tr(n + 1)])
+            for j in range(1, n + 1):
+                c[tr(n + 1 + j)] += along
+    link_nodes(1, n + 1)
+    return np.column_stack(cols), labels
+
+
 def assemble_arm(
     cfg: Any,
     theta2: float = 0.0,
@@ -221,85 +326,11 @@ def assemble_arm(
         joint_axis = np.ones(1)
     trans_names = ("u", "v", "w")[:nt]
 
-    def tr(node: int) -> slice:
-        return slice(node * dpn, node * dpn + nt)
-
-    def rt(node: int) -> slice:
-        return slice(node * dpn + nt, node * dpn + dpn)
-
-    # Element matrices, global assembly.
-    k_full = np.zeros((nfull, nfull))
-    m_full = np.zeros((nfull, nfull))
-    e_dofs, e_t, e_k, e_m, e_link = [], [], [], [], []
-    for li, link in enumerate(cfg.links):
-        sec = link.section
-        h = lengths[li] / n
-        if space:
-            k_loc = el.space_frame_stiffness(link.E, link.G, sec.area, sec.Iy, sec.Iz, sec.J, h)
-            m_loc = el.space_frame_mass(link.rho, sec.area, sec.Ip, h)
-        else:
-            k_loc = el.plane_frame_stiffness(link.E, sec.area, sec.Iz, h)
-            m_loc = el.plane_frame_mass(link.rho, sec.area, h)
-        t = transforms[li]
-        kg, mg = t.T @ k_loc @ t, t.T @ m_loc @ t
-        for e in range(n):
-            a = li * (n + 1) + e
-            dofs = np.r_[a * dpn : a * dpn + 2 * dpn]
-            k_full[np.ix_(dofs, dofs)] += kg
-            m_full[np.ix_(dofs, dofs)] += mg
-            e_dofs.append(dofs)
-            e_t.append(t)
-            e_k.append(k_loc)
-            e_m.append(m_loc)
-            e_link.append(li + 1)
-
-    # Lumped bodies: (node, link frame) of hub 1, hub 2 and the payload.
-    hubs = tuple(getattr(cfg, "hubs", None) or (None, None))
-    bodies = ((hubs[0], 0, 0), (hubs[1], n + 1, 1), (getattr(cfg, "payload", None), 2 * n + 1, 1))
-    for body, node, li in bodies:
-        mass, inertia = _body(body)
-        m_full[tr(node), tr(node)] += mass * np.eye(nt)
-        if space:
-            m_full[rt(node), rt(node)] += lams[li].T @ np.diag(inertia) @ lams[li]
-        else:
-            m_full[rt(node), rt(node)] += inertia[2]
-
-    # Constraint map T, one column a retained DOF.
-    cols: list[NDArray[np.float64]] = []
-    labels: list[tuple[int, int, str]] = []
-
-    def new(label: tuple[int, int, str]) -> NDArray[np.float64]:
-        c = np.zeros(nfull)
-        cols.append(c)
-        labels.append(label)
-        return c
-
-    def link_nodes(li: int, first: int) -> None:
-        for j in range(1, n + 1):
-            node = first + j
-            for k, name in enumerate(trans_names):
-                if name == "u" and not axial:
-                    continue
-                new((li + 1, j, name))[tr(node)] = trans_axes[li][k]
-            for k, name in enumerate(rot_names):
-                new((li + 1, j, name))[rt(node)] = rot_axes[li][k]
-
-    if joint1 == "pinned":
-        new((1, 0, "tz"))[rt(0)] = joint_axis
-    link_nodes(0, 0)
-    for c in cols:  # link 2's root moves with link 1's tip ...
-        c[tr(n + 1)] = c[tr(n)]
-        c[rt(n + 1)] = c[rt(n)]
-    if joint2 == "pinned":  # ... plus a relative rotation about the hinge axis
-        new((2, 0, "tz"))[rt(n + 1)] = joint_axis
-    if not axial:  # inextensible link 2: axial displacement of its root at every node
-        e2 = trans_axes[1][0]
-        for c in cols:
-            along = e2 * (e2 @ c[tr(n + 1)])
-            for j in range(1, n + 1):
-                c[tr(n + 1 + j)] += along
-    link_nodes(1, n + 1)
-    t_map = np.column_stack(cols)
+    k_full, m_full, elements = _assemble_elements(cfg, n, space, transforms, dpn, nfull)
+    _add_bodies(m_full, cfg, n, space, nt, dpn, lams)
+    t_map, labels = _constraint_map(n, axial, joint1, joint2, nfull, nt, dpn, trans_names,
+                                    trans_axes, rot_names, rot_axes, joint_axis)
+    e_dofs, e_t, e_k, e_m, e_link = elements
 
     return ArmAssembly(
         element=element,
