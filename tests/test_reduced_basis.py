@@ -195,6 +195,14 @@ def test_coupled_basis_columns_are_clamped_link_ritz_modes_of_one_kind(name):
                                        rtol=0, atol=1e-9 * (2 * np.pi * freqs[sel].max()) ** 2)
 
 
+def test_coupled_basis_with_no_modes_on_a_link_keeps_that_link_rigid():
+    cfg = arm("flexarm2bt_v0")
+    assert FlexArmModel(cfg, modes={"inplane": 0}, basis="coupled").nq == 2
+    model = FlexArmModel(cfg, modes=({"inplane": 2}, {"inplane": 0}), basis="coupled")
+    assert (model.layout.n1, model.layout.n2) == (2, 0)
+    assert model.mode_kinds == (("inplane", "inplane"), ())
+
+
 def test_basis_and_modes_errors_name_the_problem():
     cfg = arm("flexarm2bt_v0")
     with pytest.raises(ValueError, match="basis must be one of"):

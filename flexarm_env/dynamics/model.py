@@ -216,8 +216,8 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
     """
     n1 = full[0].n
     total = sum(int(v) for c in counts for v in c.values())
-    parts = ([], [])
-    for joint2_free in (False, True):
+    parts = ([np.zeros((n1, 0))], [np.zeros((full[1].n, 0))])
+    for joint2_free in (False, True) if total else ():
         off = 1 if joint2_free else 0
         K = scipy.linalg.block_diag(np.zeros((off, off)), full[0].K, full[1].K)
         last = min(off + total, K.shape[0]) - 1
@@ -256,9 +256,9 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
             cols.append(col)
             labels += [kind] * want
             f_link.append(np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi))
-        f_all = np.concatenate(f_link)
+        f_all = np.concatenate([np.zeros(0), *f_link])
         order = np.argsort(f_all, kind="stable")
-        bases.append(np.hstack(cols)[:, order])
+        bases.append(np.hstack([np.zeros((body.n, 0)), *cols])[:, order])
         kinds.append(tuple(labels[i] for i in order))
         freqs.append(f_all[order])
     return tuple(bases), tuple(kinds), tuple(freqs)
