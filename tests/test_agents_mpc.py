@@ -6,6 +6,7 @@ moves, and its configuration file."""
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import gymnasium as gym
 import numpy as np
@@ -15,7 +16,7 @@ from hypothesis import strategies as st
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.controller_config import load_controller_config
-from agents.evaluate import run_episodes
+from agents.evaluate import evaluate, markdown_table, parse_policy, run_episodes
 from agents.mpc import (
     MPCConfig,
     MPCPolicy,
@@ -259,3 +260,19 @@ def test_shipped_config_loads_and_errors_name_the_key(tmp_path):
         load_mpc_config(ENV_ID, bad)
     with pytest.raises(ConfigError, match="Nope-v0"):
         load_mpc_config("Nope-v0")
+
+
+def test_evaluate_reports_mpc_time_per_action_and_fallbacks():
+    results, _ = evaluate([parse_policy("mpc"), parse_policy("mpc-output"),
+                           parse_policy("zero")], ENV_ID, task="suppress", episodes=2,
+                          seed=11, verbose=False)
+    for name in ("mpc", "mpc-output"):
+        summary = results["policies"][name]["summary"]
+        assert summary["solves"] == 2 * 300 and summary["fallbacks"] == 0
+        assert summary["action_time_source"] == "per arm"
+        assert 0 < summary["action_time_median_ms"] <= summary["action_time_p99_ms"]
+    zero = results["policies"]["zero"]["summary"]
+    assert zero["action_time_source"] == "per call / arms" and "fallbacks" not in zero
+    table = markdown_table(results)
+    assert "Time/action [ms]" in table.splitlines()[0]
+    assert json.loads(json.dumps(results, allow_nan=False)) == results
