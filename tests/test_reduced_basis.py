@@ -40,9 +40,10 @@ COUNTS = {"flexarm2bt_v0": SPACE, "flexarm2b_v0": ({"inplane": 2}, {"inplane": 3
           "paper_table3_consistent": SPACE}
 
 #: Cases measured to fail the criterion (worst spurious / missing error over the sweep, same
-#: mesh). Locked joints: link 1's torsion with link 2 straight (theta2 = 0) is a real mode at
-#: 140 Hz (2BT) and 240 Hz (Table 3) that the 97.6/127.6 Hz and 103-235 Hz modes lie below;
-#: pinned: one in-plane shape short on link 1 (2BT, 2B) or link 2 (Table 3).
+#: mesh). The space arms fail worst at theta2 = 0: link 1's torsion with link 2 straight is a
+#: real 140 Hz (2BT) or 240 Hz (Table 3) mode with full-model modes below it that the basis
+#: lacks; at the other angles the coupled basis misses by up to 3.2 % and 8.1 %. The 2B arm:
+#: two in-plane shapes on link 1 do not serve joint 2 held and free at once.
 FAILS = {
     ("flexarm2bt_v0", "locked", "coupled"): "5.1 % / 43 %",
     ("flexarm2bt_v0", "pinned", "coupled"): "5.1 % / 9.8 %",
