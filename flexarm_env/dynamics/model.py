@@ -241,8 +241,8 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
                 raise ValueError(f"link {link + 1}'s mesh has only {idx.size} {kind} DOFs, "
                                  f"{want} modes requested (use a finer mesh or fewer)")
             K_k, M_k = body.K[np.ix_(idx, idx)], M_link[np.ix_(idx, idx)]
-            own = scipy.linalg.eigh(K_k, M_k)[1] / np.sqrt(scipy.linalg.eigh(
-                K_k, M_k, eigvals_only=True))
+            lam_own, own = scipy.linalg.eigh(K_k, M_k)
+            own = own / np.sqrt(lam_own)
             S = snaps[idx]
             S = np.hstack([S, 1e-8 * max(np.abs(S).max(), 1e-300) / np.abs(own).max() * own])
             L = np.linalg.cholesky(K_k)
