@@ -46,7 +46,8 @@ Metrics (per episode; the summary gives mean and std over episodes)
                              ``rate``, ``control``, ``termination``: the sums of
                              ``info["reward_<term>"]``)
 
-Time per action (in the summary: median and 99th percentile, ms): for MPC the wall time of
+Time per action (``timing`` beside each policy's summary: median and 99th percentile, ms;
+wall time, so unlike everything else not reproducible to the digit): for MPC the wall time of
 each arm's solve as the controller measures it (:attr:`agents.mpc.MPCLaw.action_times`); for
 every other policy the wall time of each batched ``predict`` call divided by the arms it served
 (an amortised figure: batching makes it smaller than one arm's latency). MPC's summary also
@@ -447,15 +448,15 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
         rows, trace = run_episodes(timed, venv, seed)
         elapsed = time.perf_counter() - start
         summary = summarise(rows)
-        summary.update(timed.timing())
+        timing = timed.timing()
         results["policies"][label] = {"policy": spec.text, "summary": summary,
-                                      "episodes": rows}
+                                      "timing": timing, "episodes": rows}
         traces[label] = trace
         if verbose:
             print(f"{label:>12}: return {summary['return_mean']:9.2f} +- "
                   f"{summary['return_std']:7.2f}  success {summary['success_rate']:.2f}  "
                   f"RMS deflection {1e3 * summary['rms_tip_deflection_mean']:.3f} mm  "
-                  f"{summary['action_time_median_ms']:.3f} ms/action  ({elapsed:.1f} s)",
+                  f"{timing['action_time_median_ms']:.3f} ms/action  ({elapsed:.1f} s)",
                   flush=True)
     venv.close()
     return results, traces
@@ -487,13 +488,12 @@ def _cell(summary: dict[str, Any], key: str, scale: float) -> str:
     return f"{mean * scale:.{digits}f} ± {std * scale:.{digits}f}"
 
 
-def _time_cell(summary: dict[str, Any]) -> str:
-    if summary.get("action_time_median_ms") is None:
+def _time_cell(timing: dict[str, Any]) -> str:
+    if timing.get("action_time_median_ms") is None:
         return "n/a"
-    text = (f"{summary['action_time_median_ms']:.3g} (p99 "
-            f"{summary['action_time_p99_ms']:.3g})")
-    if summary.get("fallbacks"):
-        text += f", {summary['fallbacks']} fallbacks"
+    text = f"{timing['action_time_median_ms']:.3g} (p99 {timing['action_time_p99_ms']:.3g})"
+    if timing.get("fallbacks"):
+        text += f", {timing['fallbacks']} fallbacks"
     return text
 
 
@@ -508,7 +508,8 @@ def markdown_table(results: dict[str, Any]) -> str:
         cells = [f"`{label}`"] + [_cell(s, key, scale) for key, _, _, scale in METRICS]
         if s["settled_episodes"] < s["episodes"] and s["settled_episodes"] > 0:
             cells[3] += f" ({s['settled_episodes']}/{s['episodes']})"
-        cells += [f"{s['terminated_rate']:.2f}", f"{s['length_mean']:.0f}", _time_cell(s)]
+        cells += [f"{s['terminated_rate']:.2f}", f"{s['length_mean']:.0f}",
+                  _time_cell(entry.get("timing", {}))]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -207,6 +207,9 @@ def test_evaluate_writes_every_field_for_every_policy_and_is_deterministic(ppo_r
             assert {key for key, *_ in METRICS} <= set(row)
     ra.pop("command")
     rb.pop("command")
+    for results in (ra, rb):  # wall times: the one entry that is not reproducible
+        for entry in results["policies"].values():
+            assert entry.pop("timing")["action_time_median_ms"] >= 0
     assert ra == rb
     table = (a / "results.md").read_text()
     assert "`lqr`" in table and "`ppo`" in table and "RMS tip deflection" in table

@@ -267,11 +267,11 @@ def test_evaluate_reports_mpc_time_per_action_and_fallbacks():
                            parse_policy("zero")], ENV_ID, task="suppress", episodes=2,
                           seed=11, verbose=False)
     for name in ("mpc", "mpc-output"):
-        summary = results["policies"][name]["summary"]
-        assert summary["solves"] == 2 * 300 and summary["fallbacks"] == 0
-        assert summary["action_time_source"] == "per arm"
-        assert 0 < summary["action_time_median_ms"] <= summary["action_time_p99_ms"]
-    zero = results["policies"]["zero"]["summary"]
+        timing = results["policies"][name]["timing"]
+        assert timing["solves"] == 2 * 300 and timing["fallbacks"] == 0
+        assert timing["action_time_source"] == "per arm"
+        assert 0 < timing["action_time_median_ms"] <= timing["action_time_p99_ms"]
+    zero = results["policies"]["zero"]["timing"]
     assert zero["action_time_source"] == "per call / arms" and "fallbacks" not in zero
     table = markdown_table(results)
     assert "Time/action [ms]" in table.splitlines()[0]
