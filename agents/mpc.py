@@ -135,6 +135,8 @@ class MPCConfig:
         quadratic, on the cost scaled to unit mean Hessian diagonal: an exact penalty, so the
         constraints hold wherever they can). None: no state constraints.
     constraint_penalty : float
+    output_constraints : bool
+        Whether :class:`OutputFeedbackMPC` keeps the state constraints too (on its estimate).
     solver : SolverSettings
     """
 
@@ -145,6 +147,7 @@ class MPCConfig:
     suppress_weights: LQRWeights | None = None
     constraint_margin: float | None = _positive(0.7)
     constraint_penalty: float = _positive(1e4)
+    output_constraints: bool = False
     solver: SolverSettings = SolverSettings()
 
     def weights_for(self, task: str | None, controller: ControllerConfig) -> LQRWeights:
@@ -520,10 +523,12 @@ class OutputFeedbackMPC(OutputFeedbackLQR):
     def from_env(cls, env: Any, config: ControllerConfig | None = None,
                  **kwargs: Any) -> OutputFeedbackMPC:
         """Build one for a FlexArm env (as :meth:`OutputFeedbackLQR.from_env`), with the
-        env's validity limits as state constraints."""
+        env's validity limits as state constraints where ``mpc.output_constraints``."""
         from agents import envutils
 
-        kwargs.setdefault("constraints", _constraints_of(envutils.env_spec(env)))
+        mpc = kwargs.get("mpc") or MPCConfig()
+        if mpc.output_constraints:
+            kwargs.setdefault("constraints", _constraints_of(envutils.env_spec(env)))
         return super().from_env(env, config, **kwargs)
 
     def control_torque(self, arm: int, estimate: np.ndarray, target: np.ndarray,

@@ -34,6 +34,10 @@ FlexArm2BT-v0: &flexarm
   # in-plane tip deflections within this fraction of the env's validity limits
   constraint_margin: 0.7
   constraint_penalty: 1.0e+4
+  # mpc-output without them: on the Kalman estimate they lowered reach success on the tuning
+  # episodes (seeds 2000-2049) from 0.80 to 0.72 and terminations rose from 0.02 to 0.06
+  # (full-state MPC: 0.98 with and without, on the same episodes)
+  output_constraints: false
   solver:
     eps_abs: 1.0e-5
     eps_rel: 1.0e-5
