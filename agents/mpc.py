@@ -213,9 +213,10 @@ class _CondensedQP:
         d[:2] = _wrap(d[:2])
         return plant.Ad @ d - d - plant.Bd @ plant.point.torque
 
-    def linear_term(self, e0: np.ndarray, target: LQRSolution) -> np.ndarray:
-        """``q`` (of the actions) for the deviation `e0` from the rest state of `target`."""
-        return self.Fe @ e0 + self.Fw @ self.offset(target) - self.Fr @ target.point.torque
+    def linear_term(self, e0: np.ndarray, w: np.ndarray, target: LQRSolution) -> np.ndarray:
+        """``q`` (of the actions) for the deviation `e0` from the rest state of `target` and
+        the offset ``w = offset(target)``."""
+        return self.Fe @ e0 + self.Fw @ w - self.Fr @ target.point.torque
 
 
 class MPCLaw:
@@ -390,7 +391,7 @@ class MPCLaw:
         inf = np.full(rows, np.inf)
         penalty = self.config.constraint_penalty
         qp.solver.update(
-            q=np.concatenate([qp.Fe @ e0 + qp.Fw @ w - qp.Fr @ lqr.point.torque, [penalty]]),
+            q=np.concatenate([qp.linear_term(e0, w, lqr), [penalty]]),
             l=np.concatenate([-np.ones(n), [0.0], -inf, -margin - z_free]),
             u=np.concatenate([np.ones(n), [np.inf], margin - z_free, inf]))
         qp.solver.warm_start(x=x0, y=y0)
@@ -413,10 +414,6 @@ class MPCLaw:
             tau = self.limits * a[:2]
         self.action_times.append(time.perf_counter() - start)
         return tau
-
-
-def _mpc_weights(config: ControllerConfig, mpc: MPCConfig, task: str | None) -> LQRWeights:
-    return mpc.weights_for(task, config)
 
 
 def validity_constraints(model: Any, max_link_rate: float, max_deflection: Any
@@ -461,7 +458,7 @@ class MPCPolicy(FullStateLQR):
                  constraints: tuple[np.ndarray, np.ndarray] | None = None):
         super().__init__(model, dt, torque_limits, config, state_source, task)
         self.mpc_config = mpc or MPCConfig()
-        self.weights = _mpc_weights(self.config, self.mpc_config, task)
+        self.weights = self.mpc_config.weights_for(task, self.config)
         self.law = MPCLaw(model, dt, self.torque_limits, self.mpc_config, self.solution,
                           constraints)
 
@@ -515,7 +512,7 @@ class OutputFeedbackMPC(OutputFeedbackLQR):
                  constraints: tuple[np.ndarray, np.ndarray] | None = None, **kwargs: Any):
         super().__init__(*args, **kwargs)
         self.mpc_config = mpc or MPCConfig()
-        self.weights = _mpc_weights(self.config, self.mpc_config, self.task)
+        self.weights = self.mpc_config.weights_for(self.task, self.config)
         self.law = MPCLaw(self.model, self.dt, self.torque_limits, self.mpc_config,
                           self.solution, constraints)
 

@@ -1,8 +1,10 @@
 """Time per action of the model-based controllers: is MPC real-time at 100 Hz?
 
 Runs full-state MPC (:class:`agents.mpc.MPCPolicy`) and, in the same run for comparison,
-full-state LQR on the same seeded episodes of each task, one arm at a time (a single env,
-so every action is one controller call, as on a real arm), and prints for each the median,
+full-state LQR (and, with ``--distilled``, the network distilled from MPC by
+:mod:`agents.distill`, through SB3's ``predict``) on the same seeded episodes of each task, one
+arm at a time (a single env, so every action is one controller call, as on a real arm), and
+prints for each the median,
 99th percentile and maximum time per action, the share of actions over the control period,
 the QPs condensed and the solver fallbacks. BLAS runs single-threaded (``--threads 1``, one
 core). The time covers everything an action costs: the target's LQR design on an episode's
@@ -10,7 +12,7 @@ first action, the operating point lookup, condensing a new (operating point, tar
 the OSQP solve. Usage::
 
     python benchmarks/mpc_latency.py [--episodes 10] [--seed 1000] [--task reach suppress]
-        [--horizon H] [--threads 1]
+        [--horizon H] [--distilled 'runs/distill_{task}'] [--threads 1]
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--horizon", type=int, default=None,
                         help="MPC horizon (default: configs/mpc.yaml's)")
     parser.add_argument("--env-id", default="FlexArm2BT-v0")
+    parser.add_argument("--distilled", default=None, metavar="PATH",
+                        help="distilled model folder or .zip, '{task}' replaced by the task")
     add_threads_option(parser)
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -80,6 +84,18 @@ def main(argv: list[str] | None = None) -> int:
         built = time.perf_counter()
         policies = {"lqr": FullStateLQR.from_env(env, controller),
                     "mpc": MPCPolicy.from_env(env, controller, mpc)}
+        if args.distilled is not None:
+            import torch
+
+            from agents.evaluate import UserError, load_sb3_agent, parse_policy
+
+            torch.set_num_threads(max(args.threads, 1))
+            try:
+                policies["net"] = load_sb3_agent(
+                    parse_policy("ppo:" + args.distilled.replace("{task}", task)),
+                    args.env_id, {"task": task}, env.observation_space)
+            except UserError as exc:
+                parser.error(str(exc))
         built = time.perf_counter() - built
         for name, policy in policies.items():
             times = 1e3 * np.array(_episodes(policy, env, args.episodes, args.seed))

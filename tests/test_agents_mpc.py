@@ -89,8 +89,9 @@ def test_condensed_cost_equals_the_simulated_linear_model(policy):
             z.append(Cz @ x / zmax)
         return J, np.concatenate(z)
 
-    q = qp.linear_term(e0, lqr)
-    z_free = qp.Ze @ e0 + qp.Zw @ qp.offset(lqr) + np.tile(Cz @ lqr.point.state / zmax, H)
+    w = qp.offset(lqr)
+    q = qp.linear_term(e0, w, lqr)
+    z_free = qp.Ze @ e0 + qp.Zw @ w + np.tile(Cz @ lqr.point.state / zmax, H)
     rng = np.random.default_rng(0)
     base, _ = simulate(np.zeros(2 * H))
     for _ in range(3):
