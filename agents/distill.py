@@ -16,10 +16,10 @@ student's mean action to all the data so far (mean squared error, Adam). Iterati
 episode seeds ``seed + 1000 i + arm``; keep them away from the evaluation seeds.
 
 Outputs in ``--out``: ``model.zip`` (an SB3 PPO model: ``python -m agents.evaluate --policy
-ppo:DIR`` runs it like any trained agent, and PPO can continue from it, as a starting point for
-RL fine-tuning: ``python -m rl_zoo3.train --algo ppo -i DIR/model.zip ...``) and
-``distill.json`` (settings, data set size, the loss and the expert-agreement of each iteration,
-wall times). The observations are fed as the env scales them (no ``VecNormalize``).
+ppo:DIR`` runs it like any trained agent, and it is a starting point for RL fine-tuning:
+``PPO.load(DIR/model.zip, env=...)`` and ``learn``, on observations as the env scales them,
+without ``VecNormalize``, as the student was fitted) and ``distill.json`` (settings, the data
+set size, loss, rollout success and wall times of each iteration).
 
 Written by hand because the libraries that offer DAgger (the ``imitation`` package) wrap
 Gymnasium envs one step at a time, while the expert here reads the batched env's privileged
