@@ -104,8 +104,8 @@ class SolverSettings:
         the ADMM iterate (at the tolerances) is used.
     """
 
-    eps_abs: float = _positive(1e-5)
-    eps_rel: float = _positive(1e-5)
+    eps_abs: float = _positive(1e-4)
+    eps_rel: float = _positive(1e-4)
     max_iter: int = _positive(4000)
     rho: float = _positive(0.1)
     adaptive_rho: bool = True

@@ -12,7 +12,7 @@ first action, the operating point lookup, condensing a new (operating point, tar
 the OSQP solve. Usage::
 
     python benchmarks/mpc_latency.py [--episodes 10] [--seed 1000] [--task reach suppress]
-        [--horizon H] [--distilled 'runs/distill_{task}'] [--threads 1]
+        [--horizon H] [--mpc-config YAML] [--distilled 'runs/distill_{task}'] [--threads 1]
 """
 
 from __future__ import annotations
@@ -52,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--horizon", type=int, default=None,
                         help="MPC horizon (default: configs/mpc.yaml's)")
     parser.add_argument("--env-id", default="FlexArm2BT-v0")
+    parser.add_argument("--mpc-config", default=None, metavar="YAML",
+                        help="MPC settings keyed by env id (default configs/mpc.yaml)")
     parser.add_argument("--distilled", default=None, metavar="PATH",
                         help="distilled model folder or .zip, '{task}' replaced by the task")
     add_threads_option(parser)
@@ -71,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     from agents.mpc import MPCPolicy, load_mpc_config
 
     controller = load_controller_config(args.env_id)
-    mpc = load_mpc_config(args.env_id)
+    mpc = load_mpc_config(args.env_id, args.mpc_config)
     if args.horizon is not None:
         mpc = dataclasses.replace(mpc, horizon=args.horizon)
     print(f"{args.env_id}, {args.episodes} episodes a task from seed {args.seed}, MPC horizon "

@@ -39,8 +39,8 @@ FlexArm2BT-v0: &flexarm
   # (full-state MPC: 0.98 with and without, on the same episodes)
   output_constraints: false
   solver:
-    eps_abs: 1.0e-5
-    eps_rel: 1.0e-5
+    eps_abs: 1.0e-4
+    eps_rel: 1.0e-4
     max_iter: 4000
     rho: 0.1
     adaptive_rho: true
