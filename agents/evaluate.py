@@ -199,7 +199,7 @@ def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
     algo = {"ppo": PPO, "sac": SAC}[spec.kind]
     try:
         model = algo.load(model_path, device="cpu")
-    except Exception as exc:  # noqa: BLE001 - any load failure is the user's file
+    except Exception as exc:  # any load failure is the user's file
         raise UserError(f"cannot load {spec.kind.upper()} model {model_path}: "
                         f"{type(exc).__name__}: {exc}") from None
     if model.observation_space.shape != observation_space.shape:

@@ -155,7 +155,7 @@ class EnvSettings:
     substeps : int or None
         RK4 substeps a control period (1 to :data:`flexarm_env.limits.MAX_SUBSTEPS`). None:
         automatic
-        (:func:`flexarm_env.envs.core.auto_substeps`: ``omega h <= 0.5`` for the fastest mode
+        (:func:`flexarm_env.envs.physics.auto_substeps`: ``omega h <= 0.5`` for the fastest mode
         of the stretched-out arm and ``omega h <= 1.8`` for the fastest over elbow angles).
     torque_limits : (float, float) or None
         Joint torques [N m] that actions of +-1 map to (> 0). The default ``(1.25, 0.3)`` is
@@ -164,7 +164,7 @@ class EnvSettings:
         * 2 pi = 1.25`` N m; joint 2 holding link 2 straight meanwhile needs ``|M12| alpha =
         0.31`` N m (with 0.3 N m it moves link 2 alone through 90 degrees in 0.7 s). None:
         sized by that rule for the arm at hand
-        (:func:`flexarm_env.envs.core.default_torque_limits`).
+        (:func:`flexarm_env.envs.physics.default_torque_limits`).
     max_episode_steps : int
         Episode length before truncation (>= 1); the registered ``TimeLimit`` and the batched
         env's internal truncation use it.
