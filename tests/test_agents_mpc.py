@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.controller_config import load_controller_config
-from agents.evaluate import evaluate, markdown_table, parse_policy, run_episodes
+from agents.evaluate import evaluate, parse_policy, run_episodes
 from agents.mpc import (
     MPCConfig,
     MPCPolicy,
@@ -24,6 +24,7 @@ from agents.mpc import (
     load_mpc_config,
     validity_constraints,
 )
+from agents.report import markdown_table
 from flexarm_env.config import ConfigError
 
 ENV_ID = "FlexArm2BT-v0"
