@@ -96,8 +96,9 @@ def env_spec(env: Any) -> EnvSpec:
         states = np.atleast_2d(np.asarray(states, dtype=float))
         theta = np.broadcast_to(np.asarray(target_theta, dtype=float), (states.shape[0], 2))
         theta = np.ascontiguousarray(theta)
-        tips = core.target_tips(theta)
-        return core.observation(core.measure(states, theta, tips))
+        with np.errstate(all="ignore"):  # as the envs call the core (see envs.core)
+            tips = core.target_tips(theta)
+            return core.observation(core.measure(states, theta, tips))
 
     def target_from_observation(obs: np.ndarray) -> np.ndarray:
         y = np.atleast_2d(np.asarray(obs, dtype=float))

@@ -83,6 +83,14 @@ def trajectory_bytes(samples: float, nx: int) -> float:
     return 8.0 * float(samples) * (2 * (int(nx) + 2) + 64)
 
 
+def batch_bytes(num_envs: int, nq: int) -> int:
+    """Memory [bytes] of a batched env's per-arm arrays (states, RK4 stages, measurements,
+    observations, infos) for `num_envs` arms of `nq` coordinates: ``8 (24 nq + nq^2 + 64)``
+    an arm. Calibrated with tracemalloc on the default arm (nq = 10) over a reset and two
+    steps: 2.1-2.4 KiB an arm measured at 2000-8000 arms, 3.2 KiB estimated."""
+    return 8 * int(num_envs) * (24 * int(nq) + int(nq) ** 2 + 64)
+
+
 def format_bytes(nbytes: float) -> str:
     """``2.62 TiB``-style text of a byte count (binary prefixes)."""
     value = float(nbytes)

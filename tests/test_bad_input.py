@@ -192,3 +192,17 @@ def test_env_config_too_fine_a_mesh_names_the_limit():
     with pytest.raises(ValueError, match=r"elements_per_link is too large: .* above the "
                                          r"limit of 4 GiB"):
         FlexArm2BTEnv(config=data)
+
+
+def test_batched_env_with_absurdly_many_arms_names_the_limit():
+    """A billion arms once died in numpy's MemoryError (101 GiB asked); the batch is sized
+    before anything is allocated."""
+    import gymnasium as gym
+
+    import flexarm_env  # noqa: F401 - registers the ids
+
+    with pytest.raises(ValueError, match=r"num_envs is too large: 1000000000 arms would need"):
+        gym.make_vec("FlexArm2BT-v0", num_envs=10**9, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec("FlexArm2BT-v0", num_envs=1000, vectorization_mode="vector_entry_point")
+    assert venv.num_envs == 1000
+    venv.close()

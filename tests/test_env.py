@@ -457,16 +457,11 @@ def test_documented_observation_table_matches_the_space():
     np.testing.assert_allclose([float(row[4]) for row in rows], env.observation_space.high)
 
 
-def test_settings_defaults_equal_the_default_yaml_env_section(env_yaml):
-    data = env_yaml()
-    section = dict(data["env"])
-    defaults = EnvSettings()
-    for key, value in section.items():
-        if key == "torque_limits":
-            continue  # arm-specific: checked against the sizing rule below
-        expected = getattr(defaults, key)
-        assert (value == expected) if not isinstance(expected, tuple) else (
-            tuple(value) == expected), key
+def test_the_shipped_env_configs_restate_no_setting(env_yaml):
+    """Each env default lives in EnvSettings alone: the shipped arms' ``env:`` sections are
+    empty, so a default changed there cannot drift from a copy in the YAML."""
+    for env_id in ("FlexArm2BT-v0", "FlexArm2B-v0"):
+        assert dict(env_yaml(env_id)["env"] or {}) == {}, env_id
 
 
 def test_bending_only_config_is_the_same_arm(env_yaml):

@@ -12,6 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from flexarm_env.envs.core import build_core, keyword_overrides
+from flexarm_env.limits import batch_bytes, over_limit
 
 __all__ = ["FlexArm2BTVectorEnv"]
 
@@ -109,6 +110,10 @@ class FlexArm2BTVectorEnv(VectorEnv):
                                     control_weight=control_weight,
                                     max_episode_steps=max_episode_steps, **settings)
         self.core = build_core(config, overrides)
+        too_many = over_limit(batch_bytes(num_envs, self.core.model.layout.nq),
+                              f"{num_envs} arms")
+        if too_many is not None:
+            raise ValueError(f"num_envs {too_many}")
         self.model = self.core.model
         self.settings = self.core.settings
         self.dt = self.core.dt
