@@ -1,0 +1,217 @@
+"""rl_zoo3's ``ExperimentManager`` for the FlexArm environments (:class:`FlexArmExperiment`)
+and its callbacks: what :mod:`agents.train` adds to zoo.
+
+Imports torch, SB3, rl_zoo3 and Optuna at module level, so :mod:`agents.train` imports this
+module only when it trains (``agents.train.FlexArmExperiment`` loads it on first use).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import time
+from typing import Any
+
+import gymnasium as gym
+import yaml
+from rl_zoo3.exp_manager import ExperimentManager
+from rl_zoo3.utils import ALGOS
+from stable_baselines3.common.callbacks import (
+    BaseCallback,
+    CheckpointCallback,
+    EvalCallback,
+    ProgressBarCallback,
+)
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+
+from agents.residual import ResidualLQR, ResidualLQRVecEnv
+from agents.run_folder import EVAL_SEED_OFFSET, REWARD_TERMS, ZOO_KEYS, RunPaths, TrainingError
+
+__all__ = ["FlexArmExperiment", "RewardTermsCallback", "SaveBestVecNormalize"]
+
+
+class RewardTermsCallback(BaseCallback):
+    """Logs the mean of each reward term of ``info`` per step (``reward_terms/*``)."""
+
+    def _on_step(self) -> bool:
+        infos = self.locals.get("infos") or ()
+        for key in REWARD_TERMS:
+            values = [info[key] for info in infos if key in info]
+            if values:
+                self.logger.record_mean(f"reward_terms/{key}", sum(values) / len(values))
+        return True
+
+class SaveBestVecNormalize(BaseCallback):
+    """Saves the training ``VecNormalize`` beside a new best model."""
+
+    def __init__(self, path: str):
+        super().__init__()
+        self.path = path
+
+    def _on_step(self) -> bool:
+        norm = self.model.get_vec_normalize_env()
+        if norm is not None:
+            norm.save(self.path)
+        return True
+
+class FlexArmExperiment(ExperimentManager):
+    """zoo's ``ExperimentManager`` on the batched FlexArm env, writing an agents run folder.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Saved as zoo's ``args.yml``.
+    out : str
+        The run folder (zoo's ``save_path`` and ``log_folder``).
+    vec_env : {"native", "dummy"}
+        The batched env's SB3 adapter, or zoo's ``DummyVecEnv`` of single envs.
+    residual : {None, "lqr"}
+        Train a residual on the full-state LQR (:mod:`agents.residual`).
+    residual_scale : float
+        Multiplier of the residual action.
+    saved_hyperparams : dict, optional
+        A resumed run's hyperparameters, used instead of the zoo file.
+    seed_shift : int
+        Added to the training envs' seed (the steps a resumed run has done).
+    clear : bool
+        Remove a previous run's files from `out` once the hyperparameters are read.
+    **kwargs
+        Keywords of ``ExperimentManager`` (``algo``, ``env_id``, ``seed``, ...).
+    """
+
+    def __init__(self, args: argparse.Namespace, out: str, vec_env: str = "native",
+                 residual: str | None = None, residual_scale: float = 1.0,
+                 saved_hyperparams: dict[str, Any] | None = None, seed_shift: int = 0,
+                 clear: bool = False, **kwargs: Any):
+        super().__init__(args, log_folder=out, **kwargs)
+        self.paths = RunPaths(out, self.env_name.gym_id)
+        self.save_path, self.params_path = out, self.paths.zoo_params
+        self.native, self.residual, self.residual_scale = (
+            vec_env == "native", residual, residual_scale)
+        self.saved_hyperparams, self.seed_shift, self.clear = (
+            saved_hyperparams, seed_shift, clear)
+        self.monitor_kwargs = {"info_keywords": ("is_success",)}
+        self.interrupted = False
+
+    def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        if self.saved_hyperparams is not None:
+            return dict(self.saved_hyperparams), dict(sorted(self.saved_hyperparams.items()))
+        try:
+            hyper, saved = super().read_hyperparameters()
+        except (OSError, ValueError, KeyError, yaml.YAMLError) as exc:
+            raise TrainingError(f"{self.config}: {exc}".replace("\n", " ")) from None
+        import inspect
+
+        allowed = set(inspect.signature(ALGOS[self.algo].__init__).parameters)
+        unknown = sorted(set(hyper) - allowed - set(ZOO_KEYS))
+        if unknown:
+            raise TrainingError(f"unknown {self.algo.upper()} hyperparameter(s) "
+                                f"{', '.join(unknown)} in {self.config} or --hyperparams")
+        return hyper, saved
+
+    def _save_config(self, saved_hyperparams: dict[str, Any]) -> None:
+        # zoo's record as rl_zoo3.enjoy reads it: env kwargs as a dict, and the residual
+        # as the single-env wrapper that reproduces it.
+        saved = dict(saved_hyperparams)
+        if self.residual and "env_wrapper" not in saved:
+            saved["env_wrapper"] = [{"agents.residual.ResidualLQR": {
+                "scale": self.residual_scale}}]
+        self.args = argparse.Namespace(**{**vars(self.args),
+                                          "env_kwargs": dict(self.env_kwargs)})
+        super()._save_config(saved)
+
+    def create_log_folder(self) -> None:
+        for path in self.paths.owned() if self.clear else ():
+            if os.path.isdir(path) and not os.path.islink(path):
+                shutil.rmtree(path)
+            elif os.path.lexists(path):
+                os.remove(path)
+        super().create_log_folder()
+
+    def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
+        seed = self.seed + (EVAL_SEED_OFFSET if eval_env else self.seed_shift)
+        env_kwargs = dict(self.eval_env_kwargs if eval_env else self.env_kwargs)
+        log = not (eval_env or no_log)
+        if self.native:
+            from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+            if self.env_wrapper is not None:
+                raise TrainingError("env_wrapper (gym wrappers of single envs) needs "
+                                    "--vec-env dummy")
+            config = gym.spec(self.env_name.gym_id).kwargs.get("config")
+            env = FlexArmSB3VecEnv(num_envs=n_envs, config=config, **env_kwargs)
+            env.seed(seed)
+            if self.residual:
+                env = ResidualLQRVecEnv(env, scale=self.residual_scale)
+            monitor = os.path.join(self.save_path, f"train_{self.seed_shift}")
+            env = VecMonitor(env, filename=monitor if log else None,
+                             **self.monitor_kwargs)
+        else:
+            inner, wrapper = self.env_wrapper, self.env_wrapper
+            if self.residual:
+                def wrapper(env):
+                    return ResidualLQR(inner(env) if inner else env, self.residual_scale)
+            env = make_vec_env(
+                gym.spec(self.env_name.gym_id).make, n_envs=n_envs, seed=seed,
+                env_kwargs=env_kwargs, monitor_dir=self.save_path if log else None,
+                wrapper_class=wrapper, vec_env_cls=DummyVecEnv,
+                monitor_kwargs=self.monitor_kwargs)
+        if self.vec_env_wrapper is not None:
+            env = self.vec_env_wrapper(env)
+        return self._maybe_normalize(env, eval_env)
+
+    def _maybe_normalize(self, env: Any, eval_env: bool) -> Any:
+        if not (self.continue_training and os.path.isfile(self.paths.vecnormalize)):
+            return super()._maybe_normalize(env, eval_env)
+        env = VecNormalize.load(self.paths.vecnormalize, env)
+        env.training = not eval_env
+        env.norm_reward = env.norm_reward and not eval_env
+        return env
+
+    def create_callbacks(self) -> None:
+        super().create_callbacks()
+        for callback in self.callbacks:
+            if isinstance(callback, CheckpointCallback):
+                callback.save_path = self.paths.checkpoints
+                callback.save_vecnormalize = True
+            elif isinstance(callback, EvalCallback):
+                best = SaveBestVecNormalize(self.paths.best_vecnormalize)
+                callback.callback_on_new_best, best.parent = best, callback
+        self.callbacks.append(RewardTermsCallback())
+
+    def learn(self, model: Any) -> None:
+        done = int(model.num_timesteps) if self.continue_training else 0
+        if self.n_timesteps <= done:
+            print(f"{self.save_path}: already at {done} timesteps (target "
+                  f"{self.n_timesteps}); nothing to do", flush=True)
+            return
+        started = time.perf_counter()
+        try:
+            model.learn(self.n_timesteps - done, callback=self.callbacks,
+                        reset_num_timesteps=not self.continue_training)
+        except KeyboardInterrupt:
+            self.interrupted = True
+            for callback in self.callbacks:
+                if isinstance(callback, ProgressBarCallback):
+                    callback.on_training_end()
+        wall = time.perf_counter() - started
+        print(f"trained {int(model.num_timesteps) - done} timesteps in {wall:.1f} s; total "
+              f"{model.num_timesteps}", flush=True)
+
+    def save_trained_model(self, model: Any) -> None:
+        paths = self.paths
+        model.save(paths.model)
+        norm = model.get_vec_normalize_env()
+        links = [(paths.zoo_model, "model.zip")]
+        if norm is not None:
+            norm.save(paths.vecnormalize)
+            links.append((os.path.join(paths.zoo_params, "vecnormalize.pkl"),
+                          os.path.join("..", "vecnormalize.pkl")))
+        if hasattr(model, "save_replay_buffer") and self.save_replay_buffer:
+            model.save_replay_buffer(paths.replay_buffer)
+        for link, target in links:
+            if not os.path.lexists(link):
+                os.symlink(target, link)
+        print(f"saved {paths.model}", flush=True)
