@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from flexarm_env.config import config_from_dict
-    from flexarm_env.dynamics.model import FlexArmModel, rest_frequencies
+    from flexarm_env.dynamics.model import FlexArmModel
+    from flexarm_env.dynamics.reduction import rest_frequencies
     from flexarm_env.envs.physics import (
         QuasiStaticShape,
         auto_substeps,

@@ -19,12 +19,8 @@ import yaml
 
 from flexarm_env.config import config_from_dict
 from flexarm_env.dynamics import kernel
-from flexarm_env.dynamics.model import (
-    BASES,
-    FlexArmModel,
-    arm_mass_at_rest,
-    rest_frequencies,
-)
+from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.dynamics.reduction import BASES, arm_mass_at_rest, rest_frequencies
 from flexarm_env.fem.modal import arm_modes
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"

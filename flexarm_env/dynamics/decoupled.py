@@ -37,7 +37,8 @@ import numpy as np
 import scipy.linalg
 
 from flexarm_env.config import ArmConfig
-from flexarm_env.dynamics.model import FlexArmModel, rot_z
+from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.dynamics.rotations import rot_z
 from flexarm_env.fem import elements as el
 from flexarm_env.fem.assembly import ArmAssembly, assemble_arm
 

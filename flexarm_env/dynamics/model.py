@@ -25,49 +25,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from flexarm_env.config import ArmConfig
 from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.body import BodyInvariants, LumpedBody, body_terms, cross
+from flexarm_env.dynamics.reduction import (
+    BASES,
+    coupled_basis,
+    link_mode_counts,
+    loaded_link1_mass,
+    modal_basis,
+)
+from flexarm_env.dynamics.rotations import rot_x, rot_y, rot_z
 from flexarm_env.fem.link import DEFORMATION_KINDS, mesh_link
-from flexarm_env.fem.modal import LABELS, solve_modes
 
 _E3 = np.array([0.0, 0.0, 1.0])
 
-#: Reduced bases of :class:`FlexArmModel` (its ``basis`` keyword).
-BASES = ("clamped", "coupled")
-
-#: Elbow angles [rad] whose coupled arm modes span the ``"coupled"`` basis (``[0, pi]``; the
-#: span of each deformation kind is the same at ``-theta2``, the arm's mirror image).
-COUPLED_ANGLES = np.linspace(0.0, np.pi, 13)
-
-
-def _rotation(a: np.ndarray, i: int, j: int, k: int) -> np.ndarray:
-    """Rotations by angles ``a (B,)`` about axis ``k``; ``(i, j, k)`` a cyclic permutation."""
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3), dtype=c.dtype)
-    R[..., k, k] = 1.0
-    R[..., i, i] = c
-    R[..., j, j] = c
-    R[..., i, j] = -s
-    R[..., j, i] = s
-    return R
-
-
-def rot_x(a: np.ndarray) -> np.ndarray:
-    """Rotation matrices about x for a batch of angles ``(B,) -> (B, 3, 3)``."""
-    return _rotation(a, 1, 2, 0)
-
-
-def rot_y(a: np.ndarray) -> np.ndarray:
-    """Rotation matrices about y for a batch of angles ``(B,) -> (B, 3, 3)``."""
-    return _rotation(a, 2, 0, 1)
-
-
-def rot_z(a: np.ndarray) -> np.ndarray:
-    """Rotation matrices about z for a batch of angles ``(B,) -> (B, 3, 3)``."""
-    return _rotation(a, 0, 1, 2)
 
 
 def _mv(M: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -134,151 +107,6 @@ class Energies:
     @property
     def total(self) -> np.ndarray:
         return self.kinetic + self.elastic + self.gravity
-
-
-def modal_basis(K: np.ndarray, M: np.ndarray, dof_kinds: tuple[str, ...],
-                counts: dict[str, int]) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
-    """The lowest ``counts[kind]`` modes of each deformation kind of one clamped link.
-
-    Returns the basis (n, k) with mass-normalised columns sorted by frequency, their kinds and
-    their frequencies [Hz]. Raises ``ValueError`` if the mesh has fewer modes of a kind.
-    """
-    result = solve_modes(K, M, dof_kinds=dof_kinds)
-    freqs, shapes = result.frequencies_hz, result.shapes
-    kind_of_label = {label: kind for kind, label in LABELS.items()}
-    labels = [kind_of_label.get(label, label) for label in result.labels]
-    chosen = []
-    for kind in DEFORMATION_KINDS:
-        want = int(counts.get(kind, 0))
-        if want == 0:
-            continue
-        idx = [j for j, lab in enumerate(labels) if lab == kind][:want]
-        if len(idx) < want:
-            raise ValueError(f"the mesh has only {len(idx)} {kind} modes, {want} requested "
-                             f"(use a finer mesh or fewer {kind} modes)")
-        chosen.extend(idx)
-    chosen.sort()
-    return shapes[:, chosen], tuple(labels[j] for j in chosen), np.asarray(freqs)[chosen]
-
-
-def _link_counts(modes, index: int) -> dict[str, int]:
-    """The mode counts of link ``index`` from a dict (both links) or a pair of dicts."""
-    return dict(modes[index]) if isinstance(modes, (tuple, list)) else dict(modes)
-
-
-def _loaded_link1_mass(full) -> np.ndarray:
-    """Link 1's elastic mass with everything outboard (straight, rigid) lumped at its tip."""
-    z2 = np.zeros((1, full[1].n))
-    M_b2 = body_terms(full[1], z2, z2, np.zeros((1, 3)), np.zeros((1, 3)),
-                      np.zeros((1, 3)))[0]
-    tip_map = np.vstack([full[0].tip_displacement, full[0].tip_rotation])
-    return full[0].M_uu + tip_map.T @ M_b2[0, :6, :6] @ tip_map
-
-
-def arm_mass_at_rest(full, theta2: float, joint2_free: bool = False) -> np.ndarray:
-    """Mass matrix of the undeformed arm at elbow angle ``theta2`` with joint 1 held.
-
-    ``full`` are both links' :class:`BodyInvariants`. Rows and columns are ``[q1, q2]`` with
-    joint 2 held and ``[theta2, q1, q2]`` with it free: :meth:`FlexArmModel.mass_matrix` at
-    ``q = (theta1, theta2, 0, 0)`` restricted to those coordinates.
-    """
-    b1, b2 = full
-    n1, n2 = b1.n, b2.n
-    z2 = np.zeros((1, n2))
-    M_b2 = body_terms(b2, z2, z2, np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)))[0][0]
-    Rz2t = rot_z(np.array([float(theta2)]))[0].T
-    off = 1 if joint2_free else 0
-    J = np.zeros((6 + n2, off + n1 + n2))
-    J[0:3, off:off + n1] = Rz2t @ b1.tip_displacement
-    J[3:6, off:off + n1] = Rz2t @ b1.tip_rotation
-    if joint2_free:
-        J[5, 0] = 1.0
-    J[6:, off + n1:] = np.eye(n2)
-    M = J.T @ M_b2 @ J
-    M[off:off + n1, off:off + n1] += b1.M_uu
-    return 0.5 * (M + M.T)
-
-
-def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
-                  angles: np.ndarray = COUPLED_ANGLES):
-    """Link bases spanning each link's share of the arm's lowest coupled modes.
-
-    At each elbow angle of ``angles``, with joint 1 held and joint 2 held or free, the arm's
-    lowest ``n`` modes at rest (``n`` the total of ``counts``) are split into the links'
-    parts, each scaled by ``1 / omega`` (equal strain energies) and split by deformation kind.
-    A link's basis of a kind spans the dominant ``counts[link][kind]`` directions of those
-    parts in the link's stiffness norm (SVD); the link's own clamped modes fill directions the
-    parts leave empty. Its columns are the clamped link's Ritz modes in that span (link 1
-    loaded as in the ``"clamped"`` basis), mass-normalised and sorted by frequency.
-
-    Returns ``(bases, kinds, frequencies_hz)``, one entry a link, as :func:`modal_basis` does.
-    Raises ``ValueError`` if a link's mesh has fewer DOFs of a kind than requested.
-    """
-    n1 = full[0].n
-    total = sum(int(v) for c in counts for v in c.values())
-    parts = ([np.zeros((n1, 0))], [np.zeros((full[1].n, 0))])
-    for joint2_free in (False, True) if total else ():
-        off = 1 if joint2_free else 0
-        K = scipy.linalg.block_diag(np.zeros((off, off)), full[0].K, full[1].K)
-        last = min(off + total, K.shape[0]) - 1
-        for theta2 in angles:
-            lam, V = scipy.linalg.eigh(K, arm_mass_at_rest(full, theta2, joint2_free),
-                                       subset_by_index=(off, last))
-            V = V[off:] / np.sqrt(lam)
-            parts[0].append(V[:n1])
-            parts[1].append(V[n1:])
-    masses = (_loaded_link1_mass(full), full[1].M_uu)
-    bases, kinds, freqs = [], [], []
-    for link, body in enumerate(full):
-        snaps, M_link = np.hstack(parts[link]), masses[link]
-        cols, labels, f_link = [], [], []
-        for kind in DEFORMATION_KINDS:
-            want = int(counts[link].get(kind, 0))
-            if want == 0:
-                continue
-            idx = np.array([i for i, k in enumerate(body.dof_kinds) if k == kind], dtype=int)
-            if idx.size < want:
-                raise ValueError(f"link {link + 1}'s mesh has only {idx.size} {kind} DOFs, "
-                                 f"{want} modes requested (use a finer mesh or fewer)")
-            K_k, M_k = body.K[np.ix_(idx, idx)], M_link[np.ix_(idx, idx)]
-            lam_own, own = scipy.linalg.eigh(K_k, M_k)
-            own = own / np.sqrt(lam_own)
-            S = snaps[idx]
-            S = np.hstack([S, 1e-8 * max(np.abs(S).max(), 1e-300) / np.abs(own).max() * own])
-            L = np.linalg.cholesky(K_k)
-            U = np.linalg.svd(L.T @ S, full_matrices=False)[0][:, :want]
-            B = scipy.linalg.solve_triangular(L.T, U, lower=False)
-            lam, W = scipy.linalg.eigh(B.T @ K_k @ B, B.T @ M_k @ B)
-            B = B @ W
-            B = B * np.sign(B[np.abs(B).argmax(axis=0), np.arange(want)])
-            col = np.zeros((body.n, want))
-            col[idx] = B
-            cols.append(col)
-            labels += [kind] * want
-            f_link.append(np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi))
-        f_all = np.concatenate([np.zeros(0), *f_link])
-        order = np.argsort(f_all, kind="stable")
-        bases.append(np.hstack([np.zeros((body.n, 0)), *cols])[:, order])
-        kinds.append(tuple(labels[i] for i in order))
-        freqs.append(f_all[order])
-    return tuple(bases), tuple(kinds), tuple(freqs)
-
-
-def rest_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = False
-                     ) -> np.ndarray:
-    """Natural frequencies [Hz], ascending, of ``model`` at rest at elbow angle ``theta2``.
-
-    The arm is undeformed, without gravity, joint 1 held and joint 2 held or free (its rigid
-    mode left out): the generalised eigenproblem of ``K`` and :meth:`FlexArmModel.mass_matrix`
-    over those coordinates, i.e. the locked-joint linearisation of the model there.
-    """
-    q = np.zeros(model.nq)
-    q[1] = theta2
-    keep = np.arange(1 if joint2_free else 2, model.nq)
-    lam = scipy.linalg.eigh(model.K[np.ix_(keep, keep)],
-                            model.mass_matrix(q)[np.ix_(keep, keep)], eigvals_only=True)
-    freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
-    return freqs[1:] if joint2_free else freqs
 
 
 class FlexArmModel:
@@ -386,12 +214,12 @@ class FlexArmModel:
 
     def _reduce(self, full):
         """Project both links onto the reduced basis ``self.basis`` (the ``basis`` parameter)."""
-        counts = (_link_counts(self.modes, 0), _link_counts(self.modes, 1))
+        counts = (link_mode_counts(self.modes, 0), link_mode_counts(self.modes, 1))
         if self.basis == "coupled":
             bases, kinds, freqs = coupled_basis(full, counts)
         else:
             # Link 1 with everything outboard (straight, rigid) lumped at its tip.
-            masses = (_loaded_link1_mass(full), full[1].M_uu)
+            masses = (loaded_link1_mass(full), full[1].M_uu)
             bases, kinds, freqs = zip(*(modal_basis(body.K, M, body.dof_kinds, c)
                                         for body, M, c in zip(full, masses, counts,
                                                               strict=True)), strict=True)
