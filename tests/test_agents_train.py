@@ -96,13 +96,10 @@ def test_agents_train_dummy_vec_env_with_a_residual(tmp_path):
 def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
     import optuna
 
-    # A journal file (zoo's FILE.log storage): Optuna's storage for several processes on one
-    # machine (file locks). SQLite failed this test once under load (its writers lock the
-    # whole database). As docs/training.md says: create the study once, then start workers.
-    storage = str(tmp_path / "study.log")
-    journal = optuna.storages.JournalStorage(
-        optuna.storages.journal.JournalFileBackend(storage))
-    optuna.create_study(storage=journal, study_name="s", direction="maximize")
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    # As docs/training.md says: create the study once, then start the workers (two processes
+    # creating a fresh database at the same instant race on its schema).
+    optuna.create_study(storage=storage, study_name="s", direction="maximize")
     common = ["--algo", "sac", "--n-envs", "1", "--seed", "0", "--no-progress",
               "--env-kwargs", "max_episode_steps=20", "--hyperparams", "learning_starts=1000",
               "buffer_size=1000", "-optimize", "--storage", storage, "--study-name", "s",
@@ -116,7 +113,7 @@ def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
     outputs = [worker.communicate(timeout=300)[0] for worker in workers]
     assert [w.returncode for w in workers] == [0, 0], "\n----\n".join(
         out[-2500:] for out in outputs)
-    study = optuna.load_study(study_name="s", storage=journal)
+    study = optuna.load_study(study_name="s", storage=storage)
     assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 2
     assert sorted(t.number for t in study.trials) == [0, 1]
     done = [sorted(p.name for p in (tmp_path / f"trials{i}").iterdir()) for i in range(2)]
