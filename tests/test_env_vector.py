@@ -25,25 +25,35 @@ def held_actions(steps: int, num_envs: int, seed: int = 0) -> np.ndarray:
 def single_trajectories(env_id, config, seeds, actions, **kwargs):
     """Per arm: observations, rewards, flags and states of single envs under NEXT_STEP
     autoreset semantics (the step after an episode ends resets and ignores the action);
-    `config` is the env id's config as a dict (the ``env_yaml`` fixture)."""
+    `config` is the env id's config as a dict (the ``env_yaml`` fixture).
+
+    The time limit is Gymnasium's, applied here: truncated on the episode's
+    ``max_episode_steps``-th step, terminated or not (``gymnasium.wrappers.TimeLimit``). The
+    single envs' own TimeLimit (the registered 300 steps) is never reached; using it for the
+    short limit would make the test depend on what else the process imported: rl_zoo3
+    replaces ``gymnasium.wrappers.TimeLimit`` process-wide on import (``rl_zoo3.gym_patches``)
+    by one that reports no truncation on a step that also terminates."""
+    steps = kwargs["max_episode_steps"]
     out = []
     for i, seed in enumerate(seeds):
-        # gym.make's max_episode_steps sets only the TimeLimit; the env's own (the horizon its
-        # termination charge counts to) comes from the config's env section
-        steps = kwargs["max_episode_steps"]
+        # the env's own max_episode_steps (the horizon its termination charge counts to)
+        # comes from the config's env section
         short = {**config, "env": {**(config.get("env") or {}), "max_episode_steps": steps}}
-        env = gym.make(env_id, max_episode_steps=steps, config=short,
+        env = gym.make(env_id, config=short,
                        **{k: v for k, v in kwargs.items() if k != "max_episode_steps"})
         obs, info = env.reset(seed=seed)
         rec = {"obs": [obs], "reward": [], "terminated": [], "truncated": [],
                "state": [info["state"]]}
-        done = False
+        done, elapsed = False, 0
         for action in actions[:, i]:
             if done:
                 obs, info = env.reset()
-                reward, terminated, truncated = 0.0, False, False
+                reward, terminated, truncated, elapsed = 0.0, False, False, 0
             else:
                 obs, reward, terminated, truncated, info = env.step(action)
+                elapsed += 1
+                assert not truncated  # the registered limit lies beyond these steps
+                truncated = elapsed >= steps
             done = terminated or truncated
             for key, value in (("obs", obs), ("reward", reward), ("terminated", terminated),
                                ("truncated", truncated), ("state", info["state"])):
