@@ -3,23 +3,33 @@
 Usage::
 
     python -m agents.distill --task reach --iterations 8 --arms 32 --seed 0 \\
-        --out runs/distill_reach [--force]
+        --out runs/distill_reach [--frame-stack 4] [--force]
 
 The expert is full-state MPC (:class:`agents.mpc.MPCPolicy`, privileged); the student is the
-actor of an SB3 PPO ``MlpPolicy`` that sees only the observations. DAgger (Ross, Gordon and
-Bagnell, "A reduction of imitation learning and structured prediction to no-regret online
-learning", AISTATS 2011): iteration ``i`` runs one episode on each of ``--arms`` arms of the
-natively batched env, executing the expert's action with probability ``beta^i`` and the
-student's otherwise (``beta`` = ``--beta``; iteration 0 is the expert alone), labels *every*
-visited state with the expert's action, adds the pairs to the data set, and refits the
-student's mean action to all the data so far (mean squared error, Adam). Iteration ``i`` uses
-episode seeds ``seed + 1000 i + arm``; keep them away from the evaluation seeds.
+actor of an SB3 PPO ``MlpPolicy`` that sees only the observations: the last ``--frame-stack``
+observations, each normalised by fixed ``VecNormalize`` statistics (the mean and variance of
+the expert's own episodes, iteration 0), zero-filled at an episode's start. One observation is
+not the state: the second in-plane bending mode of each link shows in no tip quantity of a
+single step, and a memoryless student of full-state MPC failed (6 % ``reach`` success against
+MPC's 94 %, ``docs/results.md``); four frames make it observable, the way the Kalman filter of
+``lqr-output`` does.
 
-Outputs in ``--out``: ``model.zip`` (an SB3 PPO model: ``python -m agents.evaluate --policy
-ppo:DIR`` runs it like any trained agent, and it is a starting point for RL fine-tuning:
-``PPO.load(DIR/model.zip, env=...)`` and ``learn``, on observations as the env scales them,
-without ``VecNormalize``, as the student was fitted) and ``distill.json`` (settings, the data
-set size, loss, rollout success and wall times of each iteration).
+DAgger (Ross, Gordon and Bagnell, "A reduction of imitation learning and structured prediction
+to no-regret online learning", AISTATS 2011): iteration ``i`` runs one episode on each of
+``--arms`` arms of the natively batched env, executing the expert's action with probability
+``beta^i`` and the student's otherwise (``beta`` = ``--beta``; iteration 0 is the expert
+alone), labels *every* visited state with the expert's action, adds the pairs to the data set,
+and refits the student's mean action to all the data so far (mean squared error, Adam, cosine
+learning-rate decay over ``--epochs``; the last iteration fits ``3 x --epochs``). Iteration
+``i`` uses episode seeds ``seed + 1000 i + arm``; keep them away from the evaluation seeds.
+
+Outputs in ``--out``: ``model.zip`` (an SB3 PPO model), ``vecnormalize.pkl`` (its observation
+statistics), ``<env id>/config.yml`` (``frame_stack`` and ``normalize``, the hyperparameters
+rl_zoo3 saves beside a model) and ``distill.json`` (settings, the data set size, loss, rollout
+success and wall times of each iteration). ``python -m agents.evaluate --policy ppo:DIR`` runs
+the student like any trained agent (it applies the statistics and the frame stack), and it is a
+starting point for RL fine-tuning: ``PPO.load(DIR/model.zip)`` on the env wrapped in the loaded
+``VecNormalize`` and a ``VecFrameStack``.
 
 Written by hand because the libraries that offer DAgger (the ``imitation`` package) wrap
 Gymnasium envs one step at a time, while the expert here reads the batched env's privileged
@@ -40,27 +50,49 @@ import numpy as np
 
 from agents.cliutils import OneLineErrorParser
 
-__all__ = ["build_parser", "collect", "distill", "main"]
+__all__ = ["build_parser", "collect", "distill", "main", "save_student", "stacked_inputs"]
 
-OUTPUT_FILES = ("model.zip", "distill.json")
+OUTPUT_FILES = ("model.zip", "vecnormalize.pkl", "distill.json")
+#: Floor of the observation variance of the normalisation: entries the expert's episodes
+#: barely move (the scaled observation is O(1)) are not blown up into noise.
+MIN_OBS_VARIANCE = 1e-4
 
 
-def _student(task: str, env_id: str, seed: int, net_arch: Sequence[int]) -> Any:
-    """A fresh SB3 PPO model whose actor is the student."""
+def _spaces_env(task: str, env_id: str) -> Any:
+    """A one-arm SB3 VecEnv of `env_id` and `task` (for spaces and the normaliser)."""
     import gymnasium as gym
-    import torch
-    from stable_baselines3 import PPO
 
     from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
 
-    kwargs = dict(gym.spec(env_id).kwargs)
-    kwargs["task"] = task
-    spaces_env = FlexArmSB3VecEnv(1, **kwargs)
+    return FlexArmSB3VecEnv(1, **{**gym.spec(env_id).kwargs, "task": task})
+
+
+def _student(task: str, env_id: str, seed: int, net_arch: Sequence[int],
+             frame_stack: int = 1) -> Any:
+    """A fresh SB3 PPO model whose actor is the student (observations stacked
+    `frame_stack` times)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    spaces_env = VecFrameStack(_spaces_env(task, env_id), frame_stack)
     model = PPO("MlpPolicy", spaces_env, seed=seed, device="cpu", verbose=0,
                 policy_kwargs={"net_arch": {"pi": list(net_arch), "vf": [64, 64]},
                                "activation_fn": torch.nn.ReLU, "log_std_init": -2.0})
     spaces_env.close()
     return model
+
+
+def _normalizer(task: str, env_id: str, observations: np.ndarray) -> Any:
+    """A frozen ``VecNormalize`` with the mean and (floored) variance of `observations`."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    norm = VecNormalize(_spaces_env(task, env_id), training=False, norm_obs=True,
+                        norm_reward=False)
+    norm.obs_rms.mean = observations.mean(axis=0).astype(np.float64)
+    norm.obs_rms.var = np.maximum(observations.var(axis=0), MIN_OBS_VARIANCE)
+    norm.obs_rms.count = float(len(observations))
+    return norm
 
 
 def _mean_action(model: Any, obs: Any) -> Any:
@@ -69,32 +101,48 @@ def _mean_action(model: Any, obs: Any) -> Any:
     return model.policy.action_net(model.policy.mlp_extractor.forward_actor(features))
 
 
-def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
-            rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
-    """One episode on every arm of `venv`: executed actions from the expert with probability
-    `beta`, else from the student; returns the observations, the expert's labels and episode
-    statistics (success rate, terminations, steps)."""
-    import torch
+def stacked_inputs(observations: np.ndarray, normalizer: Any, frame_stack: int) -> np.ndarray:
+    """The student's inputs ``(T, n, frame_stack * d)`` for episodes that all start at step 0:
+    ``observations (T, n, d)`` normalised, then the last `frame_stack` of each arm side by
+    side, oldest first, zeros before the start (what :class:`agents.evaluate.SB3Agent` feeds
+    its model step by step)."""
+    steps, n, d = observations.shape
+    flat = observations.reshape(-1, d).astype(np.float32)
+    norm = normalizer.normalize_obs(flat).astype(np.float32).reshape(steps, n, d)
+    out = np.zeros((steps, n, frame_stack * d), np.float32)
+    for k in range(frame_stack):  # block k holds the observation frame_stack - 1 - k back
+        lag = frame_stack - 1 - k
+        out[lag:, :, k * d:(k + 1) * d] = norm[:steps - lag]
+    return out
 
+
+def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
+            rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                               dict[str, float]]:
+    """One episode on every arm of `venv`: executed actions from the expert with probability
+    `beta`, else from `student` (a ``predict`` policy on the raw observations, or None when
+    `beta` is 1). Returns the observations ``(T, n, d)``, the expert's labels ``(T, n, 2)``, the
+    mask of the steps each arm was still in its episode ``(T, n)`` and episode statistics
+    (success and termination rates)."""
     n = venv.num_envs
     obs, _ = venv.reset(seed=seed)
     active = np.ones(n, dtype=bool)
     start = np.ones(n, dtype=bool)
-    observations, labels = [], []
+    observations, labels, masks = [], [], []
     success = np.zeros(n, dtype=bool)
     terminated_any = np.zeros(n, dtype=bool)
     for _ in range(int(venv.unwrapped.max_episode_steps)):
         label, _ = expert.predict(obs, None, start)
-        start = np.zeros(n, dtype=bool)
-        observations.append(obs[active].copy())
-        labels.append(np.asarray(label)[active].copy())
+        label = np.asarray(label, dtype=np.float32)
+        observations.append(obs.copy())
+        labels.append(label.copy())
+        masks.append(active.copy())
         if beta >= 1.0:
             act = label
         else:
-            with torch.no_grad():
-                own = _mean_action(student, torch.as_tensor(obs, dtype=torch.float32)).numpy()
-            own = np.clip(own, -1.0, 1.0)
+            own, _ = student.predict(obs, None, start)
             act = np.where((rng.random(n) < beta)[:, None], label, own)
+        start = np.zeros(n, dtype=bool)
         obs, _, terminated, truncated, info = venv.step(np.asarray(act, dtype=np.float32))
         success[active] = np.asarray(info["is_success"], dtype=bool)[active]
         terminated_any |= active & terminated
@@ -103,17 +151,19 @@ def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
             break
     stats = {"success_rate": float(np.mean(success & ~terminated_any)),
              "terminated_rate": float(np.mean(terminated_any))}
-    return np.concatenate(observations), np.concatenate(labels), stats
+    return np.array(observations), np.array(labels), np.array(masks), stats
 
 
 def _fit(model: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch: int, lr: float,
          rng: np.random.Generator) -> float:
-    """Refit the student's mean action to the labels; returns the final epoch's mean loss."""
+    """Refit the student's mean action to the labels (Adam, cosine decay of the learning rate
+    over the epochs); returns the final epoch's mean loss."""
     import torch
 
     params = (list(model.policy.mlp_extractor.policy_net.parameters())
               + list(model.policy.action_net.parameters()))
     optimiser = torch.optim.Adam(params, lr=lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, epochs)
     Xt = torch.as_tensor(X, dtype=torch.float32)
     Yt = torch.as_tensor(Y, dtype=torch.float32)
     loss_sum = 0.0
@@ -127,20 +177,23 @@ def _fit(model: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch: int, lr: 
             loss.backward()
             optimiser.step()
             loss_sum += float(loss.detach()) * len(idx)
+        schedule.step()
     return loss_sum / len(X)
 
 
 def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms: int = 32,
-            seed: int = 0, beta: float = 0.5, epochs: int = 10, batch: int = 256,
-            lr: float = 1e-3, net_arch: Sequence[int] = (256, 256), verbose: bool = True
-            ) -> tuple[Any, dict[str, Any]]:
-    """Run DAgger; returns the student (an SB3 PPO model) and the record of the run."""
+            seed: int = 0, beta: float = 0.5, epochs: int = 20, batch: int = 256,
+            lr: float = 1e-3, net_arch: Sequence[int] = (256, 256), frame_stack: int = 4,
+            verbose: bool = True) -> tuple[Any, Any, dict[str, Any]]:
+    """Run DAgger; returns the student (an SB3 PPO model), its ``VecNormalize`` and the
+    record of the run."""
     import gymnasium as gym
     import torch
     from tqdm.auto import tqdm
 
     import flexarm_env  # noqa: F401 - registers the ids
     from agents.controller_config import load_controller_config
+    from agents.evaluate import SB3Agent
     from agents.mpc import MPCPolicy, load_mpc_config
 
     torch.manual_seed(seed)
@@ -148,20 +201,25 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
     venv = gym.make_vec(env_id, num_envs=arms, vectorization_mode="vector_entry_point",
                         task=task)
     expert = MPCPolicy.from_env(venv, load_controller_config(env_id), load_mpc_config(env_id))
-    student = _student(task, env_id, seed, net_arch)
-    X = np.zeros((0, venv.single_observation_space.shape[0]), dtype=np.float32)
+    student = _student(task, env_id, seed, net_arch, frame_stack)
+    normalizer, agent = None, None
+    X = np.zeros((0, student.observation_space.shape[0]), dtype=np.float32)
     Y = np.zeros((0, 2), dtype=np.float32)
     record: dict[str, Any] = {
         "env_id": env_id, "task": task, "iterations": iterations, "arms": arms, "seed": seed,
         "beta": beta, "epochs": epochs, "batch": batch, "lr": lr, "net_arch": list(net_arch),
-        "history": []}
+        "frame_stack": frame_stack, "history": []}
     started = time.perf_counter()
     for i in tqdm(range(iterations), desc=f"DAgger {task}", disable=not verbose):
         t0 = time.perf_counter()
-        Xi, Yi, stats = collect(expert, student, venv, seed + 1000 * i, beta**i, rng)
+        obs, labels, mask, stats = collect(expert, agent, venv, seed + 1000 * i, beta**i, rng)
         t1 = time.perf_counter()
-        X, Y = np.concatenate([X, Xi]), np.concatenate([Y, Yi])
-        loss = _fit(student, X, Y, epochs, batch, lr, rng)
+        if normalizer is None:  # fixed from the expert's own episodes on
+            normalizer = _normalizer(task, env_id, obs[mask])
+            agent = SB3Agent(student, normalizer, frame_stack=frame_stack)
+        X = np.concatenate([X, stacked_inputs(obs, normalizer, frame_stack)[mask]])
+        Y = np.concatenate([Y, labels[mask]])
+        loss = _fit(student, X, Y, epochs * (3 if i == iterations - 1 else 1), batch, lr, rng)
         entry = {"iteration": i, "beta": beta**i, "samples": int(len(X)), "loss": loss,
                  "collect_s": t1 - t0, "fit_s": time.perf_counter() - t1, **stats}
         record["history"].append(entry)
@@ -172,7 +230,24 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
     record["wall_time_s"] = time.perf_counter() - started
     record["expert_fallbacks"] = int(expert.law.fallbacks)
     venv.close()
-    return student, record
+    return student, normalizer, record
+
+
+def save_student(out: str, env_id: str, student: Any, normalizer: Any,
+                 record: dict[str, Any]) -> None:
+    """Write the outputs (see the module docstring) into `out`."""
+    import yaml
+
+    os.makedirs(os.path.join(out, env_id), exist_ok=True)
+    student.save(os.path.join(out, "model.zip"))
+    normalizer.save(os.path.join(out, "vecnormalize.pkl"))
+    hyperparams = {"frame_stack": int(record["frame_stack"]),
+                   "normalize": "{'norm_obs': True, 'norm_reward': False}"}
+    with open(os.path.join(out, env_id, "config.yml"), "w", encoding="utf-8") as stream:
+        yaml.safe_dump(hyperparams, stream)
+    with open(os.path.join(out, "distill.json"), "w", encoding="utf-8") as stream:
+        json.dump(record, stream, indent=2)
+        stream.write("\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -188,7 +263,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="episode seeds seed + 1000 i + arm")
     parser.add_argument("--beta", type=float, default=0.5,
                         help="expert share of executed actions decays as beta^iteration")
-    parser.add_argument("--epochs", type=int, default=10, help="epochs a refit")
+    parser.add_argument("--epochs", type=int, default=20,
+                        help="epochs a refit (the last iteration: 3x)")
+    parser.add_argument("--frame-stack", type=int, default=4,
+                        help="observations the student sees, the newest last")
     parser.add_argument("--net-arch", type=int, nargs="+", default=[256, 256],
                         help="hidden layer sizes of the actor")
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate")
@@ -205,6 +283,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               (args.arms >= 1, "--arms must be >= 1"),
               (0.0 <= args.beta <= 1.0, "--beta must lie in [0, 1]"),
               (args.epochs >= 1, "--epochs must be >= 1"),
+              (args.frame_stack >= 1, "--frame-stack must be >= 1"),
               (args.lr > 0, "--lr must be > 0"),
               (all(w >= 1 for w in args.net_arch), "--net-arch sizes must be >= 1")]
     for ok, message in checks:
@@ -221,18 +300,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.torch_threads > 0:
         torch.set_num_threads(args.torch_threads)
     try:
-        student, record = distill(args.task, args.env, args.iterations, args.arms, args.seed,
-                                  args.beta, args.epochs, lr=args.lr, net_arch=args.net_arch)
+        student, normalizer, record = distill(
+            args.task, args.env, args.iterations, args.arms, args.seed, args.beta, args.epochs,
+            lr=args.lr, net_arch=args.net_arch, frame_stack=args.frame_stack)
     except ValueError as exc:
         print(f"python -m agents.distill: error: {exc}", file=sys.stderr)
         return 2
-    os.makedirs(args.out, exist_ok=True)
-    student.save(os.path.join(args.out, "model.zip"))
     record["command"] = "python -m agents.distill " + " ".join(sys.argv[1:] if argv is None
                                                               else argv)
-    with open(os.path.join(args.out, "distill.json"), "w", encoding="utf-8") as stream:
-        json.dump(record, stream, indent=2)
-        stream.write("\n")
+    save_student(args.out, args.env, student, normalizer, record)
     print(f"wrote {os.path.join(args.out, 'model.zip')} ({record['wall_time_s']:.0f} s)")
     return 0
 

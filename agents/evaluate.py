@@ -25,7 +25,8 @@ Policies
     ``ppo:PATH``, ``sac:PATH``
                      an SB3 model: a ``.zip`` file, or a training run folder (its
                      ``best_model.zip`` if there is one, else ``model.zip``); the
-                     ``VecNormalize`` statistics saved beside it are applied to the observations.
+                     ``VecNormalize`` statistics saved beside it are applied to the observations,
+                     and the ``frame_stack`` of rl_zoo3's ``<folder>/<env id>/config.yml``.
 
 Metrics (per episode; the summary gives mean and std over episodes)
     ``return``               sum of rewards
@@ -162,21 +163,69 @@ def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
 
 
 class SB3Agent:
-    """A loaded SB3 model with its observation normalisation, as a ``predict`` policy."""
+    """A loaded SB3 model with its observation normalisation and frame stack, as a
+    ``predict`` policy.
 
-    def __init__(self, model: Any, normalizer: Any, deterministic: bool = True):
+    The observation goes through the ``VecNormalize`` statistics (if any), then a stack of the
+    last `frame_stack` normalised observations, oldest first, zero-filled at an episode's
+    start: what rl_zoo3's test env (``VecNormalize`` then ``VecFrameStack``) gives the model.
+    `episode_start` marks the arms whose episode begins with this observation (``None``: all).
+    """
+
+    def __init__(self, model: Any, normalizer: Any, deterministic: bool = True,
+                 frame_stack: int = 1):
         self.model = model
         self.normalizer = normalizer
         self.deterministic = deterministic
+        self.frame_stack = int(frame_stack)
+        self._stack: np.ndarray | None = None
+
+    def inputs(self, observation: Any, episode_start: Any = None) -> np.ndarray:
+        """The model's input for `observation` (normalised and stacked); advances the stack."""
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.normalizer is not None:
+            obs = self.normalizer.normalize_obs(obs).astype(np.float32)
+        if self.frame_stack == 1:
+            return obs
+        single = obs.ndim == 1
+        obs = np.atleast_2d(obs)
+        width = obs.shape[1]
+        if self._stack is None or self._stack.shape[0] != obs.shape[0]:
+            self._stack = np.zeros((obs.shape[0], self.frame_stack * width), np.float32)
+            episode_start = None
+        start = (np.ones(obs.shape[0], bool) if episode_start is None
+                 else np.broadcast_to(np.asarray(episode_start, bool), obs.shape[:1]))
+        self._stack[:, :-width] = self._stack[:, width:].copy()
+        self._stack[start, :-width] = 0.0
+        self._stack[:, -width:] = obs
+        return self._stack[0].copy() if single else self._stack.copy()
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float32)
-        if self.normalizer is not None:
-            obs = self.normalizer.normalize_obs(obs)
+        obs = self.inputs(observation, episode_start)
         actions, state = self.model.predict(obs, state=state, episode_start=episode_start,
                                             deterministic=self.deterministic)
         return np.clip(actions, -1.0, 1.0), state
+
+
+def saved_frame_stack(model_path: str, env_id: str) -> int:
+    """The ``frame_stack`` of rl_zoo3's saved hyperparameters beside `model_path`
+    (``<folder>/<env_id>/config.yml``, as zoo writes them for ``enjoy``), else 1."""
+    import yaml
+
+    config = os.path.join(os.path.dirname(model_path) or ".", env_id, "config.yml")
+    if not os.path.isfile(config):
+        return 1
+    try:
+        with open(config, encoding="utf-8") as stream:
+            # zoo writes an OrderedDict (a python/object tag) and reads it with UnsafeLoader
+            saved = yaml.load(stream, Loader=yaml.UnsafeLoader)
+    except (OSError, yaml.YAMLError) as exc:
+        raise UserError(f"cannot read {config}: {exc}") from None
+    stack = dict(saved or {}).get("frame_stack", 1) or 1
+    if not isinstance(stack, int) or isinstance(stack, bool) or stack < 1:
+        raise UserError(f"{config}: frame_stack must be a positive integer, got {stack!r}")
+    return stack
 
 
 def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
@@ -192,10 +241,13 @@ def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
     except Exception as exc:  # any load failure is the user's file
         raise UserError(f"cannot load {spec.kind.upper()} model {model_path}: "
                         f"{type(exc).__name__}: {exc}") from None
-    if model.observation_space.shape != observation_space.shape:
+    frame_stack = saved_frame_stack(model_path, env_id)
+    expected = (observation_space.shape[0] * frame_stack,)
+    if model.observation_space.shape != expected:
+        stacked = f" stacked {frame_stack} times" if frame_stack > 1 else ""
         raise UserError(f"model {model_path} expects observations of shape "
                         f"{model.observation_space.shape}, {env_id} gives "
-                        f"{observation_space.shape}")
+                        f"{observation_space.shape}{stacked}")
     normalizer = None
     if norm_path is not None:
         from stable_baselines3.common.vec_env import VecNormalize
@@ -206,7 +258,7 @@ def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
         normalizer = VecNormalize.load(norm_path, dummy)
         normalizer.training = False
         normalizer.norm_reward = False
-    return SB3Agent(model, normalizer, deterministic)
+    return SB3Agent(model, normalizer, deterministic, frame_stack)
 
 
 def _config_of(env_id: str) -> Any:

@@ -2,7 +2,9 @@
 
 Runs full-state MPC (:class:`agents.mpc.MPCPolicy`) and, in the same run for comparison,
 full-state LQR (and, with ``--distilled``, the network distilled from MPC by
-:mod:`agents.distill`, through SB3's ``predict``) on the same seeded episodes of each task, one
+:mod:`agents.distill`, twice: ``net-sb3`` through SB3's ``predict``, ``net`` through
+:class:`agents.numpy_actor.NumpyActorAgent`; both include the observation normalisation and
+frame stack) on the same seeded episodes of each task, one
 arm at a time (a single env, so every action is one controller call, as on a real arm), and
 prints for each the median,
 99th percentile and maximum time per action, the share of actions over the control period,
@@ -78,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         mpc = dataclasses.replace(mpc, horizon=args.horizon)
     print(f"{args.env_id}, {args.episodes} episodes a task from seed {args.seed}, MPC horizon "
           f"{mpc.horizon}, BLAS threads {args.threads or 'default'}")
-    print(f"{'task':>9} {'policy':>6} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} "
+    print(f"{'task':>9} {'policy':>7} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} "
           f"{'> period':>9} {'QPs':>6} {'fallbacks':>10}")
     for task in args.task:
         env = gym.make(args.env_id, task=task)
@@ -92,19 +94,23 @@ def main(argv: list[str] | None = None) -> int:
             from agents.evaluate import UserError, load_sb3_agent, parse_policy
 
             torch.set_num_threads(max(args.threads, 1))
+            from agents.numpy_actor import NumpyActorAgent
+
             try:
-                policies["net"] = load_sb3_agent(
+                agent = load_sb3_agent(
                     parse_policy("ppo:" + args.distilled.replace("{task}", task)),
                     args.env_id, {"task": task}, env.observation_space)
             except UserError as exc:
                 parser.error(str(exc))
+            policies["net-sb3"] = agent
+            policies["net"] = NumpyActorAgent(agent)
         built = time.perf_counter() - built
         for name, policy in policies.items():
             times = 1e3 * np.array(_episodes(policy, env, args.episodes, args.seed))
             law = getattr(policy, "law", None)
             qps = f"{law.condensations}" if law is not None else "-"
             fallbacks = f"{law.fallbacks}/{law.solves}" if law is not None else "-"
-            print(f"{task:>9} {name:>6} {np.median(times):10.3f} "
+            print(f"{task:>9} {name:>7} {np.median(times):10.3f} "
                   f"{np.percentile(times, 99):8.3f} {times.max():8.2f} "
                   f"{np.mean(times > 1e3 * dt):9.2%} {qps:>6} {fallbacks:>10}", flush=True)
         env.close()

@@ -1,5 +1,6 @@
 """DAgger distillation of MPC (agents/distill.py): expert rollouts are MPC's, the refit lowers
-the imitation loss, and the saved student is an SB3 model that agents.evaluate runs."""
+the imitation loss, the training inputs are what the evaluated agent feeds its model
+(normalised, frame-stacked), and the saved student is an SB3 model that agents.evaluate runs."""
 
 from __future__ import annotations
 
@@ -14,8 +15,24 @@ import torch
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.controller_config import load_controller_config
-from agents.distill import _fit, _mean_action, _student, collect, distill
-from agents.evaluate import PolicySpec, load_sb3_agent, run_episodes
+from agents.distill import (
+    _fit,
+    _mean_action,
+    _normalizer,
+    _student,
+    collect,
+    distill,
+    save_student,
+    stacked_inputs,
+)
+from agents.evaluate import (
+    PolicySpec,
+    SB3Agent,
+    UserError,
+    load_sb3_agent,
+    run_episodes,
+    saved_frame_stack,
+)
 from agents.mpc import MPCPolicy, load_mpc_config
 
 ENV_ID = "FlexArm2BT-v0"
@@ -36,10 +53,10 @@ def _expert(venv):
 def test_expert_rollout_labels_are_the_mpc_episode(venv):
     """With beta = 1 the executed actions are the expert's, so the labels of a rollout are
     the actions of an MPC run of the same seeded episodes (the rows of both runs agree)."""
-    student = _student("suppress", ENV_ID, 0, (8,))
-    X, Y, stats = collect(_expert(venv), student, venv, seed=7, beta=1.0,
-                          rng=np.random.default_rng(0))
-    assert X.shape == (2 * 300, venv.single_observation_space.shape[0]) and Y.shape == (600, 2)
+    obs, Y, mask, stats = collect(_expert(venv), None, venv, seed=7, beta=1.0,
+                                  rng=np.random.default_rng(0))
+    d = venv.single_observation_space.shape[0]
+    assert obs.shape == (300, 2, d) and Y.shape == (300, 2, 2) and mask.all()
     assert np.all(np.abs(Y) <= 1.0)
     expert = _expert(venv)
     actions = []
@@ -51,8 +68,35 @@ def test_expert_rollout_labels_are_the_mpc_episode(venv):
             return a, s
 
     run_episodes(Recorder(), venv, seed=7)
-    np.testing.assert_array_equal(np.concatenate(actions), Y)
+    np.testing.assert_array_equal(np.array(actions), Y)
     assert stats["terminated_rate"] == 0.0
+
+
+def test_training_inputs_are_what_the_agent_feeds_its_model(venv):
+    """`stacked_inputs` (the whole episode at once) equals `SB3Agent.inputs` called step by
+    step: the newest normalised observation last, zeros before the episode's start."""
+    obs, _, _, _ = collect(_expert(venv), None, venv, seed=3, beta=1.0,
+                           rng=np.random.default_rng(0))
+    obs = obs[:6]
+    norm = _normalizer("suppress", ENV_ID, obs.reshape(-1, obs.shape[-1]))
+    batch = stacked_inputs(obs, norm, 3)
+    agent = SB3Agent(None, norm, frame_stack=3)
+    for t in range(len(obs)):
+        np.testing.assert_array_equal(agent.inputs(obs[t], np.full(2, t == 0)), batch[t])
+    d = obs.shape[-1]
+    assert np.all(batch[0, :, :2 * d] == 0) and np.all(batch[1, :, :d] == 0)
+    np.testing.assert_allclose(batch[2, :, :d], norm.normalize_obs(obs[0]), rtol=1e-6)
+    # a new episode on one arm clears that arm's history only
+    step = agent.inputs(obs[0], np.array([True, False]))
+    assert np.all(step[0, :2 * d] == 0) and np.all(step[1, :2 * d] == batch[-1, 1, d:])
+
+
+def test_normaliser_floors_the_variance():
+    obs = np.zeros((10, 27))
+    obs[:, 0] = np.arange(10)
+    norm = _normalizer("reach", ENV_ID, obs)
+    assert norm.obs_rms.var[0] == pytest.approx(8.25) and np.all(norm.obs_rms.var[1:] == 1e-4)
+    assert not norm.training and not norm.norm_reward
 
 
 def test_refit_lowers_the_imitation_loss():
@@ -68,16 +112,28 @@ def test_refit_lowers_the_imitation_loss():
 
 
 def test_distilled_student_loads_and_runs_as_an_sb3_agent(tmp_path, venv):
-    student, record = distill("suppress", ENV_ID, iterations=2, arms=2, seed=123, epochs=2,
-                              net_arch=(16,), verbose=False)
+    student, norm, record = distill("suppress", ENV_ID, iterations=2, arms=2, seed=123,
+                                    epochs=2, net_arch=(16,), frame_stack=2, verbose=False)
     assert [h["samples"] for h in record["history"]] == [600, 1200]
     assert record["history"][0]["beta"] == 1.0 and record["history"][1]["beta"] == 0.5
-    path = tmp_path / "model.zip"
-    student.save(path)
-    agent = load_sb3_agent(PolicySpec("ppo", str(path), f"ppo:{path}"), ENV_ID, {},
+    d = venv.single_observation_space.shape[0]
+    assert student.observation_space.shape == (2 * d,)
+    save_student(str(tmp_path), ENV_ID, student, norm, record)
+    assert saved_frame_stack(str(tmp_path / "model.zip"), ENV_ID) == 2
+    agent = load_sb3_agent(PolicySpec("ppo", str(tmp_path), f"ppo:{tmp_path}"), ENV_ID, {},
                            venv.single_observation_space)
+    assert agent.frame_stack == 2
+    np.testing.assert_array_equal(agent.normalizer.obs_rms.mean, norm.obs_rms.mean)
     rows, _ = run_episodes(agent, venv, seed=1)
     assert len(rows) == 2 and all(np.isfinite(r["return"]) for r in rows)
+    # the same model without its frame stack is refused with the shapes named
+    (tmp_path / ENV_ID / "config.yml").write_text("frame_stack: 1\n")
+    with pytest.raises(UserError, match=r"expects observations of shape \(54,\)"):
+        load_sb3_agent(PolicySpec("ppo", str(tmp_path), "ppo"), ENV_ID, {},
+                       venv.single_observation_space)
+    (tmp_path / ENV_ID / "config.yml").write_text("frame_stack: -3\n")
+    with pytest.raises(UserError, match="frame_stack must be a positive integer"):
+        saved_frame_stack(str(tmp_path / "model.zip"), ENV_ID)
 
 
 def test_cli_rejects_bad_arguments_in_one_line(tmp_path):

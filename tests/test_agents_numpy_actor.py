@@ -1,0 +1,67 @@
+"""The numpy actor (agents/numpy_actor.py) gives SB3's deterministic action."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import PPO, SAC
+
+import flexarm_env  # noqa: F401 - registers the ids
+from agents.evaluate import SB3Agent
+from agents.numpy_actor import NumpyActor, NumpyActorAgent
+from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = FlexArmSB3VecEnv(1)
+    yield env
+    env.close()
+
+
+def _observations(env, n=64):
+    rng = np.random.default_rng(0)
+    return rng.uniform(-3, 3, size=(n, *env.observation_space.shape)).astype(np.float32)
+
+
+@pytest.mark.parametrize("algo, kwargs", [
+    (PPO, {"net_arch": {"pi": [32, 16], "vf": [8]}, "activation_fn": torch.nn.ReLU}),
+    (PPO, {"net_arch": [16], "activation_fn": torch.nn.Tanh}),
+    (SAC, {"net_arch": [32, 32]}),
+])
+def test_numpy_actor_equals_sb3_predict(env, algo, kwargs):
+    model = algo("MlpPolicy", env, seed=1, device="cpu", policy_kwargs=kwargs,
+                 **({"learning_starts": 0, "buffer_size": 10} if algo is SAC else {}))
+    with torch.no_grad():  # scale the weights up so that the clip to the bounds is exercised
+        for p in model.policy.parameters():
+            p.mul_(3.0)
+    obs = _observations(env)
+    expected, _ = model.predict(obs, deterministic=True)
+    got = np.clip(NumpyActor.from_sb3(model)(obs), -1, 1)
+    # float32 torch against float64 numpy: a few float32 roundings of O(10) activations
+    np.testing.assert_allclose(got, expected, rtol=0, atol=2e-5)
+    assert np.any(np.abs(expected) < 0.99)
+    if algo is PPO and kwargs["activation_fn"] is torch.nn.ReLU:  # unbounded: clipped
+        assert np.any(np.abs(expected) == 1.0)
+
+
+def test_agent_wrapper_keeps_normalisation_and_frame_stack(env):
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    stacked = VecFrameStack(env, 3)
+    model = PPO("MlpPolicy", stacked, seed=2, device="cpu")
+    obs = _observations(env, 5)
+    sb3 = SB3Agent(model, None, frame_stack=3)
+    fast = NumpyActorAgent(SB3Agent(model, None, frame_stack=3))
+    for t, o in enumerate(obs):
+        a, _ = sb3.predict(o[None], None, np.array([t == 0]))
+        b, _ = fast.predict(o[None], None, np.array([t == 0]))
+        np.testing.assert_allclose(b, a, rtol=0, atol=2e-5)
+
+
+def test_unsupported_layers_are_named(env):
+    model = PPO("MlpPolicy", env, device="cpu",
+                policy_kwargs={"net_arch": [8], "activation_fn": torch.nn.SiLU})
+    with pytest.raises(ValueError, match="unsupported layer SiLU"):
+        NumpyActor.from_sb3(model)
