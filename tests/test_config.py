@@ -579,7 +579,8 @@ BAD = [
 
 
 @pytest.mark.parametrize(
-    ("path", "value", "expected"), BAD, ids=[f"{p}={v!r}"[:60] for p, v, _ in BAD]
+    ("path", "value", "expected"), BAD,
+    ids=[f"{p}={'<deleted>' if v is _DELETE else repr(v)}"[:60] for p, v, _ in BAD]
 )
 def test_invalid_config_raises_config_error_naming_path_and_value(
     path: str, value: Any, expected: list[str]
