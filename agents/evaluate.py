@@ -179,26 +179,37 @@ class SB3Agent:
         self.deterministic = deterministic
         self.frame_stack = int(frame_stack)
         self._stack: np.ndarray | None = None
+        self._scaling = None
+        if normalizer is not None and normalizer.norm_obs and not normalizer.training:
+            # VecNormalize's own arithmetic, on arrays computed once (frozen statistics)
+            rms = normalizer.obs_rms
+            self._scaling = (rms.mean, np.sqrt(rms.var + normalizer.epsilon),
+                             normalizer.clip_obs)
 
     def inputs(self, observation: Any, episode_start: Any = None) -> np.ndarray:
         """The model's input for `observation` (normalised and stacked); advances the stack."""
         obs = np.asarray(observation, dtype=np.float32)
-        if self.normalizer is not None:
+        if self._scaling is not None:
+            mean, std, clip = self._scaling
+            obs = np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
+        elif self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs).astype(np.float32)
         if self.frame_stack == 1:
             return obs
-        single = obs.ndim == 1
-        obs = np.atleast_2d(obs)
-        width = obs.shape[1]
-        if self._stack is None or self._stack.shape[0] != obs.shape[0]:
-            self._stack = np.zeros((obs.shape[0], self.frame_stack * width), np.float32)
-            episode_start = None
-        start = (np.ones(obs.shape[0], bool) if episode_start is None
-                 else np.broadcast_to(np.asarray(episode_start, bool), obs.shape[:1]))
-        self._stack[:, :-width] = self._stack[:, width:].copy()
-        self._stack[start, :-width] = 0.0
-        self._stack[:, -width:] = obs
-        return self._stack[0].copy() if single else self._stack.copy()
+        rows = obs.reshape(-1, obs.shape[-1])
+        width = rows.shape[1]
+        stack = self._stack
+        if stack is None or stack.shape[0] != rows.shape[0]:
+            stack = self._stack = np.zeros((rows.shape[0], self.frame_stack * width),
+                                           np.float32)
+        else:
+            stack[:, :-width] = stack[:, width:]  # numpy copies overlapping slices safely
+            if episode_start is not None:
+                stack[np.asarray(episode_start, bool).reshape(-1), :-width] = 0.0
+            else:
+                stack[:, :-width] = 0.0
+        stack[:, -width:] = rows
+        return stack.reshape(obs.shape[:-1] + (stack.shape[1],)).copy()
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:

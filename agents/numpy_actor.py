@@ -5,9 +5,9 @@ that needs a few (tensor conversion, the action distribution, the action-space c
 than the controller it stands in for on a real arm has to spare. SB3 documents exporting the
 actor (ONNX, TorchScript) for deployment; ONNX Runtime would be one more dependency, and the
 actor of an ``MlpPolicy`` is a chain of linear layers and one activation, so this module reads
-the weights out of the torch modules and evaluates the same chain in float64 numpy. It covers
-what :mod:`agents.distill` writes and ``MlpPolicy`` actors of PPO (mean action) and SAC/TD3
-(``tanh`` squashed for SAC); anything else is refused with the module it does not know.
+the weights out of the torch modules and evaluates the same chain in numpy (float32, as torch
+does). It covers what :mod:`agents.distill` writes and ``MlpPolicy`` actors of PPO (mean
+action) and SAC/TD3 (``tanh`` squashed for SAC); any other layer is refused by name.
 
 :class:`NumpyActorAgent` wraps it with an :class:`agents.evaluate.SB3Agent`'s observation
 normalisation and frame stack, as a ``predict`` policy (``benchmarks/mpc_latency.py`` times it).
@@ -38,8 +38,8 @@ def _layers(modules: Any) -> list[tuple[str, Any]]:
         if isinstance(module, torch.nn.Sequential):
             out += _layers(module)
         elif isinstance(module, torch.nn.Linear):
-            out.append(("linear", (module.weight.detach().double().numpy().T.copy(),
-                                   module.bias.detach().double().numpy().copy())))
+            out.append(("linear", (module.weight.detach().numpy().T.copy(),
+                                   module.bias.detach().numpy().copy())))
         elif type(module).__name__ in _ACTIVATIONS:
             out.append(("activation", type(module).__name__))
         elif not isinstance(module, (torch.nn.Identity, torch.nn.Flatten)):
@@ -53,7 +53,8 @@ class NumpyActor:
     Parameters
     ----------
     layers : list
-        ``("linear", (W, b))`` (``y = x @ W + b``) and ``("activation", name)`` in order.
+        ``("linear", (W, b))`` (``y = x @ W + b``, float32) and ``("activation", name)`` in
+        order.
     squash : bool
         Apply ``tanh`` to the output (SAC's squashed Gaussian mean).
     """
@@ -80,7 +81,7 @@ class NumpyActor:
         raise ValueError(f"NumpyActor: unsupported policy {type(policy).__name__}")
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        y = np.asarray(x, dtype=np.float64)
+        y = np.asarray(x, dtype=np.float32)
         for kind, value in self.layers:
             y = y @ value[0] + value[1] if kind == "linear" else _ACTIVATIONS[value](y)
         return np.tanh(y) if self.squash else y
@@ -97,4 +98,4 @@ class NumpyActorAgent:
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         action = self.actor(self.agent.inputs(observation, episode_start))
-        return np.clip(action, -1.0, 1.0).astype(np.float32), state
+        return np.clip(action, -1.0, 1.0), state
