@@ -126,6 +126,18 @@ def test_distilled_student_loads_and_runs_as_an_sb3_agent(tmp_path, venv):
     np.testing.assert_array_equal(agent.normalizer.obs_rms.mean, norm.obs_rms.mean)
     rows, _ = run_episodes(agent, venv, seed=1)
     assert len(rows) == 2 and all(np.isfinite(r["return"]) for r in rows)
+    # a starting point for RL fine-tuning, as the module docstring says
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+    from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+    env = VecFrameStack(VecNormalize.load(str(tmp_path / "vecnormalize.pkl"),
+                                          FlexArmSB3VecEnv(2, task="suppress")), 2)
+    tuned = PPO.load(tmp_path / "model.zip", env=env, device="cpu", n_steps=32, batch_size=32)
+    tuned.learn(64)
+    assert tuned.num_timesteps >= 64
+    env.close()
     # the same model without its frame stack is refused with the shapes named
     (tmp_path / ENV_ID / "config.yml").write_text("frame_stack: 1\n")
     with pytest.raises(UserError, match=r"expects observations of shape \(54,\)"):
