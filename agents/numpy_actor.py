@@ -11,6 +11,10 @@ action) and SAC/TD3 (``tanh`` squashed for SAC); any other layer is refused by n
 
 :class:`NumpyActorAgent` wraps it with an :class:`agents.evaluate.SB3Agent`'s observation
 normalisation and frame stack, as a ``predict`` policy (``benchmarks/mpc_latency.py`` times it).
+For one observation at a time (a real arm) with ReLU or tanh layers it runs normalisation,
+frame stack and network in one compiled (numba) call, :func:`_single_step`: numpy's per-call
+overhead over a dozen small operations cost more than the arithmetic (about 75 us against
+MPC's 0.9 ms, measured on the loaded 2-core machine).
 """
 
 from __future__ import annotations
@@ -18,8 +22,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 __all__ = ["NumpyActor", "NumpyActorAgent"]
+
+#: Activations :func:`_single_step` evaluates, by code.
+_COMPILED_ACTIVATIONS = {"ReLU": 0, "Tanh": 1}
 
 _ACTIVATIONS = {
     "ReLU": lambda x: np.maximum(x, 0.0),
@@ -87,15 +95,73 @@ class NumpyActor:
         return np.tanh(y) if self.squash else y
 
 
+@njit(cache=True)
+def _single_step(obs, start, stack, mean, std, clip, weights, biases, activation, squash):
+    """One observation through the normalisation, the frame stack (updated in place) and the
+    network (``weights[l]`` of shape (in, out), float32; activation 0 ReLU, 1 tanh)."""
+    d = obs.shape[0]
+    n = stack.shape[0]
+    if start:
+        stack[:] = 0.0
+    else:
+        for i in range(n - d):
+            stack[i] = stack[i + d]
+    for i in range(d):
+        z = (np.float64(obs[i]) - mean[i]) / std[i]
+        stack[n - d + i] = min(max(z, -clip), clip)
+    x = stack.copy()
+    layers = len(weights)
+    for layer in range(layers):
+        W = weights[layer]
+        y = biases[layer].copy()
+        for i in range(W.shape[0]):
+            xi = x[i]
+            if xi != 0.0:
+                for j in range(W.shape[1]):
+                    y[j] += xi * W[i, j]
+        if layer < layers - 1:
+            for j in range(y.shape[0]):
+                y[j] = max(y[j], np.float32(0.0)) if activation == 0 else np.tanh(y[j])
+        x = y
+    if squash:
+        x = np.tanh(x)
+    for j in range(x.shape[0]):
+        x[j] = min(max(x[j], np.float32(-1.0)), np.float32(1.0))
+    return x
+
+
 class NumpyActorAgent:
     """An :class:`agents.evaluate.SB3Agent`'s inputs (normalisation, frame stack) into a
-    :class:`NumpyActor`, clipped to the action bounds: a ``predict`` policy."""
+    :class:`NumpyActor`, clipped to the action bounds: a ``predict`` policy. One observation
+    at a time with ReLU or tanh layers and frozen ``VecNormalize`` statistics (or none) takes
+    the compiled path; it gives the numpy path's action to float32 rounding (tested)."""
 
     def __init__(self, agent: Any):
         self.agent = agent
         self.actor = NumpyActor.from_sb3(agent.model)
+        names = {value for kind, value in self.actor.layers if kind == "activation"}
+        self._compiled = None
+        if len(names) <= 1 and names <= set(_COMPILED_ACTIVATIONS) and (
+                agent.normalizer is None or agent._scaling is not None):
+            width = self.actor.layers[0][1][0].shape[0]
+            d = width // agent.frame_stack
+            if agent._scaling is not None:
+                mean, std, clip = agent._scaling
+            else:
+                mean, std, clip = np.zeros(d), np.ones(d), np.inf
+            linear = [value for kind, value in self.actor.layers if kind == "linear"]
+            self._compiled = (
+                np.asarray(mean, np.float64), np.asarray(std, np.float64), float(clip),
+                tuple(np.ascontiguousarray(W, np.float32) for W, _ in linear),
+                tuple(np.ascontiguousarray(b, np.float32) for _, b in linear),
+                _COMPILED_ACTIVATIONS[names.pop()] if names else 0, self.actor.squash)
+            self._stack = np.zeros(width, np.float32)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=np.float32)
+        if self._compiled is not None and obs.ndim == 1:
+            start = True if episode_start is None else bool(np.asarray(episode_start).all())
+            return _single_step(obs, start, self._stack, *self._compiled), state
         action = self.actor(self.agent.inputs(observation, episode_start))
         return np.clip(action, -1.0, 1.0), state

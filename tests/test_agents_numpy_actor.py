@@ -46,18 +46,35 @@ def test_numpy_actor_equals_sb3_predict(env, algo, kwargs):
         assert np.any(np.abs(expected) == 1.0)
 
 
-def test_agent_wrapper_keeps_normalisation_and_frame_stack(env):
-    from stable_baselines3.common.vec_env import VecFrameStack
+@pytest.mark.parametrize("activation", [torch.nn.ReLU, torch.nn.Tanh])
+def test_agent_wrapper_keeps_normalisation_and_frame_stack(env, activation):
+    """Batches (the numpy path) and single observations (the compiled path) give SB3's
+    action through the same normalisation and frame stack, episode starts included."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
     stacked = VecFrameStack(env, 3)
-    model = PPO("MlpPolicy", stacked, seed=2, device="cpu")
-    obs = _observations(env, 5)
-    sb3 = SB3Agent(model, None, frame_stack=3)
-    fast = NumpyActorAgent(SB3Agent(model, None, frame_stack=3))
-    for t, o in enumerate(obs):
-        a, _ = sb3.predict(o[None], None, np.array([t == 0]))
-        b, _ = fast.predict(o[None], None, np.array([t == 0]))
+    model = PPO("MlpPolicy", stacked, seed=2, device="cpu",
+                policy_kwargs={"net_arch": [64, 64], "activation_fn": activation})
+    with torch.no_grad():
+        for p in model.policy.parameters():
+            p.mul_(3.0)
+    norm = VecNormalize(env, training=False, norm_reward=False, clip_obs=2.0)
+    rng = np.random.default_rng(5)
+    norm.obs_rms.mean = rng.normal(size=env.observation_space.shape)
+    norm.obs_rms.var = rng.uniform(0.1, 2.0, size=env.observation_space.shape)
+    obs = _observations(env, 8)
+    starts = [True, False, False, False, True, False, False, False]
+    sb3 = SB3Agent(model, norm, frame_stack=3)
+    batched = NumpyActorAgent(SB3Agent(model, norm, frame_stack=3))
+    single = NumpyActorAgent(SB3Agent(model, norm, frame_stack=3))
+    assert single._compiled is not None
+    for o, start in zip(obs, starts, strict=True):
+        a, _ = sb3.predict(o[None], None, np.array([start]))
+        b, _ = batched.predict(o[None], None, np.array([start]))
+        c, _ = single.predict(o, None, np.array([start]))
         np.testing.assert_allclose(b, a, rtol=0, atol=2e-5)
+        np.testing.assert_allclose(c, a[0], rtol=0, atol=2e-5)
+    assert np.any(np.abs(a) < 1.0)
 
 
 def test_unsupported_layers_are_named(env):
