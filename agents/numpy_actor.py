@@ -156,6 +156,8 @@ class NumpyActorAgent:
                 tuple(np.ascontiguousarray(b, np.float32) for _, b in linear),
                 _COMPILED_ACTIVATIONS[names.pop()] if names else 0, self.actor.squash)
             self._stack = np.zeros(width, np.float32)
+            # compile (or load numba's cache) now, not on a real arm's first action
+            _single_step(np.zeros(d, np.float32), True, self._stack.copy(), *self._compiled)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
