@@ -9,10 +9,10 @@ The expert is full-state MPC (:class:`agents.mpc.MPCPolicy`, privileged); the st
 actor of an SB3 PPO ``MlpPolicy`` that sees only the observations: the last ``--frame-stack``
 observations, each normalised by fixed ``VecNormalize`` statistics (the mean and variance of
 the expert's own episodes, iteration 0), zero-filled at an episode's start. One observation is
-not the state: the second in-plane bending mode of each link shows in no tip quantity of a
-single step, and a memoryless student of full-state MPC failed (6 % ``reach`` success against
-MPC's 94 %, ``docs/results.md``); four frames make it observable, the way the Kalman filter of
-``lqr-output`` does.
+not the state (a linear fit from it explains 8 % of the variance of link 2's second in-plane
+bending coordinate and 3 % of its rate over an MPC rollout), and a memoryless student of
+full-state MPC failed (6-12 % ``reach`` success against MPC's 94 %, ``docs/results.md``); four
+frames make the state observable, the way the Kalman filter of ``lqr-output`` does.
 
 DAgger (Ross, Gordon and Bagnell, "A reduction of imitation learning and structured prediction
 to no-regret online learning", AISTATS 2011): iteration ``i`` runs one episode on each of
