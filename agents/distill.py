@@ -103,17 +103,15 @@ def _mean_action(model: Any, obs: Any) -> Any:
 
 def stacked_inputs(observations: np.ndarray, normalizer: Any, frame_stack: int) -> np.ndarray:
     """The student's inputs ``(T, n, frame_stack * d)`` for episodes that all start at step 0:
-    ``observations (T, n, d)`` normalised, then the last `frame_stack` of each arm side by
-    side, oldest first, zeros before the start (what :class:`agents.evaluate.SB3Agent` feeds
-    its model step by step)."""
-    steps, n, d = observations.shape
-    flat = observations.reshape(-1, d).astype(np.float32)
-    norm = normalizer.normalize_obs(flat).astype(np.float32).reshape(steps, n, d)
-    out = np.zeros((steps, n, frame_stack * d), np.float32)
-    for k in range(frame_stack):  # block k holds the observation frame_stack - 1 - k back
-        lag = frame_stack - 1 - k
-        out[lag:, :, k * d:(k + 1) * d] = norm[:steps - lag]
-    return out
+    what :meth:`agents.evaluate.SB3Agent.inputs` feeds the model at each step of
+    ``observations (T, n, d)`` (normalised, the last `frame_stack` side by side, oldest first,
+    zeros before the start)."""
+    from agents.evaluate import SB3Agent
+
+    feeder = SB3Agent(None, normalizer, frame_stack=frame_stack)
+    n = observations.shape[1]
+    return np.array([feeder.inputs(obs, np.full(n, t == 0))
+                     for t, obs in enumerate(observations)])
 
 
 def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
@@ -238,12 +236,15 @@ def save_student(out: str, env_id: str, student: Any, normalizer: Any,
     """Write the outputs (see the module docstring) into `out`."""
     import yaml
 
-    os.makedirs(os.path.join(out, env_id), exist_ok=True)
+    from agents.run_folder import RunPaths
+
+    paths = RunPaths(out, env_id)
+    os.makedirs(paths.zoo_params, exist_ok=True)
     student.save(os.path.join(out, "model.zip"))
     normalizer.save(os.path.join(out, "vecnormalize.pkl"))
     hyperparams = {"frame_stack": int(record["frame_stack"]),
                    "normalize": "{'norm_obs': True, 'norm_reward': False}"}
-    with open(os.path.join(out, env_id, "config.yml"), "w", encoding="utf-8") as stream:
+    with open(paths.zoo_config, "w", encoding="utf-8") as stream:
         yaml.safe_dump(hyperparams, stream)
     with open(os.path.join(out, "distill.json"), "w", encoding="utf-8") as stream:
         json.dump(record, stream, indent=2)

@@ -179,18 +179,19 @@ class SB3Agent:
         self.deterministic = deterministic
         self.frame_stack = int(frame_stack)
         self._stack: np.ndarray | None = None
-        self._scaling = None
+        #: ``(mean, std, clip)`` of frozen ``VecNormalize`` statistics, computed once and
+        #: applied with VecNormalize's own arithmetic; None without them.
+        self.observation_scaling = None
         if normalizer is not None and normalizer.norm_obs and not normalizer.training:
-            # VecNormalize's own arithmetic, on arrays computed once (frozen statistics)
             rms = normalizer.obs_rms
-            self._scaling = (rms.mean, np.sqrt(rms.var + normalizer.epsilon),
-                             normalizer.clip_obs)
+            self.observation_scaling = (rms.mean, np.sqrt(rms.var + normalizer.epsilon),
+                                        normalizer.clip_obs)
 
     def inputs(self, observation: Any, episode_start: Any = None) -> np.ndarray:
         """The model's input for `observation` (normalised and stacked); advances the stack."""
         obs = np.asarray(observation, dtype=np.float32)
-        if self._scaling is not None:
-            mean, std, clip = self._scaling
+        if self.observation_scaling is not None:
+            mean, std, clip = self.observation_scaling
             obs = np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
         elif self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs).astype(np.float32)
@@ -224,7 +225,9 @@ def saved_frame_stack(model_path: str, env_id: str) -> int:
     (``<folder>/<env_id>/config.yml``, as zoo writes them for ``enjoy``), else 1."""
     import yaml
 
-    config = os.path.join(os.path.dirname(model_path) or ".", env_id, "config.yml")
+    from agents.run_folder import RunPaths
+
+    config = RunPaths(os.path.dirname(model_path) or ".", env_id).zoo_config
     if not os.path.isfile(config):
         return 1
     try:

@@ -139,14 +139,18 @@ class NumpyActorAgent:
     def __init__(self, agent: Any):
         self.agent = agent
         self.actor = NumpyActor.from_sb3(agent.model)
+        kinds = [kind for kind, _ in self.actor.layers]
         names = {value for kind, value in self.actor.layers if kind == "activation"}
+        hidden = len(kinds) // 2
         self._compiled = None
-        if len(names) <= 1 and names <= set(_COMPILED_ACTIVATIONS) and (
-                agent.normalizer is None or agent._scaling is not None):
+        # what _single_step evaluates: linear, activation, ..., linear, one activation kind
+        if kinds == ["linear", "activation"] * hidden + ["linear"] and len(names) <= 1 and (
+                names <= set(_COMPILED_ACTIVATIONS)) and (
+                agent.normalizer is None or agent.observation_scaling is not None):
             width = self.actor.layers[0][1][0].shape[0]
             d = width // agent.frame_stack
-            if agent._scaling is not None:
-                mean, std, clip = agent._scaling
+            if agent.observation_scaling is not None:
+                mean, std, clip = agent.observation_scaling
             else:
                 mean, std, clip = np.zeros(d), np.ones(d), np.inf
             linear = [value for kind, value in self.actor.layers if kind == "linear"]

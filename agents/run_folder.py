@@ -34,7 +34,8 @@ class TrainingError(Exception):
 
 class RunPaths:
     """The files of a run folder: an attribute for each of :data:`_FILES`, and zoo's
-    ``zoo_params`` folder and ``zoo_model`` link."""
+    ``zoo_params`` folder (with ``zoo_config``, the hyperparameters zoo saves for ``enjoy``)
+    and ``zoo_model`` link."""
 
     def __init__(self, out: str, env_id: str):
         self.out = out
@@ -42,6 +43,7 @@ class RunPaths:
             setattr(self, key, os.path.join(out, name))
         self.zoo_params, self.zoo_model = os.path.join(out, env_id), os.path.join(
             out, f"{env_id}.zip")
+        self.zoo_config = os.path.join(self.zoo_params, "config.yml")
 
     def owned(self) -> list[str]:
         """Every path a run writes (what ``--force`` removes)."""

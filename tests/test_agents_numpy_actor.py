@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from stable_baselines3 import PPO, SAC
+from stable_baselines3 import PPO, SAC, TD3
 
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.evaluate import SB3Agent
@@ -75,6 +75,20 @@ def test_agent_wrapper_keeps_normalisation_and_frame_stack(env, activation):
         np.testing.assert_allclose(b, a, rtol=0, atol=2e-5)
         np.testing.assert_allclose(c, a[0], rtol=0, atol=2e-5)
     assert np.any(np.abs(a) < 1.0)
+
+
+@pytest.mark.parametrize("algo, activation", [(TD3, torch.nn.Tanh), (SAC, torch.nn.ReLU)])
+def test_one_observation_at_a_time_gives_sb3_action(env, algo, activation):
+    """TD3's actor ends in its own tanh (not the chain the compiled call evaluates, so it
+    takes the numpy path); SAC's squashed mean takes the compiled one."""
+    model = algo("MlpPolicy", env, seed=3, device="cpu", learning_starts=0, buffer_size=10,
+                 policy_kwargs={"net_arch": [32, 32], "activation_fn": activation})
+    agent = NumpyActorAgent(SB3Agent(model, None))
+    assert (agent._compiled is not None) == (algo is SAC)
+    for o in _observations(env, 6):
+        expected, _ = model.predict(o, deterministic=True)
+        got, _ = agent.predict(o, None, np.array([False]))
+        np.testing.assert_allclose(got, expected, rtol=0, atol=2e-5)
 
 
 def test_unsupported_layers_are_named(env):
