@@ -4,10 +4,10 @@
 # checks it). Gravity is kept along -Z: the plane model has no out-of-plane coordinates, so it
 # neither sags nor twists, which is the point of comparison with FlexArm2BT-v0.
 #
-# Numbers (computed with the project's model): clamped link modes kept (Hz): link 1 in-plane
-# 3.0, 18.0; link 2 in-plane 2.9, 23.8; the coupled arm with the joints held, stretched out:
-# 2.2, 6.1, 24.1, 36.7 Hz. RK4 substeps: 11 a 10 ms period (the free-joint arm's fastest mode,
-# 81 Hz, at omega h <= 0.5).
+# Numbers (computed with the project's model): link modes kept (coupled basis, Hz): link 1
+# in-plane 3.0, 19.3; link 2 in-plane 2.9, 23.8; the coupled arm with the joints held, stretched
+# out: 2.2, 6.1, 24.3, 37.2 Hz. RK4 substeps: 9 a 10 ms period (the free-joint arm's fastest
+# mode, 67.7 Hz, at omega h <= 0.5).
 name: flexarm2b_v0
 description: >-
   FlexArm2B-v0 default arm: the FlexArm2BT-v0 arm (paper Table 3 geometry in aluminium, elbow
@@ -46,6 +46,7 @@ discretization:
   elements_per_link: 5   # kept modes within 0.03 % of 20 elements (link-2 torsion 0.3 %)
   axial: false           # assumption: near-inextensible links
   modes: {inplane: 2, outplane: 0, torsion: 0, axial: 0}   # 4 elastic coordinates
+  basis: coupled         # the arm's modes over elbow angles (docs/model_reduction.md)
 
 # Environment settings (task, control period, torque limits, reward weights, termination, ...):
 # any field of flexarm_env.envs.settings.EnvSettings, whose defaults (the values this arm was

@@ -8,13 +8,13 @@
 #
 # Numbers this file produces (computed with the project's model; see tests/test_env.py):
 # - masses: link 1 0.216 kg, link 2 0.105 kg, elbow motor 0.25 kg, payload 0.05 kg.
-# - clamped link modes kept (Hz): link 1 in-plane 3.0, 18.0, out-of-plane 30.2, torsion 111.1;
-#   link 2 in-plane 2.9, 23.8, torsion 82.4, out-of-plane 99.0. The coupled arm with the joints
-#   held, stretched out: 2.2, 6.1, 24.1, 29.3, 36.7, 75.2, 139.8, 169.2 Hz.
+# - link modes kept (coupled basis, Hz): link 1 in-plane 3.0, 19.4, out-of-plane 30.9, torsion
+#   111.3; link 2 in-plane 2.9, 23.8, 72.5, torsion 82.4. The coupled arm with the joints held,
+#   stretched out: 2.2, 6.1, 24.3, 30.9, 37.3, 74.3, 75.2, 140.1 Hz.
 # - static sag under gravity, joints held at theta2 = 90 deg: link-1 twist 0.012 rad, tip B
 #   6.2 mm below the plane (0.6 % of the reach); small-deformation model well within validity.
-# - RK4 substeps: 24 a 10 ms period (automatic: omega_max h <= 1.8, with omega_max the fastest
-#   mode over elbow angles, 689 Hz at theta2 = 90 deg).
+# - RK4 substeps: 18 a 10 ms period (automatic: omega h <= 0.5 for the fastest mode, 140.1 Hz,
+#   link 1's torsion with link 2 straight; no elbow angle has a faster one).
 # Sources: "paper" = Table 3; "assumption" = our choice for a lab-scale arm; "derived" = computed.
 name: flexarm2bt_v0
 description: >-
@@ -43,8 +43,8 @@ payload: {mass: 0.05, inertia: [2.0e-6, 2.0e-6, 2.0e-6]}   # assumption: a 50 g 
 gravity: [0.0, 0.0, -9.81]           # assumption: horizontal arm, gravity out of the plane
 damping:
   # assumption: Rayleigh damping, alpha M + beta K on each link's elastic block. With the joints
-  # held and the arm stretched out this gives damping ratios 1.8, 4.1, 1.0, 0.6, 3.4, 1.5, 2.7,
-  # 3.4 % on the eight modes above (the torsion-dominated 7 Hz mode at theta2 = 90 deg: 0.1 %).
+  # held and the arm stretched out this gives damping ratios 1.8, 4.2, 1.0, 0.6, 3.0, 1.6, 1.5,
+  # 2.7 % on the eight modes above (the torsion-dominated 7 Hz mode at theta2 = 90 deg: 0.1 %).
   # Kelvin-Voigt (eta K) alone would give the 100-700 Hz modes damping ratios above 1: stiff
   # real eigenvalues that would cost the fixed-step integrator many more substeps.
   kelvin_voigt: 0.0
@@ -54,7 +54,12 @@ discretization:
   element: space         # paper (Table 3): bending in both planes and torsion
   elements_per_link: 5   # kept modes within 0.03 % of 20 elements (link-2 torsion 0.3 %)
   axial: false           # assumption: near-inextensible links
-  modes: {inplane: 2, outplane: 1, torsion: 1, axial: 0}   # assumption: 8 elastic coordinates
+  # assumption: 8 elastic coordinates, link 2 trading its out-of-plane mode for a third
+  # in-plane one, in the coupled basis (docs/model_reduction.md: no spurious stiff mode)
+  modes:
+    - {inplane: 2, outplane: 1, torsion: 1, axial: 0}   # link 1
+    - {inplane: 3, outplane: 0, torsion: 1, axial: 0}   # link 2
+  basis: coupled
 
 # Environment settings (task, control period, torque limits, reward weights, termination, ...):
 # any field of flexarm_env.envs.settings.EnvSettings, whose defaults (the values this arm was

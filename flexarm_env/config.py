@@ -19,7 +19,8 @@ YAML layout (see ``configs/paper_table3.yaml``)::
     payload: {mass: 0.0, inertia: 0.0}                                    # optional, default 0
     gravity: [0.0, -9.81, 0.0]                                            # required
     damping: {kelvin_voigt: 0.0}                                          # optional, default 0
-    discretization: {element: space, elements_per_link: 5, axial: false, modes: null}
+    discretization: {element: space, elements_per_link: 5, axial: false, modes: null,
+                     basis: clamped}   # modes: one {inplane: .., ...} or a list of two
     torques: [{kind: square, amplitude: 0.05, period: 0.1}, {kind: zero}]  # optional, default 0
     initial: {theta: [0.0, 0.0], dtheta: [0.0, 0.0]}                      # optional, default 0
 
@@ -346,7 +347,7 @@ class Damping(Validated):
 
 @dataclass(frozen=True)
 class ModalReduction(Validated):
-    """Number of clamped-free link modes kept per link, per deformation kind (all >= 0).
+    """Number of reduced coordinates (link modes) kept on a link, per deformation kind (>= 0).
 
     At least one count must be positive. With the plane element ``outplane`` and ``torsion``
     are ignored; ``axial`` needs ``Discretization.axial``. A count above the free DOFs of that
@@ -392,15 +393,30 @@ class Discretization(Validated):
     axial : bool
         Whether axial DOFs are kept (off by default: the links are near-inextensible and
         axial modes are stiff).
-    modes : ModalReduction or None
-        Modes kept per link; None for the full FE model. Each count is at most the free DOFs of
-        that kind on a clamped link (2 per element for bending, 1 for torsion and axial).
+    modes : ModalReduction, pair of ModalReduction, or None
+        Modes kept per link: one ``ModalReduction`` for both links, or a list of two (link 1,
+        link 2); None for the full FE model. Each count is at most the free DOFs of that kind on
+        a clamped link (2 per element for bending, 1 for torsion and axial).
+    basis : {"clamped", "coupled"}
+        The reduced basis (with ``modes``): ``"clamped"``, each link's lowest clamped modes
+        (link 1's with everything outboard lumped at its tip, the arm straight); ``"coupled"``,
+        each link's share of the arm's lowest modes over elbow angles
+        (:func:`flexarm_env.dynamics.reduction.coupled_basis`), whose frequencies follow the
+        full model's away from the straight arm too (``docs/model_reduction.md``).
     """
 
     element: Literal["plane", "space"] = "space"
     elements_per_link: int = field(default=5, metadata={"ge": 1})
     axial: bool = False
-    modes: ModalReduction | None = None
+    modes: ModalReduction | tuple[ModalReduction, ModalReduction] | None = None
+    basis: Literal["clamped", "coupled"] = "clamped"
+
+    @property
+    def link_modes(self) -> tuple[ModalReduction, ModalReduction] | None:
+        """The modes kept on link 1 and link 2 (None for the full FE model)."""
+        if self.modes is None or isinstance(self.modes, tuple):
+            return self.modes
+        return (self.modes, self.modes)
 
     def _check(self) -> None:
         n = self.elements_per_link
@@ -408,26 +424,27 @@ class Discretization(Validated):
                                f"{self.element}-frame elements a link")
         if too_large:
             raise ConfigError(too_large, "elements_per_link", n)
-        modes = self.modes
-        if modes is None:
+        if self.modes is None:
             return
-        if modes.axial > 0 and not self.axial:
-            raise ConfigError(
-                "must be 0 when axial DOFs are off (axial: false)", "modes.axial", modes.axial
-            )
         n = self.elements_per_link
         limits = {"inplane": 2 * n, "axial": n}
         if self.element == "space":
             limits.update(outplane=2 * n, torsion=n)
-        for kind, limit in limits.items():
-            count = getattr(modes, kind)
-            if count > limit:
-                raise ConfigError(
-                    f"must be <= {limit}, the free {kind} DOFs of a link with "
-                    f"elements_per_link = {n}",
-                    f"modes.{kind}",
-                    count,
-                )
+        pair = isinstance(self.modes, tuple)
+        for link, modes in enumerate(self.link_modes[:2 if pair else 1]):
+            key = f"modes[{link}]" if pair else "modes"
+            if modes.axial > 0 and not self.axial:
+                raise ConfigError("must be 0 when axial DOFs are off (axial: false)",
+                                  f"{key}.axial", modes.axial)
+            for kind, limit in limits.items():
+                count = getattr(modes, kind)
+                if count > limit:
+                    raise ConfigError(
+                        f"must be <= {limit}, the free {kind} DOFs of a link with "
+                        f"elements_per_link = {n}",
+                        f"{key}.{kind}",
+                        count,
+                    )
 
 
 # --------------------------------------------------------------------------------------------

@@ -214,6 +214,11 @@ def coerce(value: Any, hint: Any, path: str) -> Any:
             return None
         if len(others) == 1:
             return coerce(value, others[0], path)
+        tuples = [a for a in others if typing.get_origin(a) is tuple]
+        if len(others) == 2 and len(tuples) == 1:
+            # ``X | tuple[...]``: a list is the tuple, anything else the other type.
+            other = next(a for a in others if a is not tuples[0])
+            return coerce(value, tuples[0] if _is_sequence(value) else other, path)
         raise TypeError(f"unsupported type hint {hint!r} for {path!r}")
     if origin is tuple:
         return _coerce_tuple(value, typing.get_args(hint), path)
@@ -318,11 +323,11 @@ def dataclass_from_mapping(cls: type, data: Mapping[str, Any], path: str = "") -
 
     Keys must be field names; fields without a default are required. Each value is checked
     against its field's type hint: ``float`` (ints accepted, bools and strings rejected, finite
-    only), ``int``, ``bool``, ``str``, ``Literal[...]``, ``X | None``, ``tuple[X, Y]`` (exact
-    length) and ``tuple[X, ...]`` (from a list), ``Any``, and nested dataclasses (from nested
-    mappings). Field metadata ``{"gt": a}`` / ``{"ge": a}`` bounds a number (each entry of a
-    tuple). The dataclass's own ``__post_init__`` then runs; a ValueError it raises is reported
-    as a ConfigError at `path`.
+    only), ``int``, ``bool``, ``str``, ``Literal[...]``, ``X | None``, ``X | tuple[...]``
+    (a list is the tuple), ``tuple[X, Y]`` (exact length) and ``tuple[X, ...]`` (from a
+    list), ``Any``, and nested dataclasses (from nested mappings). Field metadata
+    ``{"gt": a}`` / ``{"ge": a}`` bounds a number (each entry of a tuple). The dataclass's own
+    ``__post_init__`` then runs; a ValueError it raises is reported as a ConfigError at `path`.
 
     Parameters
     ----------

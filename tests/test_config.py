@@ -633,6 +633,36 @@ def test_axial_modes_need_axial_dofs() -> None:
         cfg.with_discretization(axial=False)
 
 
+def test_modes_per_link_and_basis() -> None:
+    """``modes`` takes one count set for both links or a list of two; ``basis`` reaches the
+    model; a count above a link's mesh names that link."""
+    cfg = config_from_dict(_edit("discretization.elements_per_link", 3))
+    pair = cfg.with_discretization(
+        modes=[{"inplane": 2, "outplane": 1, "torsion": 1},
+               {"inplane": 3, "outplane": 0, "torsion": 1}],
+        basis="coupled")
+    assert pair.discretization.modes == (ModalReduction(inplane=2, outplane=1, torsion=1),
+                                         ModalReduction(inplane=3, outplane=0, torsion=1))
+    one = cfg.with_discretization(modes={"inplane": 2})
+    assert one.discretization.link_modes == (ModalReduction(inplane=2),) * 2
+    assert cfg.with_discretization(modes=None).discretization.link_modes is None
+    from flexarm_env.dynamics.model import FlexArmModel
+
+    model = FlexArmModel(pair)
+    assert model.basis == "coupled"
+    assert [kinds.count("inplane") for kinds in model.mode_kinds] == [2, 3]
+    assert [kinds.count("outplane") for kinds in model.mode_kinds] == [1, 0]
+    with pytest.raises(ConfigError, match=r"^discretization\.modes\[1\]\.inplane must be <= 6"):
+        cfg.with_discretization(modes=[{"inplane": 2}, {"inplane": 7}])
+    with pytest.raises(ConfigError, match=r"discretization\.modes must be a list of exactly 2"):
+        cfg.with_discretization(modes=[{"inplane": 2}])
+    with pytest.raises(ConfigError, match=r"discretization\.basis must be one of"):
+        cfg.with_discretization(basis="loaded")
+    plain = config_to_dict(pair)
+    assert config_from_dict(json.loads(json.dumps(plain))) == pair
+    assert plain["discretization"]["basis"] == "coupled"
+
+
 def test_shear_modulus_is_not_checked_against_young_modulus() -> None:
     # The paper's Table 3 pairs E = 70 GPa with G = 80.8 GPa (nu < 0): it must still load.
     cfg = config_from_dict(_edit("links[0].G", 8.08e10))

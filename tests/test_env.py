@@ -481,17 +481,17 @@ def test_default_arm_numbers():
     assert [round(link.mass, 3) for link in arm.links] == [0.216, 0.105]
     assert arm.hubs[1].mass == 0.25 and arm.payload.mass == 0.05
     freqs = [np.round(f, 1).tolist() for f in model.mode_frequencies_hz]
-    assert freqs == [[3.0, 18.0, 30.2, 111.1], [2.9, 23.8, 82.4, 99.0]]
+    assert freqs == [[3.0, 19.4, 30.9, 111.3], [2.9, 23.8, 72.5, 82.4]]
     A, _ = model.linearize(np.zeros(model.nx), np.zeros(2), locked_joints=True)
     eig = np.linalg.eigvals(A)
     eig = eig[eig.imag > 0]
     eig = eig[np.argsort(np.abs(eig))]
     np.testing.assert_allclose(np.abs(eig) / (2 * np.pi),
-                               [2.2, 6.1, 24.1, 29.3, 36.7, 75.2, 139.8, 169.2], atol=0.06)
+                               [2.2, 6.14, 24.28, 30.91, 37.3, 74.32, 75.15, 140.12], atol=0.06)
     np.testing.assert_allclose(-100 * eig.real / np.abs(eig),  # damping ratios [%]
-                               [1.8, 4.1, 1.0, 0.6, 3.4, 1.5, 2.7, 3.4], atol=0.06)
-    assert env.core.stepper.substeps == 24
-    assert env.core.omega_max / (2 * np.pi) == pytest.approx(689, abs=8)
+                               [1.78, 4.19, 0.95, 0.6, 2.99, 1.63, 1.52, 2.71], atol=0.06)
+    assert env.core.stepper.substeps == 18
+    assert env.core.omega_max / (2 * np.pi) == pytest.approx(140.1, abs=0.5)
     sizing = default_torque_limits(model)
     np.testing.assert_allclose(sizing, [1.25, 0.307], atol=0.005)
     np.testing.assert_allclose(env.torque_limits, [1.25, 0.3])

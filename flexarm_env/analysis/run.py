@@ -356,6 +356,7 @@ def run_scenario(cfg: ArmConfig, duration: float, *, elements: int | None = None
         "elements_per_link": model.elements_per_link,
         "axial": model.axial,
         "modes": model.modes,
+        "basis": model.basis if model.modes is not None else None,
         "nq": model.nq,
         "start": start,
         "integrator": {k: _plain(v) for k, v in traj.settings.items()},

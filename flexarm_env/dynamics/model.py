@@ -122,8 +122,9 @@ class FlexArmModel:
         Modal reduction: ``"config"`` uses ``cfg.discretization.modes`` (None there means the
         full FE model), ``None`` forces the full model, a dict ``{"inplane": 2, ...}`` sets the
         modes kept per link and kind, a pair of dicts sets them for link 1 and link 2.
-    basis : "clamped" or "coupled"
-        The reduced basis (with ``modes``). ``"clamped"``: each link's lowest clamped modes
+    basis : "config", "clamped" or "coupled"
+        The reduced basis (with ``modes``); ``"config"`` uses ``cfg.discretization.basis``.
+        ``"clamped"``: each link's lowest clamped modes
         of each kind, link 1's with everything outboard lumped rigidly at its tip, the arm
         straight. ``"coupled"``: each link's share of the arm's lowest modes at rest over elbow
         angles, with joint 2 held and free (:func:`coupled_basis`), so that the reduced arm's
@@ -145,18 +146,20 @@ class FlexArmModel:
     def __init__(self, cfg: ArmConfig, *, elements_per_link: int | None = None,
                  element: str | None = None, axial: bool | None = None,
                  modes: str | dict | tuple[dict, dict] | None = "config",
-                 basis: str = "clamped"):
+                 basis: str = "config"):
         disc = cfg.discretization
         self.config = cfg
         self.element = element or disc.element
         self.elements_per_link = int(elements_per_link or disc.elements_per_link)
         self.axial = disc.axial if axial is None else bool(axial)
+        if basis == "config":
+            basis = disc.basis
         if basis not in BASES:
             raise ValueError(f"basis must be one of {BASES}, got {basis!r}")
         self.basis = basis
         if modes == "config":
-            modes = None if disc.modes is None else {
-                kind: getattr(disc.modes, kind) for kind in DEFORMATION_KINDS}
+            modes = None if disc.link_modes is None else tuple(
+                {kind: getattr(m, kind) for kind in DEFORMATION_KINDS} for m in disc.link_modes)
         if isinstance(modes, (tuple, list)):
             if len(modes) != 2:
                 raise ValueError(f"modes must be a dict or a pair of dicts (link 1, link 2), "

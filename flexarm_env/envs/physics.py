@@ -130,7 +130,7 @@ class QuasiStaticShape:
                 variant = FlexArmModel(cfg.replace(gravity=gravity),
                                        elements_per_link=model.elements_per_link,
                                        element=model.element, axial=model.axial,
-                                       modes=model.modes)
+                                       modes=model.modes, basis=model.basis)
                 tables.append(self._table(variant))
         ne = model.nq - 2
         stacked = np.stack([np.zeros((self.points, ne)) if t is None else t for t in tables])
@@ -190,8 +190,9 @@ def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) 
     ``omega_max h <= 1.8`` (:data:`SUBSTEP_OMEGA_H`, inside RK4's stability limit 2.83)
     for `omega_max`, the fastest mode over elbow angles
     (:func:`max_frequency_over_elbow_angles`). A reduced model can have a stiff mode at some
-    elbow angles that the straight arm lacks (the default arm's reaches 689 Hz at
-    ``theta2 = 90`` deg); the second rule keeps it stable.
+    elbow angles that the straight arm lacks (the default arm's clamped basis had one at
+    689 Hz at ``theta2 = 90`` deg; its coupled basis has none); the second rule keeps such a
+    model stable.
     """
     return max(stable_substeps(model, control_period),
                math.ceil(control_period * omega_max / SUBSTEP_OMEGA_H))
