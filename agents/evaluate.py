@@ -22,11 +22,13 @@ Policies
                      (privileged, :mod:`agents.bound`): the least RMS tip deflection any
                      controller within the torque limits can reach, up to the
                      linearisation error
-    ``ppo:PATH``, ``sac:PATH``
+    ``ppo:PATH``, ``sac:PATH``, ``tqc:PATH``
                      an SB3 model: a ``.zip`` file, or a training run folder (its
                      ``best_model.zip`` if there is one, else ``model.zip``); the
                      ``VecNormalize`` statistics saved beside it are applied to the observations,
                      and the ``frame_stack`` of rl_zoo3's ``<folder>/<env id>/config.yml``.
+                     A run trained with ``--residual lqr`` (its ``config.yaml``) is evaluated
+                     as trained: its action added to full-state LQR's.
 
 Metrics (per episode; the summary gives mean and std over episodes)
     ``return``               sum of rewards
@@ -81,9 +83,9 @@ from agents.report import METRICS, markdown_table, plot_episode, plot_metrics, w
 
 __all__ = ["METRICS", "PolicySpec", "evaluate", "main", "parse_policy", "run_episodes"]
 
-#: Policy names accepted by ``--policy`` (``ppo`` and ``sac`` take ``:PATH``).
+#: Policy names accepted by ``--policy`` (``ppo``, ``sac`` and ``tqc`` take ``:PATH``).
 BUILTIN_POLICIES = ("lqr", "lqr-output", "mpc", "mpc-output", "zero", "pd", "optimal")
-MODEL_POLICIES = ("ppo", "sac")
+MODEL_POLICIES = ("ppo", "sac", "tqc")
 
 
 OUTPUT_FILES = ("results.json", "results.md", "episode.png", "metrics.png")
@@ -108,7 +110,7 @@ class PolicySpec:
 
 
 def parse_policy(text: str) -> PolicySpec:
-    """Parse ``lqr``, ``lqr-output``, ``zero``, ``pd``, ``ppo:PATH`` or ``sac:PATH``.
+    """Parse a builtin policy name or ``ppo:PATH``, ``sac:PATH``, ``tqc:PATH``.
 
     Raises
     ------
@@ -124,7 +126,7 @@ def parse_policy(text: str) -> PolicySpec:
             raise UserError(f"policy {text!r} needs a model path: {kind}:PATH")
         return PolicySpec(kind, path, text)
     raise UserError(f"unknown policy {text!r} (choose from {', '.join(BUILTIN_POLICIES)}, "
-                    f"ppo:PATH, sac:PATH)")
+                    f"{', '.join(k + ':PATH' for k in MODEL_POLICIES)})")
 
 
 def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
@@ -242,14 +244,61 @@ def saved_frame_stack(model_path: str, env_id: str) -> int:
     return stack
 
 
+class ResidualAgent:
+    """A residual policy on full-state LQR, as :mod:`agents.train` ``--residual lqr`` trained
+    it: the applied action is ``clip(a_LQR + scale * r, -1, 1)``
+    (:func:`agents.residual.combine`), with ``r`` the learned agent's action."""
+
+    def __init__(self, agent: SB3Agent, lqr: Any, scale: float):
+        self.agent, self.lqr, self.scale = agent, lqr, float(scale)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        from agents.residual import combine
+
+        residual, state = self.agent.predict(observation, state, episode_start, deterministic)
+        base, _ = self.lqr.predict(observation)
+        return combine(base, residual, self.scale), state
+
+
+def saved_residual(model_path: str) -> tuple[str | None, float]:
+    """``(residual, residual_scale)`` of the :mod:`agents.train` run holding `model_path`
+    (its ``config.yaml``; a model in ``checkpoints/`` belongs to the folder above), else
+    ``(None, 1.0)``."""
+    import yaml
+
+    from agents.run_folder import RunPaths
+
+    folder = os.path.dirname(os.path.abspath(model_path))
+    if os.path.basename(folder) == "checkpoints":
+        folder = os.path.dirname(folder)
+    config = RunPaths(folder, "").config
+    if not os.path.isfile(config):
+        return None, 1.0
+    try:
+        with open(config, encoding="utf-8") as stream:
+            run = dict(yaml.safe_load(stream) or {})
+    except (OSError, yaml.YAMLError, TypeError, ValueError) as exc:
+        raise UserError(f"cannot read {config}: {exc}") from None
+    residual = run.get("residual")
+    if residual not in (None, "lqr"):
+        raise UserError(f"{config}: residual must be 'lqr' or null, got {residual!r}")
+    return residual, float(run.get("residual_scale") or 1.0)
+
+
 def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
                    observation_space: Any, deterministic: bool = True) -> SB3Agent:
-    """Load a ``ppo:``/``sac:`` policy (raises :class:`UserError` for a missing or
+    """Load a ``ppo:``/``sac:``/``tqc:`` policy (raises :class:`UserError` for a missing or
     incompatible model)."""
     from stable_baselines3 import PPO, SAC
 
     model_path, norm_path = resolve_model(spec)
-    algo = {"ppo": PPO, "sac": SAC}[spec.kind]
+    if spec.kind == "tqc":
+        from sb3_contrib import TQC
+
+        algo = TQC
+    else:
+        algo = {"ppo": PPO, "sac": SAC}[spec.kind]
     try:
         model = algo.load(model_path, device="cpu")
     except Exception as exc:  # any load failure is the user's file
@@ -309,8 +358,16 @@ def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str,
             return OptimalSuppressionPolicy.from_env(venv)
         except ValueError as exc:
             raise UserError(f"policy 'optimal': {exc}") from None
-    return load_sb3_agent(spec, env_id, env_kwargs, venv.single_observation_space,
-                          deterministic)
+    agent = load_sb3_agent(spec, env_id, env_kwargs, venv.single_observation_space,
+                           deterministic)
+    residual, scale = saved_residual(resolve_model(spec)[0])
+    if residual == "lqr":
+        from agents.residual import baseline_lqr
+
+        # the LQR the residual was trained on (the shipped configs/lqr.yaml entry), whatever
+        # --controller-config says for the lqr rows
+        return ResidualAgent(agent, baseline_lqr(venv, env_id), scale)
+    return agent
 
 
 # --------------------------------------------------------------------------------------------
@@ -546,7 +603,8 @@ def build_parser() -> argparse.ArgumentParser:
                "on the observations), mpc (linear MPC within the torque limits, privileged), "
                "mpc-output (MPC on the Kalman estimate), zero, pd, optimal (suppress only: "
                "the torque-limited optimum planned from the initial state, privileged), "
-               "ppo:PATH, sac:PATH (a .zip or a training run folder)\nexample: python -m "
+               "ppo:PATH, sac:PATH, tqc:PATH (a .zip or a training run folder; a run trained "
+               "with --residual lqr acts as trained, on LQR)\nexample: python -m "
                "agents.evaluate --policy lqr zero ppo:runs/ppo --task reach --episodes 50 "
                "--out results/reach")
     parser.add_argument("--policy", action="extend", nargs="+", required=True,

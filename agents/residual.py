@@ -24,7 +24,7 @@ import numpy as np
 
 from agents.lqr import FullStateLQR
 
-__all__ = ["RESIDUALS", "ResidualLQR", "ResidualLQRVecEnv", "combine"]  # noqa: F822 (lazy)
+__all__ = ["RESIDUALS", "ResidualLQR", "ResidualLQRVecEnv", "baseline_lqr", "combine"]  # noqa: F822 (lazy)
 
 #: Base controllers ``--residual`` accepts.
 RESIDUALS = ("lqr",)
@@ -37,6 +37,14 @@ def combine(base: np.ndarray, residual: np.ndarray, scale: float = 1.0) -> np.nd
         raise ValueError(f"residual action must be finite, got {residual.tolist()}")
     out = np.asarray(base, dtype=np.float64) + float(scale) * residual
     return np.clip(out, -1.0, 1.0).astype(np.float32)
+
+
+def baseline_lqr(env: Any, env_id: str) -> FullStateLQR:
+    """The ``lqr`` baseline of ``agents.evaluate`` for `env`: full-state LQR with the
+    ``configs/lqr.yaml`` entry of `env_id`, reading the env's (privileged) state."""
+    from agents.controller_config import load_controller_config
+
+    return FullStateLQR.from_env(env, load_controller_config(env_id))
 
 
 def _check_scale(scale: float) -> float:
@@ -57,14 +65,23 @@ class ResidualLQR(gym.ActionWrapper):
         Multiplier of the residual before it is added (1: the residual can span the whole
         action range).
     lqr : FullStateLQR, optional
-        The base controller; by default ``FullStateLQR.from_env(env)`` (weights of
-        ``configs/lqr.yaml`` for the env's task).
+        The base controller; by default :func:`baseline_lqr`, the ``lqr`` baseline of
+        ``agents.evaluate`` (``configs/lqr.yaml``'s weights for `env_id` and the env's task).
+    env_id : str, optional
+        Which ``configs/lqr.yaml`` entry; by default the env's own id (``env.spec.id``).
     """
 
-    def __init__(self, env: gym.Env, scale: float = 1.0, lqr: FullStateLQR | None = None):
+    def __init__(self, env: gym.Env, scale: float = 1.0, lqr: FullStateLQR | None = None,
+                 env_id: str | None = None):
         super().__init__(env)
         self.scale = _check_scale(scale)
-        self.lqr = lqr if lqr is not None else FullStateLQR.from_env(env)
+        if lqr is None:
+            spec = env.unwrapped.spec or env.spec
+            env_id = env_id or (spec.id if spec is not None else None)
+            if env_id is None:
+                raise TypeError("ResidualLQR needs env_id (the env has no spec) or lqr")
+            lqr = baseline_lqr(env, env_id)
+        self.lqr = lqr
 
     def action(self, action: Any) -> np.ndarray:
         residual = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
@@ -85,10 +102,13 @@ def _vec_env_wrapper_class() -> type:
         scale : float
             Multiplier of the residual before it is added.
         lqr : FullStateLQR, optional
-            The base controller; by default ``FullStateLQR.from_env`` of the batched env.
+            The base controller; by default :func:`baseline_lqr` of the batched env.
+        env_id : str
+            Which ``configs/lqr.yaml`` entry the default LQR takes (needed without `lqr`).
         """
 
-        def __init__(self, venv: Any, scale: float = 1.0, lqr: FullStateLQR | None = None):
+        def __init__(self, venv: Any, scale: float = 1.0, lqr: FullStateLQR | None = None,
+                     env_id: str | None = None):
             super().__init__(venv)
             self.scale = _check_scale(scale)
             if lqr is None:
@@ -96,7 +116,10 @@ def _vec_env_wrapper_class() -> type:
                 if batched is None or not hasattr(batched, "core"):
                     raise TypeError(f"ResidualLQRVecEnv needs a FlexArmSB3VecEnv, got "
                                     f"{type(venv).__name__}")
-                lqr = FullStateLQR.from_env(batched)
+                if env_id is None:
+                    raise TypeError("ResidualLQRVecEnv needs env_id (its configs/lqr.yaml "
+                                    "entry) or lqr")
+                lqr = baseline_lqr(batched, env_id)
             self.lqr = lqr
 
         def reset(self) -> np.ndarray:

@@ -144,7 +144,8 @@ class FlexArmExperiment(ExperimentManager):
             env = FlexArmSB3VecEnv(num_envs=n_envs, config=config, **env_kwargs)
             env.seed(seed)
             if self.residual:
-                env = ResidualLQRVecEnv(env, scale=self.residual_scale)
+                env = ResidualLQRVecEnv(env, scale=self.residual_scale,
+                                        env_id=self.env_name.gym_id)
             monitor = os.path.join(self.save_path, f"train_{self.seed_shift}")
             env = VecMonitor(env, filename=monitor if log else None,
                              **self.monitor_kwargs)

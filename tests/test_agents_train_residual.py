@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 
 import flexarm_env  # noqa: F401 - registers the ids
+from agents.controller_config import load_controller_config
 from agents.lqr import FullStateLQR
 from agents.residual import ResidualLQR, combine
 
 STEPS = 60
+#: The base controller a residual must add to: the evaluated ``lqr`` baseline.
+BASELINE = load_controller_config("FlexArm2BT-v0")
 
 
 def single_episode(env, act, seed):
@@ -31,7 +34,7 @@ def single_episode(env, act, seed):
 @pytest.mark.parametrize("task", ["reach", "suppress"])
 def test_zero_residual_reproduces_the_lqr_episode_exactly(task):
     plain = gym.make("FlexArm2BT-v0", task=task, max_episode_steps=STEPS)
-    lqr = FullStateLQR.from_env(plain)
+    lqr = FullStateLQR.from_env(plain, BASELINE)
     expected = single_episode(plain, lambda obs: lqr.predict(obs)[0], seed=11)
     wrapped = ResidualLQR(gym.make("FlexArm2BT-v0", task=task, max_episode_steps=STEPS))
     got = single_episode(wrapped, lambda obs: np.zeros(2, dtype=np.float32), seed=11)
@@ -43,7 +46,7 @@ def test_zero_residual_reproduces_the_lqr_episode_exactly(task):
 def test_a_residual_is_added_to_the_lqr_action_and_saturated():
     residual = np.array([0.6, -4.0], dtype=np.float32)
     plain = gym.make("FlexArm2BT-v0", task="suppress", max_episode_steps=STEPS)
-    lqr = FullStateLQR.from_env(plain)
+    lqr = FullStateLQR.from_env(plain, BASELINE)
     raw = []
 
     def act(obs):
@@ -67,8 +70,8 @@ def test_zero_residual_on_the_batched_env_reproduces_lqr_exactly():
     def rollout(residual_env):
         venv = FlexArmSB3VecEnv(num_envs=3, max_episode_steps=25)
         venv.seed(5)
-        env = ResidualLQRVecEnv(venv) if residual_env else venv
-        lqr = None if residual_env else FullStateLQR.from_env(venv.venv)
+        env = ResidualLQRVecEnv(venv, env_id="FlexArm2BT-v0") if residual_env else venv
+        lqr = None if residual_env else FullStateLQR.from_env(venv.venv, BASELINE)
         obs = env.reset()
         rows, rewards, dones = [obs], [], []
         for _ in range(40):  # past the first episode end: autoreset, new targets
@@ -93,6 +96,63 @@ def test_bad_residual_input_is_refused():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from agents.residual import ResidualLQRVecEnv
+    from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
 
     with pytest.raises(TypeError, match="FlexArmSB3VecEnv"):
-        ResidualLQRVecEnv(DummyVecEnv([lambda: gym.make("FlexArm2BT-v0")]))
+        ResidualLQRVecEnv(DummyVecEnv([lambda: gym.make("FlexArm2BT-v0")]),
+                          env_id="FlexArm2BT-v0")
+    with pytest.raises(TypeError, match="needs env_id"):
+        ResidualLQRVecEnv(FlexArmSB3VecEnv(num_envs=1))
+
+
+def _constant_ppo(folder, action, residual=None, scale=1.0):
+    """A PPO model in `folder` whose deterministic action is always `action`, with the
+    ``config.yaml`` that agents.train writes (its residual keys only)."""
+    import torch
+    import yaml
+    from stable_baselines3 import PPO
+
+    env = gym.make("FlexArm2BT-v0")
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, device="cpu", seed=0)
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.copy_(torch.as_tensor(action, dtype=torch.float32))
+    folder.mkdir(parents=True, exist_ok=True)
+    model.save(folder / "model.zip")
+    (folder / "config.yaml").write_text(yaml.safe_dump(
+        {"algo": "ppo", "residual": residual, "residual_scale": scale}))
+    return folder
+
+
+def test_evaluate_runs_a_residual_run_as_trained(tmp_path):
+    """agents.evaluate reads a run's ``residual: lqr`` and adds its action to LQR's: a zero
+    residual gives exactly the LQR rows; a constant one gives clip(a_LQR + scale r), not r."""
+    from agents.evaluate import evaluate, parse_policy
+
+    zero = _constant_ppo(tmp_path / "zero", [0.0, 0.0], residual="lqr")
+    push = _constant_ppo(tmp_path / "push", [0.4, -0.2], residual="lqr", scale=0.5)
+    alone = _constant_ppo(tmp_path / "alone", [0.4, -0.2])
+    specs = [parse_policy(p) for p in ("lqr", f"ppo:{zero}", f"ppo:{push}", f"ppo:{alone}")]
+    results, traces = evaluate(specs, task="reach", episodes=2, seed=7, verbose=False)
+    rows = results["policies"]
+    labels = list(rows)
+    lqr, zero_row, push_row, alone_row = (rows[k]["summary"] for k in labels)
+    assert zero_row["return_mean"] == lqr["return_mean"]
+    np.testing.assert_array_equal(traces[labels[1]]["torque"], traces[labels[0]]["torque"])
+    assert push_row["return_mean"] != lqr["return_mean"]
+    env = gym.make("FlexArm2BT-v0", task="reach").unwrapped
+    env.reset(seed=7)
+    first_lqr = FullStateLQR.from_env(env, BASELINE).predict(None)[0]
+    expected = combine(first_lqr.reshape(2), np.array([0.4, -0.2]), 0.5) * env.torque_limits
+    np.testing.assert_allclose(traces[labels[2]]["torque"][0], expected, rtol=1e-6)
+    np.testing.assert_allclose(traces[labels[3]]["torque"][0],
+                               np.array([0.4, -0.2]) * env.torque_limits, rtol=1e-6)
+    assert alone_row["return_mean"] != push_row["return_mean"]
+
+
+def test_evaluate_refuses_an_unknown_residual(tmp_path):
+    from agents.evaluate import UserError, evaluate, parse_policy
+
+    bad = _constant_ppo(tmp_path / "bad", [0.0, 0.0], residual="pid")
+    with pytest.raises(UserError, match="residual must be 'lqr' or null, got 'pid'"):
+        evaluate([parse_policy(f"ppo:{bad}")], episodes=1, verbose=False)
