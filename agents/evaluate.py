@@ -29,6 +29,7 @@ Policies
                      and the ``frame_stack`` of rl_zoo3's ``<folder>/<env id>/config.yml``.
                      A run trained with ``--residual lqr`` (its ``config.yaml``) is evaluated
                      as trained: its action added to full-state LQR's.
+    NAME             a shipped reference agent (``python -m agents.shipped list``)
 
 Metrics (per episode; the summary gives mean and std over episodes)
     ``return``               sum of rewards
@@ -110,7 +111,8 @@ class PolicySpec:
 
 
 def parse_policy(text: str) -> PolicySpec:
-    """Parse a builtin policy name or ``ppo:PATH``, ``sac:PATH``, ``tqc:PATH``.
+    """Parse a builtin policy name, ``ppo:PATH``, ``sac:PATH``, ``tqc:PATH`` or the name of a
+    shipped agent (:mod:`agents.shipped`).
 
     Raises
     ------
@@ -121,12 +123,22 @@ def parse_policy(text: str) -> PolicySpec:
     kind = kind.strip().lower()
     if kind in BUILTIN_POLICIES and not sep:
         return PolicySpec(kind, None, text)
+    if not sep:
+        from agents.shipped import shipped_agents
+
+        shipped = shipped_agents().get(text.strip())
+        if shipped is not None:
+            return PolicySpec(shipped.algo, str(shipped.model), text)
     if kind in MODEL_POLICIES:
         if not path:
             raise UserError(f"policy {text!r} needs a model path: {kind}:PATH")
         return PolicySpec(kind, path, text)
+    from agents.shipped import shipped_agents
+
+    names = ", ".join(shipped_agents()) or "none"
     raise UserError(f"unknown policy {text!r} (choose from {', '.join(BUILTIN_POLICIES)}, "
-                    f"{', '.join(k + ':PATH' for k in MODEL_POLICIES)})")
+                    f"{', '.join(k + ':PATH' for k in MODEL_POLICIES)}, or a shipped agent: "
+                    f"{names})")
 
 
 def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
@@ -154,7 +166,9 @@ def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
         if not os.path.isfile(model):
             raise UserError(f"model file not found for policy {spec.text!r}: {spec.path}")
         folder = os.path.dirname(model) or "."
-        norms = ("vecnormalize.pkl",)
+        stem = os.path.splitext(os.path.basename(model))[0]
+        # beside the model, else in rl_zoo3's layout (<env id>.zip, <env id>/vecnormalize.pkl)
+        norms = ("vecnormalize.pkl", os.path.join(stem, "vecnormalize.pkl"))
         if os.path.basename(model) == "best_model.zip":
             norms = ("best_vecnormalize.pkl", "vecnormalize.pkl")
     for name in norms:
@@ -604,7 +618,8 @@ def build_parser() -> argparse.ArgumentParser:
                "mpc-output (MPC on the Kalman estimate), zero, pd, optimal (suppress only: "
                "the torque-limited optimum planned from the initial state, privileged), "
                "ppo:PATH, sac:PATH, tqc:PATH (a .zip or a training run folder; a run trained "
-               "with --residual lqr acts as trained, on LQR)\nexample: python -m "
+               "with --residual lqr acts as trained, on LQR), or the name of a shipped agent "
+               "(python -m agents.shipped list)\nexample: python -m "
                "agents.evaluate --policy lqr zero ppo:runs/ppo --task reach --episodes 50 "
                "--out results/reach")
     parser.add_argument("--policy", action="extend", nargs="+", required=True,

@@ -1,0 +1,180 @@
+"""The reference agents shipped with the package, by short name.
+
+Each agent is an SB3 model with its ``VecNormalize`` statistics in rl_zoo3's layout under
+:data:`SHIPPED_DIR` (``agents/trained/<algo>/<env id>_<n>/``: ``<env id>.zip`` and
+``<env id>/{config.yml, vecnormalize.pkl, args.yml}``), so that both ``python -m
+agents.evaluate --policy <name>`` and ``python -m rl_zoo3.enjoy --algo <algo> --env <env id>
+--gym-packages flexarm_env -f agents/trained --exp-id <n>`` load it. ``index.yaml`` there
+names each one: its algorithm, env id, task, folder and how it was made.
+
+    python -m agents.shipped list
+    python -m agents.shipped add NAME --run DIR --algo ppo --task reach --made-by "..."
+    python -m agents.shipped evaluate --out results/shipped   # the tables of docs/results.md
+
+``evaluate`` runs, for each task, the model-based baselines and every shipped agent of that
+task on the 50 evaluation episodes of ``docs/results.md`` (seeds 1000-1049).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from agents.cliutils import OneLineErrorParser
+
+__all__ = ["SHIPPED_DIR", "ShippedAgent", "add_agent", "main", "shipped_agents"]
+
+#: Where the shipped agents live (inside the package, so wheels carry them).
+SHIPPED_DIR = Path(__file__).resolve().parent / "trained"
+INDEX = SHIPPED_DIR / "index.yaml"
+#: The evaluation episodes of ``docs/results.md``.
+EPISODES, SEED = 50, 1000
+#: Model-based rows evaluated beside the shipped agents, by task.
+BASELINES = {"reach": ("lqr", "mpc", "pd", "zero"),
+             "suppress": ("lqr", "mpc", "pd", "zero", "optimal")}
+#: Largest model file shipped [bytes].
+MAX_BYTES = 1_000_000
+
+
+@dataclass(frozen=True)
+class ShippedAgent:
+    """One entry of ``index.yaml``."""
+
+    name: str
+    algo: str
+    env_id: str
+    task: str
+    folder: str
+    made_by: str
+
+    @property
+    def path(self) -> Path:
+        """The zoo experiment folder (``<algo>/<env id>_<n>``)."""
+        return SHIPPED_DIR / self.folder
+
+    @property
+    def model(self) -> Path:
+        return self.path / f"{self.env_id}.zip"
+
+    @property
+    def exp_id(self) -> int:
+        return int(self.folder.rsplit("_", 1)[1])
+
+
+def shipped_agents() -> dict[str, ShippedAgent]:
+    """Every shipped agent by name (empty without an index)."""
+    import yaml
+
+    if not INDEX.is_file():
+        return {}
+    entries = yaml.safe_load(INDEX.read_text(encoding="utf-8")) or {}
+    return {name: ShippedAgent(name=name, **entry) for name, entry in entries.items()}
+
+
+def add_agent(name: str, run: str | os.PathLike[str], algo: str, task: str, made_by: str,
+              env_id: str = "FlexArm2BT-v0", model: str | None = None) -> ShippedAgent:
+    """Copy a run folder's model (``best_model.zip`` if there is one, else ``model.zip``, or
+    `model`), its normalisation and zoo's saved settings into a new experiment folder and
+    index it. Raises ``ValueError`` for a taken name, a missing file or a model over
+    :data:`MAX_BYTES`."""
+    import yaml
+
+    from agents.evaluate import PolicySpec, UserError, resolve_model
+    from agents.run_folder import RunPaths
+
+    agents = shipped_agents()
+    if name in agents:
+        raise ValueError(f"a shipped agent is already named {name!r}")
+    try:
+        zip_path, norm_path = resolve_model(PolicySpec(algo, str(model or run), name))
+    except UserError as exc:
+        raise ValueError(str(exc)) from None
+    if os.path.getsize(zip_path) > MAX_BYTES:
+        raise ValueError(f"{zip_path} is {os.path.getsize(zip_path)} bytes, over {MAX_BYTES}")
+    paths = RunPaths(str(run), env_id)
+    exp = 1 + sum(a.algo == algo and a.env_id == env_id for a in agents.values())
+    folder = f"{algo}/{env_id}_{exp}"
+    target = SHIPPED_DIR / folder
+    (target / env_id).mkdir(parents=True, exist_ok=False)
+    shutil.copyfile(zip_path, target / f"{env_id}.zip")
+    if norm_path is not None:
+        shutil.copyfile(norm_path, target / env_id / "vecnormalize.pkl")
+    for source, dest in ((paths.zoo_config, "config.yml"),
+                         (os.path.join(paths.zoo_params, "args.yml"), "args.yml")):
+        if os.path.isfile(source):
+            shutil.copyfile(source, target / env_id / dest)
+    if os.path.isfile(paths.config):
+        shutil.copyfile(paths.config, target / "config.yaml")
+    entries = {a.name: {k: getattr(a, k) for k in ("algo", "env_id", "task", "folder",
+                                                     "made_by")} for a in agents.values()}
+    entries[name] = {"algo": algo, "env_id": env_id, "task": task, "folder": folder,
+                     "made_by": made_by}
+    INDEX.write_text(yaml.safe_dump(entries, sort_keys=True), encoding="utf-8")
+    return shipped_agents()[name]
+
+
+def evaluate_shipped(out: str, episodes: int = EPISODES, seed: int = SEED) -> list[str]:
+    """Evaluate the baselines and the shipped agents task by task; returns the written
+    ``results.md`` paths."""
+    from agents.evaluate import main as evaluate_main
+
+    written = []
+    agents = shipped_agents()
+    for task, baselines in BASELINES.items():
+        names = [a.name for a in agents.values() if a.task == task]
+        folder = os.path.join(out, task)
+        evaluate_main(["--policy", *baselines, *names, "--task", task, "--episodes",
+                       str(episodes), "--seed", str(seed), "--force", "--out", folder])
+        written.append(os.path.join(folder, "results.md"))
+    return written
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineErrorParser(prog="python -m agents.shipped",
+                                description="List, add and evaluate the shipped reference "
+                                            "agents.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="the shipped agents and where they are")
+    add = sub.add_parser("add", help="ship a trained run's model under a short name")
+    add.add_argument("name")
+    add.add_argument("--run", required=True, help="an agents.train run folder")
+    add.add_argument("--model", default=None, help="a model .zip of the run (default: best)")
+    add.add_argument("--algo", required=True, choices=("ppo", "sac", "tqc"))
+    add.add_argument("--task", required=True, choices=("reach", "suppress"))
+    add.add_argument("--env", default="FlexArm2BT-v0")
+    add.add_argument("--made-by", required=True, help="how it was trained (one line)")
+    ev = sub.add_parser("evaluate", help="baselines and shipped agents on the evaluation "
+                                         "episodes of docs/results.md")
+    ev.add_argument("--out", default="results/shipped")
+    ev.add_argument("--episodes", type=int, default=EPISODES)
+    ev.add_argument("--seed", type=int, default=SEED)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command == "list":
+        for agent in shipped_agents().values():
+            print(f"{agent.name}: {agent.algo} on {agent.env_id} {agent.task}, "
+                  f"{agent.path} ({agent.made_by})")
+        return 0
+    if args.command == "add":
+        try:
+            agent = add_agent(args.name, args.run, args.algo, args.task, args.made_by,
+                              args.env, args.model)
+        except (ValueError, FileExistsError) as exc:
+            print(f"python -m agents.shipped: error: {exc}")
+            return 2
+        print(f"shipped {agent.name} at {agent.path}")
+        return 0
+    for path in evaluate_shipped(args.out, args.episodes, args.seed):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,82 @@
+"""The shipped reference agents (agents/shipped.py): every one loads by its short name in
+agents.evaluate and by rl_zoo3's enjoy and runs an episode; ``add`` copies a run into zoo's
+layout and refuses what it cannot ship."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import gymnasium as gym
+import pytest
+
+import flexarm_env  # noqa: F401 - registers the ids
+from agents import shipped
+from agents.evaluate import evaluate, parse_policy
+
+AGENTS = shipped.shipped_agents()
+
+
+def _run_folder(path, residual=None):
+    """A tiny agents.train-like run folder: a PPO model, zoo's config.yml, config.yaml."""
+    import yaml
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", gym.make("FlexArm2BT-v0"), n_steps=64, batch_size=64,
+                device="cpu", seed=0)
+    (path / "FlexArm2BT-v0").mkdir(parents=True)
+    model.save(path / "model.zip")
+    (path / "FlexArm2BT-v0" / "config.yml").write_text("frame_stack: 1\n")
+    (path / "config.yaml").write_text(yaml.safe_dump({"residual": residual}))
+    return path
+
+
+@pytest.mark.parametrize("name", sorted(AGENTS))
+def test_every_shipped_agent_loads_by_name_and_runs_an_episode(name):
+    agent = AGENTS[name]
+    assert agent.model.stat().st_size < shipped.MAX_BYTES
+    results, _ = evaluate([parse_policy(name)], env_id=agent.env_id, task=agent.task,
+                          episodes=1, seed=0, verbose=False)
+    summary = results["policies"][name]["summary"]
+    assert summary["length_mean"] > 0
+
+
+@pytest.mark.parametrize("name", sorted(AGENTS))
+def test_every_shipped_agent_replays_in_rl_zoo3_enjoy(name):
+    agent = AGENTS[name]
+    done = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", agent.algo, "--env", agent.env_id,
+         "--gym-packages", "flexarm_env", "-f", str(shipped.SHIPPED_DIR), "--exp-id",
+         str(agent.exp_id), "-n", "20", "--no-render", "--deterministic"],
+        capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_add_copies_a_run_into_zoo_layout_and_indexes_it(tmp_path, monkeypatch):
+    monkeypatch.setattr(shipped, "SHIPPED_DIR", tmp_path / "trained")
+    monkeypatch.setattr(shipped, "INDEX", tmp_path / "trained" / "index.yaml")
+    run = _run_folder(tmp_path / "run", residual="lqr")
+    agent = shipped.add_agent("tiny-reach", run, "ppo", "reach", "a test")
+    assert agent.folder == "ppo/FlexArm2BT-v0_1" and agent.exp_id == 1
+    assert agent.model.is_file()
+    assert (agent.path / "FlexArm2BT-v0" / "config.yml").is_file()
+    assert (agent.path / "config.yaml").is_file()
+    assert shipped.shipped_agents() == {"tiny-reach": agent}
+    spec = parse_policy("tiny-reach")
+    assert (spec.kind, spec.path) == ("ppo", str(agent.model))
+    second = shipped.add_agent("tiny-reach-2", run, "ppo", "reach", "a test")
+    assert second.exp_id == 2
+    with pytest.raises(ValueError, match="already named 'tiny-reach'"):
+        shipped.add_agent("tiny-reach", run, "ppo", "reach", "a test")
+    with pytest.raises(ValueError, match="neither best_model.zip nor model.zip"):
+        shipped.add_agent("nothing", tmp_path, "ppo", "reach", "a test")
+    monkeypatch.setattr(shipped, "MAX_BYTES", 10)
+    with pytest.raises(ValueError, match="over 10"):
+        shipped.add_agent("too-big", run, "ppo", "reach", "a test")
+
+
+def test_an_unknown_name_lists_the_shipped_agents():
+    from agents.evaluate import UserError
+
+    with pytest.raises(UserError, match="or a shipped agent"):
+        parse_policy("no-such-agent")
