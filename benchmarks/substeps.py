@@ -1,0 +1,115 @@
+"""The env's fixed-step RK4 against the exact solution of the same reduced model, by substeps.
+
+For each registered env arm: a 3 s ``reach`` episode under full-state LQR and a 3 s
+``suppress`` episode (``tests/full_model_reference.py`` records the torques) are replayed
+(torque held a period) with ``FixedStepper`` at several substep counts and with DOP853 at
+rtol 1e-11 on the same reduced model, which isolates the integrator's error from the model's.
+Printed: the largest joint-angle error and each tip quantity's largest error over its peak.
+Then the energy drift with damping and gravity off and no input, from the released
+``suppress`` start, over 5 s, relative to the initial elastic energy.
+
+    python benchmarks/substeps.py [--env FlexArm2BT-v0] [--substeps 36 18 12 9 6]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+LABELS = ("tip x", "tip y", "tip z", "inplane 1", "inplane 2", "outplane 1", "outplane 2",
+          "twist 1", "twist 2")
+
+
+def exact_run(model, x0, torques, dt):
+    from scipy.integrate import solve_ivp
+
+    from flexarm_env.dynamics.integrate import _single_rhs
+
+    rhs = _single_rhs(model)
+    states = [np.asarray(x0, dtype=float)]
+    for tau in torques:
+        sol = solve_ivp(lambda t, y, tau=tau: rhs(y, tau), (0.0, dt), states[-1],
+                        method="DOP853", rtol=1e-11, atol=1e-13)
+        states.append(sol.y[:, -1])
+    return np.array(states)
+
+
+def fixed_run(model, x0, torques, dt, substeps):
+    from flexarm_env.dynamics.integrate import FixedStepper
+
+    stepper = FixedStepper(model, dt, substeps=substeps)
+    x = np.asarray(x0, dtype=float)[None].copy()
+    states = [x[0]]
+    start = time.perf_counter()
+    for tau in torques:
+        x = stepper.step(x, np.asarray(tau, dtype=float)[None])
+        states.append(x[0])
+    return np.array(states), (time.perf_counter() - start) / len(torques)
+
+
+def energy_drift(model, x0, dt, substeps, duration=5.0):
+    """``max |E(t) - E(0)| / E_elastic(0)`` of the undamped, unforced, gravity-free arm."""
+    from flexarm_env.dynamics.integrate import FixedStepper
+    from flexarm_env.dynamics.model import FlexArmModel
+
+    cfg = model.config.replace(gravity=(0.0, 0.0, 0.0), damping={})
+    free = FlexArmModel(cfg)
+    stepper = FixedStepper(free, dt, substeps=substeps)
+    x = np.asarray(x0, dtype=float)[None].copy()
+    e0 = free.energies(x)
+    elastic0 = float(e0.elastic[0])
+    drift = 0.0
+    for _ in range(int(round(duration / dt))):
+        x = stepper.step(x, np.zeros((1, 2)))
+        drift = max(drift, abs(float(free.energies(x).total[0] - e0.total[0])))
+    return drift / elastic0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="FlexArm2BT-v0")
+    parser.add_argument("--substeps", type=int, nargs="+", default=[36, 18, 12, 9, 6])
+    args = parser.parse_args(argv)
+
+    import gymnasium as gym
+    from full_model_reference import outputs, record_episode
+
+    import flexarm_env  # noqa: F401
+
+    env = gym.make(args.env).unwrapped
+    print(f"{args.env}: default substeps {env.core.stepper.substeps}, fastest mode "
+          f"{env.core.omega_max / (2 * np.pi):.1f} Hz")
+    for task, seed in (("reach", 3), ("suppress", 4)):
+        torques, _, _ = record_episode(args.env, task, seed, 3.0)
+        task_env = gym.make(args.env, task=task).unwrapped
+        task_env.reset(seed=seed)
+        x0, model, dt = task_env.get_state().copy(), task_env.model, task_env.dt
+        ref = outputs(model, exact_run(model, x0, torques, dt))
+        peak = np.abs(ref[:, 2:]).max(axis=0)
+        shown = peak > 0
+        print(f"\n{task} (seed {seed}), error of fixed-step RK4 against DOP853 on the same "
+              "model [joint: rad; others: % of peak]")
+        print(f"{'substeps':>8} {'us/period':>9} {'joint':>8} "
+              + " ".join(f"{name:>10}" for name, s in zip(LABELS, shown, strict=True) if s))
+        for n in args.substeps:
+            states, seconds = fixed_run(model, x0, torques, dt, n)
+            err = np.abs(outputs(model, states) - ref).max(axis=0)
+            rel = 100 * err[2:][shown] / peak[shown]
+            print(f"{n:>8} {1e6 * seconds:>9.0f} {err[:2].max():>8.1e} "
+                  + " ".join(f"{r:>10.3f}" for r in rel))
+        if task == "suppress":
+            print("\nundamped, unforced, no gravity, 5 s from the released start: "
+                  "max |E - E0| / E_elastic(0)")
+            for n in args.substeps:
+                print(f"{n:>8} substeps: {energy_drift(model, x0, dt, n):.2e}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
