@@ -84,6 +84,8 @@ def _breakdown(env, repeats: int) -> dict[str, float]:
     """Median microseconds of each part of one single-env step."""
     import numpy as np
 
+    from flexarm_env.dynamics import kernel
+
     u = env.unwrapped
     core = u.core
     state, target, target_tip = u._state, u._target_theta, u._target_tip
@@ -98,7 +100,7 @@ def _breakdown(env, repeats: int) -> dict[str, float]:
         "observation + reward + limits": lambda: (core.observation(m),
                                                   core.reward(m, action, flags, elapsed),
                                                   core.out_of_range(m)),
-        "energies (model.energies)": lambda: core.model.energies(state),
+        "energies (kernel.energies)": lambda: kernel.energies(core.model, state),
         "info (with energies if on)": lambda: core.info(m, terms, action, flags, flags, flags,
                                                         np.zeros(1)),
         "whole unwrapped step": lambda: u.step(np.zeros(2, dtype=np.float32)),

@@ -88,7 +88,7 @@ def test_kernel_matches_numpy_reference(space_arm):
 def test_compiled_energies_match_numpy_reference(space_arm):
     rng = np.random.default_rng(5)
     X = random_state(space_arm, rng, batch=4)
-    got, ref = space_arm.energies(X), space_arm.energies_reference(X)
+    got, ref = kernel.energies(space_arm, X), space_arm.energies(X)
     for name in ("kinetic", "elastic", "gravity"):
         a, b = getattr(got, name), getattr(ref, name)
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())

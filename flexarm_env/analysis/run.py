@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from flexarm_env.config import ArmConfig, ConfigError, ModalReduction, config_to_dict
+from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics import kinematics as kin
 from flexarm_env.dynamics.integrate import (
     Trajectory,
@@ -246,7 +247,7 @@ def output_table(model: FlexArmModel, traj: Trajectory) -> OutputTable:
     omega = tip_angular_velocity(model, states)
     ob_flex, ob_rigid = kin.ob_lengths(model, q)
     d = kin.tip_deflections(model, q)
-    e = model.energies(states)
+    e = kernel.energies(model, states)
     total = e.total
     cols: dict[str, np.ndarray] = {
         "t": traj.t,

@@ -84,7 +84,7 @@ class Trajectory:
 
     def energy_balance_error(self, model: FlexArmModel) -> np.ndarray:
         """``E(t) - E(0) - W_in(t) + W_damp(t)`` for every sample [J]."""
-        total = model.energies(self.states).total
+        total = kernel.energies(model, self.states).total
         return total - total[0] - self.work_input + self.work_damping
 
 
@@ -234,7 +234,7 @@ def _single_rhs(model: FlexArmModel) -> Callable[[np.ndarray, np.ndarray], np.nd
     """``(x, tau) -> xdot`` for one state: the compiled kernel when available, else numpy."""
     if not kernel.available():
         return model.rhs
-    params = model.kernel_params()
+    params = kernel.params(model)
 
     def rhs(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         X = np.ascontiguousarray(x, dtype=float).reshape(1, -1)
@@ -306,7 +306,7 @@ class FixedStepper:
             raise ConfigError(f"must be between 1 and {MAX_SUBSTEPS} "
                               "(flexarm_env.limits.MAX_SUBSTEPS)", "substeps", substeps)
         self.substeps = int(substeps) if substeps else stable_substeps(model, dt, omega_h)
-        self._params = model.kernel_params() if kernel.available() else None
+        self._params = kernel.params(model) if kernel.available() else None
         #: Batches at least this large are split over ``threads`` threads.
         self.parallel_min_batch = 64
         self.threads = max(1, min(4, os.cpu_count() or 1))

@@ -16,6 +16,7 @@ helpers are inlined into :func:`_rhs`, the one compiled call made per right-hand
 from __future__ import annotations
 
 import os
+import weakref
 
 import numpy as np
 
@@ -466,6 +467,30 @@ def energies_batch(states, params):
         out[b, 1] = 0.5 * elastic
         out[b, 2] = v_grav
     return out
+
+
+_PARAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def params(model) -> tuple:
+    """:func:`pack` of `model`, built once per model."""
+    packed = _PARAMS.get(model)
+    if packed is None:
+        packed = _PARAMS[model] = pack(model)
+    return packed
+
+
+def energies(model, states):
+    """:meth:`FlexArmModel.energies` of real states, compiled when the kernel is available."""
+    x = np.atleast_2d(states)
+    if not (_NUMBA and np.isrealobj(x)):
+        return model.energies(states)
+    from flexarm_env.dynamics.model import Energies
+
+    e = energies_batch(np.ascontiguousarray(x, dtype=float), params(model))
+    if np.ndim(states) == 1:
+        return Energies(float(e[0, 0]), float(e[0, 1]), float(e[0, 2]))
+    return Energies(e[:, 0], e[:, 1], e[:, 2])
 
 
 def pack(model) -> tuple:

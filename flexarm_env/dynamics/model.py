@@ -27,7 +27,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexarm_env.config import ArmConfig
-from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.body import BodyInvariants, LumpedBody, body_terms, cross
 from flexarm_env.dynamics.reduction import (
     BASES,
@@ -203,7 +202,6 @@ class FlexArmModel:
             stiffness_prop = d.kelvin_voigt + d.rayleigh_beta
             self.D[sl, sl] = stiffness_prop * body.K + d.rayleigh_alpha * body.M_uu
         self._a0 = np.array([cfg.links[0].length, 0.0, 0.0])
-        self._kernel_params = None
 
     # ------------------------------------------------------------------ construction
     def _kept(self, counts) -> dict[str, int]:
@@ -427,35 +425,16 @@ class FlexArmModel:
 
     # ------------------------------------------------------------------ energy
     def energies(self, state: np.ndarray) -> Energies:
-        """Kinetic, elastic and gravitational energy of a state or a batch of states.
-
-        Uses the compiled kernel for real states when it is available (same equations).
-        """
-        x = np.atleast_2d(state)
-        if kernel.available() and np.isrealobj(x):
-            e = kernel.energies_batch(np.ascontiguousarray(x, dtype=float), self.kernel_params())
-            if np.ndim(state) == 1:
-                return Energies(float(e[0, 0]), float(e[0, 1]), float(e[0, 2]))
-            return Energies(e[:, 0], e[:, 1], e[:, 2])
-        return self.energies_reference(state)
-
-    def kernel_params(self) -> tuple:
-        """The model's arrays for the compiled kernel (built once)."""
-        if self._kernel_params is None:
-            self._kernel_params = kernel.pack(self)
-        return self._kernel_params
-
-    def energies_reference(self, state: np.ndarray) -> Energies:
-        """:meth:`energies` by the numpy implementation."""
+        """Kinetic, elastic and gravitational energy of a state or a batch of states (numpy;
+        :func:`flexarm_env.dynamics.kernel.energies` is the compiled one)."""
         x = np.atleast_2d(state)
         q, qd = self.layout.split(x)
         M, _, v_grav = self._terms(q, qd)
         kinetic = 0.5 * np.einsum("Bi,Bij,Bj->B", qd, M, qd)
         elastic = 0.5 * np.einsum("Bi,ij,Bj->B", q, self.K, q)
-        out = Energies(kinetic, elastic, v_grav)
         if np.ndim(state) == 1:
             return Energies(float(kinetic[0]), float(elastic[0]), float(v_grav[0]))
-        return out
+        return Energies(kinetic, elastic, v_grav)
 
     def input_power(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """Power of the joint torques ``tau . theta_dot`` [W]."""

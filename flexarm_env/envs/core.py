@@ -30,6 +30,7 @@ import numpy as np
 from gymnasium import spaces
 
 from flexarm_env.config import ArmConfig
+from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.kinematics import tip_motion, tip_position
 from flexarm_env.envs.physics import (
     default_torque_limits,
@@ -459,7 +460,7 @@ class FlexArmCore:
                    & ~terminated)
         d = m.deflection
         if s.energy_info:
-            e = self.model.energies(m.state)
+            e = kernel.energies(self.model, m.state)
             energies = {"energy_kinetic": e.kinetic, "energy_elastic": e.elastic,
                         "energy_gravity": e.gravity, "energy_total": e.total}
         else:
