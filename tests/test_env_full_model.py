@@ -1,0 +1,112 @@
+"""The env's own stepping path (default settings: reduced coupled basis, 5 elements a link,
+RK4 at the automatic substeps) against the full finite-element model of the same arm (8
+elements a link, no reduction, Radau at rtol 1e-9), driven by the same recorded joint
+torques from the same physical start: a 3 s ``reach`` episode under full-state LQR and a 3 s
+``suppress`` episode (``tests/full_model_reference.py`` records and regenerates them).
+
+Criteria (issue 12): tip B and the six tip deflections and twists within 2 % of each
+quantity's peak over the episode, joint angles within 1e-3 rad. Met on ``reach`` by the joint
+angles and the in-plane motion; the out-of-plane and torsion quantities and the ``suppress``
+episode are strict expected failures carrying the measured figures.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from full_model_reference import DATA, full_model, full_model_run, outputs
+
+import flexarm_env  # noqa: F401 - registers the ids
+
+#: Tip B (3) and the six tip quantities: error over peak, per quantity.
+PEAK_FRACTION = 0.02
+#: Joint angles [rad].
+ANGLE_TOLERANCE = 1e-3
+
+
+@pytest.fixture(scope="module")
+def reference():
+    if not DATA.is_file():
+        pytest.fail(f"{DATA} is missing: run python tests/full_model_reference.py")
+    with np.load(DATA) as data:
+        return {key: data[key] for key in data.files}
+
+
+def env_run(env_id: str, task: str, seed: int, torques: np.ndarray) -> np.ndarray:
+    """The env's outputs under the recorded torques (the actions that give them)."""
+    env = gym.make(env_id, task=task).unwrapped
+    env.reset(seed=seed)
+    states = [env.get_state().copy()]
+    for tau in torques:
+        env.step((tau / env.torque_limits).astype(np.float32))
+        states.append(env.get_state().copy())
+    return outputs(env.model, np.array(states))
+
+
+LABELS = np.array(["tip x", "tip y", "tip z", "inplane 1", "inplane 2", "outplane 1",
+                   "outplane 2", "twist 1", "twist 2"])
+IN_PLANE = ("tip x", "tip y", "inplane 1", "inplane 2")
+OUT_OF_PLANE = ("tip z", "outplane 1", "twist 1", "twist 2")
+
+
+def relative_errors(reference, task: str, seed: int) -> tuple[float, dict[str, float]]:
+    """``(joint-angle error [rad], {quantity: error / peak})`` of the env's episode."""
+    full = reference[f"{task}_full"]
+    got = env_run("FlexArm2BT-v0", task, seed, reference[f"{task}_torques"])
+    assert got.shape == full.shape
+    # Link 2 has no out-of-plane coordinate (the basis trades it for a third in-plane mode).
+    assert np.all(got[:, 2 + list(LABELS).index("outplane 2")] == 0.0)
+    peak = np.abs(full[:, 2:]).max(axis=0)
+    error = np.abs(got[:, 2:] - full[:, 2:]).max(axis=0)
+    return (float(np.abs(got[:, :2] - full[:, :2]).max()),
+            {str(k): float(e / p) for k, e, p in zip(LABELS, error, peak, strict=True)})
+
+
+def test_reach_joint_angles_and_in_plane_motion_track_the_full_fe_model(reference):
+    """Measured: joint angles 9.7e-4 rad; tip x, y 0.02 %, link 1 in-plane 1.3 %, link 2
+    0.02 % of their peaks."""
+    angle, relative = relative_errors(reference, "reach", 3)
+    assert angle < ANGLE_TOLERANCE
+    for name in IN_PLANE:
+        assert relative[name] < PEAK_FRACTION, (name, relative)
+    # Link 2 out of plane, which the env lacks, stays small against tip B's out-of-plane
+    # motion (measured: 34 um against 6.4 mm, 0.54 %).
+    full = reference["reach_full"]
+    tip_z = np.abs(full[:, 2 + list(LABELS).index("tip z")]).max()
+    assert np.abs(full[:, 2 + list(LABELS).index("outplane 2")]).max() < PEAK_FRACTION * tip_z
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 12: measured tip z 2.4 %, link 1 out of plane 4.9 %, link 1 twist 2.9 %, link 2 "
+    "twist 104 % (of an 8e-5 rad peak) of their peaks: the 8-coordinate basis does not "
+    "track the full model's out-of-plane and torsion response within 2 %"))
+def test_reach_out_of_plane_motion_tracks_the_full_fe_model(reference):
+    _, relative = relative_errors(reference, "reach", 3)
+    for name in OUT_OF_PLANE:
+        assert relative[name] < PEAK_FRACTION, (name, relative)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 12: the start is not the same shape: each model's least-strain-energy release "
+    "shape for the same tip displacements differs (link 1 out of plane -7.8e-4 m in the env, "
+    "-6.4e-4 m in the full model), and under the replayed (open-loop) torques the free joints "
+    "drift apart by 0.33 rad over 3 s; the comparison needs the env's own start mapped onto "
+    "the full mesh"))
+def test_suppress_tracks_the_full_fe_model(reference):
+    angle, relative = relative_errors(reference, "suppress", 4)
+    assert angle < ANGLE_TOLERANCE
+    for name in IN_PLANE + OUT_OF_PLANE:
+        assert relative[name] < PEAK_FRACTION, (name, relative)
+
+
+def test_stored_reference_is_what_its_integration_gives(reference):
+    """The stored full-model trajectory is reproduced by integrating the first periods again
+    from its stored start with its stored torques (to 1e-6 of each output's peak)."""
+    model = full_model("FlexArm2BT-v0")
+    torques = reference["reach_torques"][:3]
+    states = full_model_run(model, reference["reach_start"], torques, 0.01, progress=False)
+    stored = reference["reach_full"][: len(states)]
+    scale = np.abs(reference["reach_full"]).max(axis=0)
+    scale[scale == 0] = 1.0
+    np.testing.assert_allclose(outputs(model, states) / scale, stored / scale, atol=1e-6)
