@@ -593,7 +593,8 @@ def _labels(policies: Sequence[PolicySpec]) -> list[str]:
     kinds = [p.kind for p in policies]
     labels = []
     for p in policies:
-        label = p.kind if kinds.count(p.kind) == 1 else p.text
+        shipped = p.path is not None and ":" not in p.text  # a shipped agent's name
+        label = p.kind if kinds.count(p.kind) == 1 and not shipped else p.text
         while label in labels:
             label += "'"
         labels.append(label)

@@ -80,3 +80,7 @@ def test_an_unknown_name_lists_the_shipped_agents():
 
     with pytest.raises(UserError, match="or a shipped agent"):
         parse_policy("no-such-agent")
+
+
+def test_a_reference_agent_is_shipped_for_every_task():
+    assert {agent.task for agent in AGENTS.values()} == {"reach", "suppress"}
