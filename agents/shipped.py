@@ -33,9 +33,10 @@ SHIPPED_DIR = Path(__file__).resolve().parent / "trained"
 INDEX = SHIPPED_DIR / "index.yaml"
 #: The evaluation episodes of ``docs/results.md``.
 EPISODES, SEED = 50, 1000
-#: Model-based rows evaluated beside the shipped agents, by task.
-BASELINES = {"reach": ("lqr", "mpc", "pd", "zero"),
-             "suppress": ("lqr", "mpc", "pd", "zero", "optimal")}
+#: Model-based rows evaluated before and after the shipped agents, by task (the rows of the
+#: tables in docs/results.md).
+BASELINES = {"reach": (("lqr", "lqr-output", "mpc", "mpc-output"), ("pd", "zero")),
+             "suppress": (("lqr", "lqr-output", "mpc", "mpc-output"), ("pd", "zero", "optimal"))}
 #: Largest model file shipped [bytes].
 MAX_BYTES = 1_000_000
 
@@ -124,10 +125,10 @@ def evaluate_shipped(out: str, episodes: int = EPISODES, seed: int = SEED) -> li
 
     written = []
     agents = shipped_agents()
-    for task, baselines in BASELINES.items():
+    for task, (before, after) in BASELINES.items():
         names = [a.name for a in agents.values() if a.task == task]
         folder = os.path.join(out, task)
-        evaluate_main(["--policy", *baselines, *names, "--task", task, "--episodes",
+        evaluate_main(["--policy", *before, *names, *after, "--task", task, "--episodes",
                        str(episodes), "--seed", str(seed), "--force", "--out", folder])
         written.append(os.path.join(folder, "results.md"))
     return written
