@@ -4,7 +4,7 @@ elements a link, no reduction, Radau at rtol 1e-9), driven by the same recorded 
 torques from the same physical start: a 3 s ``reach`` episode under full-state LQR and a 3 s
 ``suppress`` episode (``tests/full_model_reference.py`` records and regenerates them).
 
-Criteria (issue 12): tip B and the six tip deflections and twists within 2 % of each
+Criteria: tip B and the six tip deflections and twists within 2 % of each
 quantity's peak over the episode, joint angles within 1e-3 rad. Met on ``reach`` by the joint
 angles and the in-plane motion; the out-of-plane and torsion quantities and the ``suppress``
 episode are strict expected failures carrying the measured figures.
@@ -78,7 +78,7 @@ def test_reach_joint_angles_and_in_plane_motion_track_the_full_fe_model(referenc
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 12: measured tip z 2.4 %, link 1 out of plane 4.9 %, link 1 twist 2.9 %, link 2 "
+    "measured tip z 2.4 %, link 1 out of plane 4.9 %, link 1 twist 2.9 %, link 2 "
     "twist 104 % (of an 8e-5 rad peak) of their peaks: the 8-coordinate basis does not "
     "track the full model's out-of-plane and torsion response within 2 %"))
 def test_reach_out_of_plane_motion_tracks_the_full_fe_model(reference):
@@ -88,7 +88,7 @@ def test_reach_out_of_plane_motion_tracks_the_full_fe_model(reference):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 12: the start is not the same shape: each model's least-strain-energy release "
+    "the start is not the same shape: each model's least-strain-energy release "
     "shape for the same tip displacements differs (link 1 out of plane -7.8e-4 m in the env, "
     "-6.4e-4 m in the full model), and under the replayed (open-loop) torques the free joints "
     "drift apart by 0.33 rad over 3 s; the comparison needs the env's own start mapped onto "
