@@ -64,23 +64,24 @@ def record_episode(env_id: str, task: str, seed: int, duration: float
     return np.array(torques), outputs(env.model, np.array(states)), np.asarray(env.target)
 
 
-def full_model_core(env_id: str, task: str):
-    """The env's core (settings, start-state recipe) on the arm as a full FE model."""
+def full_arm(env_id: str, task: str = "reach"):
+    """``(arm, settings)``: the env's arm as the reference's full FE model, its settings."""
     import gymnasium as gym
 
     import flexarm_env  # noqa: F401
-    from flexarm_env.envs.core import FlexArmCore
 
     env = gym.make(env_id, task=task).unwrapped
-    arm = env.core.arm.with_discretization(modes=None, elements_per_link=ELEMENTS)
-    return FlexArmCore(arm, env.settings)
+    return env.core.arm.with_discretization(modes=None, elements_per_link=ELEMENTS), env.settings
 
 
-def full_model_start(env_id: str, task: str, seed: int) -> np.ndarray:
-    """The full FE model's state at the start of the env's episode `seed` (same draws)."""
-    core = full_model_core(env_id, task)
+def full_model_start(env_id: str, task: str, seed: int):
+    """``(model, state)``: the full FE model and its state at the start of the env's episode
+    `seed`, drawn as the env draws it (the env's core on the full arm)."""
+    from flexarm_env.envs.core import FlexArmCore
+
+    core = FlexArmCore(*full_arm(env_id, task))
     state, _ = core.sample(np.random.default_rng(seed), core.parse_options(None))
-    return state
+    return core.model, state
 
 
 def full_model_run(model, x0: np.ndarray, torques: np.ndarray, dt: float,
@@ -104,13 +105,9 @@ def full_model_run(model, x0: np.ndarray, torques: np.ndarray, dt: float,
 
 def full_model(env_id: str):
     """The env's arm as the reference's full FE model."""
-    import gymnasium as gym
-
-    import flexarm_env  # noqa: F401
     from flexarm_env.dynamics.model import FlexArmModel
 
-    arm = gym.make(env_id).unwrapped.core.arm
-    return FlexArmModel(arm.with_discretization(modes=None, elements_per_link=ELEMENTS))
+    return FlexArmModel(full_arm(env_id)[0])
 
 
 def generate(path: Path = DATA) -> None:
@@ -118,8 +115,7 @@ def generate(path: Path = DATA) -> None:
     data = {}
     for env_id, task, seed, duration in EPISODES:
         torques, _, target = record_episode(env_id, task, seed, duration)
-        x0 = full_model_start(env_id, task, seed)
-        model = full_model(env_id)
+        model, x0 = full_model_start(env_id, task, seed)
         start = time.perf_counter()
         states = full_model_run(model, x0, torques, duration / len(torques))
         print(f"{task}: full model {time.perf_counter() - start:.0f} s", flush=True)
