@@ -1,13 +1,14 @@
-"""Arm-periods per second of the scalar kernel against the lane-blocked one.
+"""Arm-periods per second of the kernel by lanes a block.
 
-Times :func:`flexarm_env.dynamics.kernel.rk4_period` (one arm at a time) and
-:func:`flexarm_env.dynamics.kernel_lanes.rk4_period_lanes` (blocks of ``L`` arms, SIMD across
-arms) on one control period of a batch of ``B`` arms of an environment (realistic states:
-reset states advanced by a few random-action steps), single thread. Prints the median of
-``--repeats`` timed runs after a warm-up call, and the median over the runs of the ratio
-lanes / scalar per ``L`` and ``B`` (the kernels take turns within each run, so that a shared
-machine's changing load affects them alike). The warm-up call includes numba compilation
-or a cache load; the first is reported for the lanes kernel.
+Times :func:`flexarm_env.dynamics.kernel.rk4_period` with one lane (its scalar
+specialisation, one arm at a time) and with blocks of ``L`` arms (SIMD across arms) on one
+control period of a batch of ``B`` arms of an environment (realistic states: reset states
+advanced by a few random-action steps), single thread. Prints the median of ``--repeats``
+timed runs after a warm-up call, and the median over the runs of the ratio L lanes / 1 lane
+per ``L`` and ``B`` (the variants take turns within each run, so that a shared machine's
+changing load affects them alike). The first call of each specialisation includes numba
+compilation or a cache load; both are reported. The ratios are what
+:data:`flexarm_env.dynamics.kernel.LANE_SPEEDUP` records.
 
     python benchmarks/kernel_lanes_speed.py [--env FlexArm2BT-v0] [--batches 16 64 256]
         [--lanes 4 8 16 32] [--repeats 5] [--min-time 0.2]
@@ -76,22 +77,23 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     apply_threads(parser, args.threads)
 
-    from flexarm_env.dynamics import kernel, kernel_lanes
+    from flexarm_env.dynamics import kernel
 
     states, torques, dt, substeps, params = realistic_states(args.env, 1)
-    t0 = time.perf_counter()
-    kernel_lanes.rk4_period_lanes(states, torques, dt, substeps, params, args.lanes[0])
-    print(f"# {args.env}: lanes kernel first call (compile or cache load) "
-          f"{time.perf_counter() - t0:.1f} s")
-    print(f"# {args.env}, dt {dt}, {substeps} substeps; arm-periods/s and ratio to kernel, "
+    for lanes, name in ((1, "one lane"), (args.lanes[0], "many lanes")):
+        t0 = time.perf_counter()
+        kernel.rk4_period(states, torques, dt, substeps, params, lanes)
+        print(f"# {args.env}: first call, {name} (compile or cache load) "
+              f"{time.perf_counter() - t0:.1f} s")
+    print(f"# {args.env}, dt {dt}, {substeps} substeps; arm-periods/s and ratio to one lane, "
           f"medians of {args.repeats} runs")
-    print(f"{'B':>5} {'kernel':>10} " + " ".join(f"{'L=' + str(L):>10} {'ratio':>6}"
-                                                  for L in args.lanes))
+    print(f"{'B':>5} {'L=1':>10} " + " ".join(f"{'L=' + str(L):>10} {'ratio':>6}"
+                                               for L in args.lanes))
     for batch in args.batches:
         states, torques, dt, substeps, params = realistic_states(args.env, batch)
         common = (states, torques, dt, substeps, params)
-        fns = [kernel.rk4_period] + [kernel_lanes.rk4_period_lanes] * len(args.lanes)
-        rates = rates_interleaved(fns, [common] + [common + (L,) for L in args.lanes],
+        rates = rates_interleaved([kernel.rk4_period] * (1 + len(args.lanes)),
+                                  [common + (L,) for L in [1, *args.lanes]],
                                   args.repeats, args.min_time)
         row = f"{batch:>5} {statistics.median(rates[0]):>10.0f} "
         for i in range(len(args.lanes)):

@@ -86,10 +86,12 @@ def test_dlqr_rejects_bad_input_with_a_clear_message(args, words):
 
 @pytest.mark.parametrize("env_id, theta, scipy_outcomes, scipy_fails", [
     ("FlexArm2BT-v0", (0.0, 0.5), ["ValueError", "ok"], False),  # scipy without balancing
-    ("FlexArm2B-v0", (0.0, 1.25), ["ValueError", "ok"], False),
-    # the doubling algorithm, with scipy made to fail on the same design (on the clamped basis
-    # of the 2BT arm before 2026-12-17 both scipy calls failed here by themselves)
+    # the doubling algorithm, with scipy made to fail on the same designs (on the clamped basis
+    # of the 2BT arm before 2026-12-17 both scipy calls failed here by themselves; whether
+    # scipy's balanced solver fails on the 2B design turns on round-off: it did until the tip
+    # kinematics' round-off changed with the one-source kernel)
     ("FlexArm2BT-v0", (0.0, 0.5), ["ValueError", "ValueError"], True),
+    ("FlexArm2B-v0", (0.0, 1.25), ["ValueError", "ValueError"], True),
 ])
 def test_riccati_fallbacks_solve_the_arms_suppress_designs_where_scipy_fails(
         monkeypatch, env_id, theta, scipy_outcomes, scipy_fails):

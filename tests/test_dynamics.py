@@ -18,9 +18,11 @@ from flexarm_env.config import ModalReduction, config_from_dict, config_to_dict,
 from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.integrate import FixedStepper, simulate
 from flexarm_env.dynamics.kinematics import (
+    link_points,
     ob_lengths,
     rigid_tip_position,
     tip_deflections,
+    tip_motion,
     tip_position,
 )
 from flexarm_env.dynamics.model import FlexArmModel
@@ -317,6 +319,29 @@ def test_rigid_tip_is_the_joint_angle_kinematics():
     q[:, :2] = theta
     np.testing.assert_allclose(tip_position(model, q), rigid_tip_position(model, theta),
                                atol=1e-15)
+
+
+def test_compiled_tip_kinematics_match_the_numpy_frames(space_arm):
+    """Tip B from the kernel's frame chain against the numpy model's frames and the FE shape
+    functions (:func:`link_points` at link 2's end), on deformed 3-D configurations; its
+    velocity against a finite difference of positions. Same equations written twice: round-off
+    (1e-12 m); the central difference of step 1e-6 s is accurate to O(h^2 |d3 tip/dt3|)."""
+    model = space_arm
+    rng = np.random.default_rng(3)
+    q = np.zeros((6, model.nq))
+    q[:, :2] = rng.uniform(-3.0, 3.0, (6, 2))
+    q[:, 2:] = 0.05 * rng.standard_normal((6, model.nq - 2))
+    L2 = model.config.links[1].length
+    expected = link_points(model, q, 1, np.array([L2]))[:, 0]
+    np.testing.assert_allclose(tip_position(model, q), expected, rtol=0, atol=1e-12)
+    qd = rng.standard_normal((6, model.nq))
+    h = 1e-6
+    motion = tip_motion(model, np.concatenate([q, qd], axis=1), h)
+    np.testing.assert_allclose(motion[:, 0], expected, rtol=0, atol=1e-12)
+    fd = (link_points(model, q + 1e-4 * qd, 1, np.array([L2]))[:, 0]
+          - link_points(model, q - 1e-4 * qd, 1, np.array([L2]))[:, 0]) / 2e-4
+    np.testing.assert_allclose(motion[:, 1], fd, rtol=0, atol=1e-6 * np.abs(fd).max())
+    np.testing.assert_allclose(motion[:, 2], rigid_tip_position(model, q[:, :2]), atol=1e-15)
 
 
 # ----------------------------------------------------------------------------- paper cases

@@ -1,4 +1,4 @@
-"""The lane-blocked RK4 period (flexarm_env.dynamics.kernel_lanes) against the scalar kernel."""
+"""The kernel in blocks of many lanes (SIMD across arms) against its scalar specialisation."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import flexarm_env  # noqa: F401  (registers the ids)
-from flexarm_env.dynamics import kernel, kernel_lanes
-from flexarm_env.dynamics.integrate import LANE_SPEEDUP, lanes_for
+from flexarm_env.dynamics import kernel
+from flexarm_env.dynamics.kernel import LANE_SPEEDUP, lanes_for
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="numba not available")
 
@@ -47,22 +47,22 @@ def _rel(out, ref):
 
 
 @pytest.mark.parametrize("lanes", [4, 8, 16])
-def test_agrees_with_scalar_kernel(case, lanes):
+def test_agrees_with_one_lane(case, lanes):
     states, torques, st = case
     for batch in sorted({1, 3, lanes, BATCH}):
         X, T = states[:batch], torques[:batch]
-        ref = kernel.rk4_period(X, T, st.dt, st.substeps, st._params)
-        out = kernel_lanes.rk4_period_lanes(X, T, st.dt, st.substeps, st._params, lanes)
+        ref = kernel.rk4_period(X, T, st.dt, st.substeps, st._params, 1)
+        out = kernel.rk4_period(X, T, st.dt, st.substeps, st._params, lanes)
         assert out.shape == ref.shape
         assert np.all(np.isfinite(out))
         assert _rel(out, ref) <= TOL, (batch, _rel(out, ref))
 
 
-def test_default_lanes_and_inputs_untouched(case):
+def test_inputs_untouched(case):
     states, torques, st = case
     X0, T0 = states.copy(), torques.copy()
-    ref = kernel.rk4_period(states, torques, st.dt, st.substeps, st._params)
-    out = kernel_lanes.rk4_period_lanes(states, torques, st.dt, st.substeps, st._params)
+    ref = kernel.rk4_period(states, torques, st.dt, st.substeps, st._params, 1)
+    out = kernel.rk4_period(states, torques, st.dt, st.substeps, st._params, 16)
     assert _rel(out, ref) <= TOL
     np.testing.assert_array_equal(states, X0)
     np.testing.assert_array_equal(torques, T0)
@@ -70,8 +70,11 @@ def test_default_lanes_and_inputs_untouched(case):
 
 def test_empty_batch():
     states, torques, st = _states("FlexArm2B-v0", "suppress", 0)
-    out = kernel_lanes.rk4_period_lanes(states[:0], torques[:0], st.dt, st.substeps,
-                                        st._params, 4)
+    for lanes in (1, 4):
+        out = kernel.rk4_period(states[:0], torques[:0], st.dt, st.substeps, st._params, lanes)
+        assert out.shape == (0, states.shape[1])
+    with pytest.raises(ValueError, match="lanes"):
+        kernel.rk4_period(states, torques, st.dt, st.substeps, st._params, 0)
     assert out.shape == (0, states.shape[1])
 
 
@@ -94,12 +97,12 @@ def test_nan_path_per_lane():
     X[:, :2] = rng.uniform(-3.0, 3.0, (BATCH, 2))
     X[:, 2:nq] = 0.3 * rng.standard_normal((BATCH, nq - 2))
     dt, substeps = 1e-6, 1
-    ref = kernel.rk4_period(X, torques, dt, substeps, params)
+    ref = kernel.rk4_period(X, torques, dt, substeps, params, 1)
     bad = np.isnan(ref).any(axis=1)
     if not (bad.any() and not bad.all()):
         pytest.skip(f"no mixed batch: {bad.sum()} of {BATCH} rows fail")
     for lanes in (4, 8):
-        out = kernel_lanes.rk4_period_lanes(X, torques, dt, substeps, params, lanes)
+        out = kernel.rk4_period(X, torques, dt, substeps, params, lanes)
         np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
         ok = ~bad
         assert _rel(out[ok], ref[ok]) <= TOL
@@ -109,16 +112,16 @@ def test_nan_state_stays_in_its_lane():
     states, torques, st = _states("FlexArm2BT-v0", "suppress", 0)
     X2 = states.copy()
     X2[5, 3] = np.nan
-    ref = kernel.rk4_period(X2, torques, st.dt, st.substeps, st._params)
-    out = kernel_lanes.rk4_period_lanes(X2, torques, st.dt, st.substeps, st._params, 8)
+    ref = kernel.rk4_period(X2, torques, st.dt, st.substeps, st._params, 1)
+    out = kernel.rk4_period(X2, torques, st.dt, st.substeps, st._params, 8)
     np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
     assert np.isnan(out[5]).all() and np.isfinite(np.delete(out, 5, axis=0)).all()
     assert _rel(np.delete(out, 5, axis=0), np.delete(ref, 5, axis=0)) <= TOL
 
 
 def test_fixed_stepper_runs_batches_on_lanes_bit_identically(case):
-    """The stepper's choice of kernel and lanes (and its thread split from 64 arms) leaves every
-    arm's result exactly what the scalar kernel gives it alone."""
+    """The stepper's choice of lanes (and its thread split from 64 arms) leaves every arm's
+    result exactly what the scalar specialisation gives it alone."""
     states, torques, st = case
     X = np.concatenate([states, states[::-1]])[:70]
     T = np.concatenate([torques, torques[::-1]])[:70]
@@ -129,12 +132,28 @@ def test_fixed_stepper_runs_batches_on_lanes_bit_identically(case):
                                     st._params)
             np.testing.assert_array_equal(out[row:row + 1], ref)
         np.testing.assert_array_equal(
-            out, kernel.rk4_period(X[:batch], T[:batch], st.dt, st.substeps, st._params))
+            out, kernel.rk4_period(X[:batch], T[:batch], st.dt, st.substeps, st._params, 1))
 
 
-def test_lanes_for_never_costs_more_than_the_scalar_kernel():
-    assert lanes_for(1) == 0 and lanes_for(5) == 0 and lanes_for(256) == 32
+@pytest.mark.parametrize("lanes", [8, 16])
+@pytest.mark.parametrize("mode, width", [(kernel._RHS, None), (kernel._ENERGIES, 3),
+                                         (kernel._TIPS, 9)], ids=["rhs", "energies", "tips"])
+def test_other_outputs_agree_across_lanes(case, mode, width, lanes):
+    """The right-hand side, energies and tip kinematics share the blocks and the source."""
+    states, torques, st = case
+    ref = kernel._run(mode, states, torques, 1e-6, 1, st._params, kernel.lane_tag(1))
+    out = kernel._run(mode, states, torques, 1e-6, 1, st._params, kernel.lane_tag(lanes))
+    assert out.shape == (BATCH, width or states.shape[1])
+    assert np.all(np.isfinite(out))
+    np.testing.assert_array_equal(out, ref)
+
+
+def test_lane_tags_and_lanes_for():
+    assert kernel.lane_tag(1) == (0.0,) and kernel.lane_tag(8) == (0.0,) * 8
+    assert isinstance(kernel.lane_tag(16), np.ndarray) and len(kernel.lane_tag(16)) == 16
+    assert lanes_for(1) == 1 and lanes_for(2) == 1 and lanes_for(8) == 8
+    assert lanes_for(256) == 64
     for batch in range(1, 300):
         lanes = lanes_for(batch)
-        cost = batch if lanes == 0 else -(-batch // lanes) * lanes / LANE_SPEEDUP[lanes]
+        cost = batch if lanes == 1 else -(-batch // lanes) * lanes / LANE_SPEEDUP[lanes]
         assert cost <= batch

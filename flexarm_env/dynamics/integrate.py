@@ -10,8 +10,8 @@ Three paths:
 * :class:`FixedStepper` — the environments' path: classical fixed-step Runge-Kutta that
   advances a batch of arms by one control period with the torque held constant (zero-order
   hold), in ``substeps`` equal steps sized by :func:`stable_substeps` from the model's highest
-  frequency, on the compiled kernels (:func:`kernel.rk4_period`, and
-  :func:`kernel_lanes.rk4_period_lanes` for larger batches).
+  frequency, on the compiled kernel (:func:`kernel.rk4_period`, in blocks of
+  :func:`kernel.lanes_for` arms).
 * :func:`rk4_step` — the same scheme on the numpy model, uncompiled: :class:`FixedStepper`
   falls back to it when numba is unavailable (or ``FLEXARM_NO_NUMBA=1``).
 """
@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexarm_env.config import ConfigError
-from flexarm_env.dynamics import kernel, kernel_lanes
+from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.model import FlexArmModel
 from flexarm_env.limits import (
     MAX_SUBSTEPS,
@@ -265,24 +265,6 @@ def _progress_bar(total: float, enabled: bool):
                 "[{elapsed}<{remaining}]", leave=False)
 
 
-#: Speed of the lane-blocked kernel (:mod:`~flexarm_env.dynamics.kernel_lanes`) relative to
-#: the one-arm-at-a-time kernel, by lanes a block, measured on the FlexArm2BT-v0 arm
-#: (``benchmarks/kernel_lanes_speed.py``, one thread of an AVX-512 Xeon that LLVM vectorises
-#: 4 doubles wide). Fewer than 8 lanes is slower than the scalar kernel.
-LANE_SPEEDUP = {8: 1.55, 16: 2.5, 32: 3.0}
-
-
-def lanes_for(batch: int) -> int:
-    """Lanes a block for a batch of `batch` arms (0: the scalar kernel), the least padded cost
-    ``ceil(batch / L) * L / LANE_SPEEDUP[L]`` by :data:`LANE_SPEEDUP`."""
-    best, cost = 0, float(batch)
-    for lanes, speedup in LANE_SPEEDUP.items():
-        padded = -(-batch // lanes) * lanes / speedup
-        if padded < cost:
-            best, cost = lanes, padded
-    return best
-
-
 class FixedStepper:
     """Advances batches of arms by one control period ``dt`` (torque held constant).
 
@@ -290,10 +272,9 @@ class FixedStepper:
     :func:`stable_substeps` unless given. ``step`` takes ``states (B, nx)`` and
     ``torques (B, 2)`` and returns the new states (a new array; the input is not modified).
     Each arm is integrated independently, so a batch gives bit-identical results to stepping
-    its arms one by one, serial or threaded. A few arms run on the scalar kernel
-    (:func:`kernel.rk4_period`); batches from 6 arms on (:func:`lanes_for`) on the lane-blocked
-    one (:func:`kernel_lanes.rk4_period_lanes`, SIMD across arms, the same arithmetic), which
-    compiles on first use.
+    its arms one by one, serial or threaded: :func:`kernel.rk4_period` runs a few arms on its
+    scalar specialisation and larger batches in blocks of :func:`kernel.lanes_for` arms (SIMD
+    across arms, the same arithmetic), each specialisation compiled on first use.
     """
 
     def __init__(self, model: FlexArmModel, dt: float, substeps: int | None = None,
@@ -326,10 +307,6 @@ class FixedStepper:
         return np.concatenate([f.result() for f in futures])
 
     def _period(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
-        lanes = lanes_for(X.shape[0])
-        if lanes:
-            return kernel_lanes.rk4_period_lanes(X, T, self.dt, self.substeps, self._params,
-                                                 lanes)
         return kernel.rk4_period(X, T, self.dt, self.substeps, self._params)
 
     def _pool(self):

@@ -1,16 +1,41 @@
-"""Compiled (numba) right-hand side and RK4 control-period stepper of the coupled model.
+"""Compiled (numba) right-hand side, energies and RK4 control-period stepper of the coupled model.
 
-The same equations as :class:`~flexarm_env.dynamics.model.FlexArmModel` (which stays the
-reference implementation: vectorised numpy, complex-step capable), written as scalar loops for
-one arm at a time so that a whole control period of a batch of arms is a single compiled call.
-``tests/test_dynamics.py`` checks the two agree to round-off. When numba is not importable, or
-``FLEXARM_NO_NUMBA=1`` is set, :func:`available` is False and callers fall back to numpy.
+The one compiled source of the equations of
+:class:`~flexarm_env.dynamics.model.FlexArmModel` (which stays the readable reference:
+vectorised numpy, complex-step capable; ``tests/test_dynamics.py`` checks the two agree to
+round-off). It serves the single env, the batched env and the analysis paths alike. When numba
+is not importable, or ``FLEXARM_NO_NUMBA=1`` is set, :func:`available` is False and callers
+fall back to numpy.
 
-Speed notes: every array a compiled function binds (argument, tuple item, view) costs an
-atomic reference-count increment and decrement, so the per-arm hot path keeps 3-vectors in
-float tuples, indexes the workspace instead of slicing it, and skips the structural zeros of
-``Sab`` (stored row-compressed by :func:`pack`) and of the link-2 Jacobian. The per-arm
-helpers are inlined into :func:`_rhs`, the one compiled call made per right-hand side.
+Arms are processed in blocks of ``L`` lanes: every per-arm scalar is a length-``L`` vector
+stored as the innermost, contiguous axis of the work arrays (a ``(3, 3)`` plane is
+``(3, 3, L)``, a state ``(nx, L)``) and every statement a loop over that axis, which LLVM's
+loop vectoriser runs several arms to a SIMD instruction. ``L`` is ``len(tag)`` of the
+``tag`` every function takes (:func:`lane_tag`), and numba compiles one specialisation per
+tag type: the tuple ``(0.0,)`` makes ``L`` a compile-time 1, the lane loops vanish and the
+code is scalar; the tuple of 8 zeros a compile-time 8 (its loops unrolled: 2.7x one lane,
+where a run-time 8 gives 2.0x); an array a run-time ``L``, one specialisation for every other
+block size. The last block of a batch is padded by repeating the batch's last row; the padding is
+discarded. No fastmath (no reassociation or FMA contraction; trigonometric functions stay
+scalar libm calls), so every ``L`` gives the same result bit for bit
+(``tests/test_kernel_lanes.py``). The Cholesky's ``d <= 0`` failure is taken per lane: the
+lane gets NaN accelerations without stopping the others. The lane loops are compiled with
+``error_model="numpy"`` so that a division carries no zero test that would block
+vectorisation.
+
+One entry point, :func:`_run`, computes a period, the right-hand side, the energies or the
+tip kinematics (a run-time ``mode``), so that each specialisation is one compilation: about
+60 s for the scalar one and 75 s for each lane one on a 2-core machine, once
+(``cache=True``). An env uses one: a single env the scalar one, a batched env of 3-8 arms the
+8-lane one, of more arms the run-time one (:func:`lanes_for`).
+
+Speed notes: every array a non-inlined compiled call binds costs an atomic reference-count
+increment and decrement, so the assembly and the solve are inlined into :func:`_evaluate`,
+the one compiled call made per right-hand side; ``Sab`` is stored row-compressed
+(:func:`pack`) and the link-2 Jacobian's structural zeros are skipped. The scalar
+specialisation runs at about 0.75 of the speed of the hand-written scalar kernel it replaced
+(which kept 3-vectors in registers; the lane layout keeps them in the work arrays); the lane
+one's speed-ups over it are :data:`LANE_SPEEDUP` (``benchmarks/kernel_lanes_speed.py``).
 """
 
 from __future__ import annotations
@@ -39,434 +64,741 @@ def available() -> bool:
     return _NUMBA
 
 
-# Planes of the (7, 3, 3) workspace ``mat``.
+#: Lane counts compiled as compile-time constants (a tuple tag); any other is a run-time one.
+CONSTANT_LANES = (1, 8)
+
+
+def lane_tag(lanes: int):
+    """What sets the lanes a block, ``len(tag)``: a tuple of ``lanes`` zeros for the counts of
+    :data:`CONSTANT_LANES` (a compile-time constant: 1 is the scalar specialisation), an array
+    of ``lanes`` for any other (one specialisation for all of them)."""
+    if lanes < 1:
+        raise ValueError(f"lanes must be >= 1, got {lanes}")
+    return (0.0,) * lanes if lanes in CONSTANT_LANES else np.zeros(int(lanes))
+
+
+#: Arm-periods per second of the kernel by lanes a block, relative to one lane (the scalar
+#: specialisation), measured on the FlexArm2BT-v0 arm (``benchmarks/kernel_lanes_speed.py``,
+#: batches of 16-256 arms, one thread of an AVX-512 Xeon that LLVM vectorises 4 doubles wide).
+LANE_SPEEDUP = {8: 2.7, 16: 3.4, 32: 4.1, 64: 4.6}
+
+
+def lanes_for(batch: int) -> int:
+    """Lanes a block for a batch of `batch` arms (1: the scalar specialisation), the least
+    padded cost ``ceil(batch / L) * L / LANE_SPEEDUP[L]`` by :data:`LANE_SPEEDUP`."""
+    best, cost = 1, float(batch)
+    for lanes, speedup in LANE_SPEEDUP.items():
+        padded = -(-batch // lanes) * lanes / speedup
+        if padded < cost:
+            best, cost = lanes, padded
+    return best
+
+
+_OPTS = dict(cache=True, error_model="numpy")
+
+# What _run computes per block.
+_STEP, _RHS, _ENERGIES, _TIPS = 0, 1, 2, 3
+
+# Planes of the (7, 3, 3, L) workspace ``mat``.
 _R2, _W, _J, _A, _SK, _RT, _Q = 0, 1, 2, 3, 4, 5, 6
 
+# 3-vector slots of the (NVEC, 3, L) workspace ``vec``.
+(_VB, _OMB, _GB, _S, _SU, _OXV, _OXS, _OXOXS, _OXSU, _JOM, _OXJOM, _SXOXV,
+ _SXG, _KV, _KO, _AV, _ADV, _PV, _PDV, _G1) = range(20)
+_NVEC = 20
 
-@njit(cache=True)
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+# Scalar slots of the (NSC, L) workspace ``sc``.
+(_TR, _TRW, _OMSQ, _ACC, _GRAV, _C1, _S1, _CX, _SX, _CY, _SY, _CZ, _SZ, _C2, _S2,
+ _D, _VG) = range(17)
+_NSC = 17
 
 
-@njit(cache=True)
-def _set(t, i, v):
-    """The 3-tuple ``t`` with item ``i`` replaced by ``v``."""
-    return (v if i == 0 else t[0], v if i == 1 else t[1], v if i == 2 else t[2])
+@njit(**_OPTS)
+def workspace(n1, n2, tag):
+    """Scratch arrays for one block of ``len(tag)`` arms (allocated once a call)."""
+    L = len(tag)
+    nq = 2 + n1 + n2
+    nmax = max(n1, n2, 1)
+    return (np.empty((3, 3, nmax, L)), np.empty((3, 3, nmax, L)), np.empty((3, 3, nmax, L)),
+            np.empty((7, 3, 3, L)),
+            np.empty((6 + n1, 6 + n1, L)), np.empty((6 + n1, L)),
+            np.empty((6 + n2, 6 + n2, L)), np.empty((6 + n2, L)),
+            np.empty((nq, nq, L)), np.empty((nq, L)), np.empty((6, 2 + n1, L)),
+            np.empty((6 + n2, nq, L)),
+            np.empty((_NVEC, 3, L)), np.empty((_NSC, L)), np.empty(L, dtype=np.bool_), tag)
 
 
-@njit(cache=True, inline="always")
-def _body(body, q, u, V, Om, g, M_b, r_b, Z, Zu, Y, mat):
-    """Fill ``M_b`` (6+n, 6+n), ``r_b = f_grav - h_vp`` (6+n); return ``s = int r dm``.
+@njit(inline="always", **_OPTS)
+def _cross(vec, a, b, o, tag):
+    """``vec[o] = vec[a] x vec[b]`` lane by lane (``o`` distinct from ``a`` and ``b``)."""
+    L = len(tag)
+    for l in range(L):
+        a0, a1, a2 = vec[a, 0, l], vec[a, 1, l], vec[a, 2, l]
+        b0, b1, b2 = vec[b, 0, l], vec[b, 1, l], vec[b, 2, l]
+        vec[o, 0, l] = a1 * b2 - a2 * b1
+        vec[o, 1, l] = a2 * b0 - a0 * b2
+        vec[o, 2, l] = a0 * b1 - a1 * b0
 
-    ``V, Om, g`` are 3-tuples; ``Z, Zu, Y`` (3, 3, >= n) and ``mat`` (>= 5, 3, 3) are workspace.
-    """
+
+@njit(**_OPTS)
+def _body(body, q, u, M_b, r_b, Z, Zu, Y, mat, vec, sc, tag):
+    """Fill ``M_b (6+n, 6+n, L)`` and ``r_b = f_grav - h_vp (6+n, L)`` of one body over its
+    quasi-velocities (V, Omega, u): ``q, u (n, L)``; ``V, Om, g`` (body axes) are read from the
+    ``vec`` slots ``_VB, _OMB, _GB``; ``s = int r dm`` is left in ``vec[_S]``."""
     mass, c0, C1, E0, D, S_ptr, S_idx, S_val, I_rot, P, M_uu = body
     n = q.shape[0]
+    L = len(tag)
     for a in range(3):
         for b in range(3):
             for k in range(n):
                 row = (3 * a + b) * n + k
-                zq = 0.0
-                zu = 0.0
+                for l in range(L):
+                    Z[a, b, k, l] = 0.0
+                    Zu[a, b, k, l] = 0.0
                 for p in range(S_ptr[row], S_ptr[row + 1]):
                     w = S_val[p]
-                    zq += w * q[S_idx[p]]
-                    zu += w * u[S_idx[p]]
-                Z[a, b, k] = zq
-                Zu[a, b, k] = zu
+                    i = S_idx[p]
+                    for l in range(L):
+                        Z[a, b, k, l] += w * q[i, l]
+                        Zu[a, b, k, l] += w * u[i, l]
     for a in range(3):
         for b in range(3):
             for k in range(n):
-                Y[a, b, k] = D[a, b, k] + Z[b, a, k]
-    s = (0.0, 0.0, 0.0)
-    Su = (0.0, 0.0, 0.0)
+                d = D[a, b, k]
+                for l in range(L):
+                    Y[a, b, k, l] = d + Z[b, a, k, l]
     for a in range(3):
-        acc = c0[a]
-        acc_u = 0.0
+        c = c0[a]
+        for l in range(L):
+            vec[_S, a, l] = c
+            vec[_SU, a, l] = 0.0
         for k in range(n):
-            acc += C1[a, k] * q[k]
-            acc_u += C1[a, k] * u[k]
-        s = _set(s, a, acc)
-        Su = _set(Su, a, acc_u)
+            c = C1[a, k]
+            for l in range(L):
+                vec[_S, a, l] += c * q[k, l]
+                vec[_SU, a, l] += c * u[k, l]
     for a in range(3):
         for c in range(3):
-            acc = E0[a, c]
-            acc_w = 0.0
+            e = E0[a, c]
+            for l in range(L):
+                mat[_R2, a, c, l] = e
+                mat[_W, a, c, l] = 0.0
             for k in range(n):
-                acc += (D[c, a, k] + Y[a, c, k]) * q[k]
-                acc_w += Y[a, c, k] * u[k]
-            mat[_R2, a, c] = acc
-            mat[_W, a, c] = acc_w
-    tr = mat[_R2, 0, 0] + mat[_R2, 1, 1] + mat[_R2, 2, 2]
+                d = D[c, a, k]
+                for l in range(L):
+                    mat[_R2, a, c, l] += (d + Y[a, c, k, l]) * q[k, l]
+                    mat[_W, a, c, l] += Y[a, c, k, l] * u[k, l]
+    for l in range(L):
+        sc[_TR, l] = mat[_R2, 0, 0, l] + mat[_R2, 1, 1, l] + mat[_R2, 2, 2, l]
     for a in range(3):
         for b in range(3):
-            mat[_J, a, b] = -mat[_R2, a, b]
-        mat[_J, a, a] += tr
+            for l in range(L):
+                mat[_J, a, b, l] = -mat[_R2, a, b, l]
+        for l in range(L):
+            mat[_J, a, a, l] += sc[_TR, l]
 
     # Mass matrix over (V, Omega, u).
     nb = 6 + n
     for i in range(nb):
         for j in range(nb):
-            M_b[i, j] = 0.0
+            for l in range(L):
+                M_b[i, j, l] = 0.0
     for a in range(3):
-        M_b[a, a] = mass
-    M_b[0, 4] = s[2]
-    M_b[0, 5] = -s[1]
-    M_b[1, 3] = -s[2]
-    M_b[1, 5] = s[0]
-    M_b[2, 3] = s[1]
-    M_b[2, 4] = -s[0]
+        for l in range(L):
+            M_b[a, a, l] = mass
+    for l in range(L):
+        s0, s1, s2 = vec[_S, 0, l], vec[_S, 1, l], vec[_S, 2, l]
+        M_b[0, 4, l] = s2
+        M_b[0, 5, l] = -s1
+        M_b[1, 3, l] = -s2
+        M_b[1, 5, l] = s0
+        M_b[2, 3, l] = s1
+        M_b[2, 4, l] = -s0
     for a in range(3):
         for b in range(3):
-            M_b[3 + a, b] = M_b[b, 3 + a]
-            M_b[3 + a, 3 + b] = mat[_J, a, b] + I_rot[a, b]
+            ir = I_rot[a, b]
+            for l in range(L):
+                M_b[3 + a, b, l] = M_b[b, 3 + a, l]
+                M_b[3 + a, 3 + b, l] = mat[_J, a, b, l] + ir
     for k in range(n):
         for a in range(3):
-            M_b[a, 6 + k] = C1[a, k]
-            M_b[6 + k, a] = C1[a, k]
-        m0 = Y[1, 2, k] - Y[2, 1, k] + P[0, k]
-        m1 = Y[2, 0, k] - Y[0, 2, k] + P[1, k]
-        m2 = Y[0, 1, k] - Y[1, 0, k] + P[2, k]
-        M_b[3, 6 + k] = m0
-        M_b[4, 6 + k] = m1
-        M_b[5, 6 + k] = m2
-        M_b[6 + k, 3] = m0
-        M_b[6 + k, 4] = m1
-        M_b[6 + k, 5] = m2
+            c = C1[a, k]
+            for l in range(L):
+                M_b[a, 6 + k, l] = c
+                M_b[6 + k, a, l] = c
+        p0, p1, p2 = P[0, k], P[1, k], P[2, k]
+        for l in range(L):
+            m0 = Y[1, 2, k, l] - Y[2, 1, k, l] + p0
+            m1 = Y[2, 0, k, l] - Y[0, 2, k, l] + p1
+            m2 = Y[0, 1, k, l] - Y[1, 0, k, l] + p2
+            M_b[3, 6 + k, l] = m0
+            M_b[4, 6 + k, l] = m1
+            M_b[5, 6 + k, l] = m2
+            M_b[6 + k, 3, l] = m0
+            M_b[6 + k, 4, l] = m1
+            M_b[6 + k, 5, l] = m2
         for m in range(n):
-            M_b[6 + k, 6 + m] = M_uu[k, m]
+            c = M_uu[k, m]
+            for l in range(L):
+                M_b[6 + k, 6 + m, l] = c
 
     # Velocity products (Kane) and gravity.
-    OxV = _cross(Om, V)
-    Oxs = _cross(Om, s)
-    OxOxs = _cross(Om, Oxs)
-    OxSu = _cross(Om, Su)
-    JOm = (0.0, 0.0, 0.0)
+    _cross(vec, _OMB, _VB, _OXV, tag)
+    _cross(vec, _OMB, _S, _OXS, tag)
+    _cross(vec, _OMB, _OXS, _OXOXS, tag)
+    _cross(vec, _OMB, _SU, _OXSU, tag)
     for a in range(3):
-        acc = 0.0
+        for l in range(L):
+            vec[_JOM, a, l] = 0.0
         for b in range(3):
-            acc += (mat[_J, a, b] + I_rot[a, b]) * Om[b]
+            ir = I_rot[a, b]
+            for l in range(L):
+                vec[_JOM, a, l] += (mat[_J, a, b, l] + ir) * vec[_OMB, b, l]
         for k in range(n):
-            acc += P[a, k] * u[k]
-        JOm = _set(JOm, a, acc)
-    OxJOm = _cross(Om, JOm)
-    sxOxV = _cross(s, OxV)
-    sxg = _cross(s, g)
-    trW = mat[_W, 0, 0] + mat[_W, 1, 1] + mat[_W, 2, 2]
+            c = P[a, k]
+            for l in range(L):
+                vec[_JOM, a, l] += c * u[k, l]
+    _cross(vec, _OMB, _JOM, _OXJOM, tag)
+    _cross(vec, _S, _OXV, _SXOXV, tag)
+    _cross(vec, _S, _GB, _SXG, tag)
+    for l in range(L):
+        sc[_TRW, l] = mat[_W, 0, 0, l] + mat[_W, 1, 1, l] + mat[_W, 2, 2, l]
     for a in range(3):
-        WtOm = mat[_W, 0, a] * Om[0] + mat[_W, 1, a] * Om[1] + mat[_W, 2, a] * Om[2]
-        r_b[a] = mass * g[a] - (mass * OxV[a] + OxOxs[a] + 2.0 * OxSu[a])
-        r_b[3 + a] = sxg[a] - (sxOxV[a] + OxJOm[a] + 2.0 * (Om[a] * trW - WtOm))
-    om2 = Om[0] * Om[0] + Om[1] * Om[1] + Om[2] * Om[2]
+        for l in range(L):
+            om0, om1, om2 = vec[_OMB, 0, l], vec[_OMB, 1, l], vec[_OMB, 2, l]
+            WtOm = mat[_W, 0, a, l] * om0 + mat[_W, 1, a, l] * om1 + mat[_W, 2, a, l] * om2
+            r_b[a, l] = mass * vec[_GB, a, l] - (mass * vec[_OXV, a, l] + vec[_OXOXS, a, l]
+                                                + 2.0 * vec[_OXSU, a, l])
+            r_b[3 + a, l] = vec[_SXG, a, l] - (vec[_SXOXV, a, l] + vec[_OXJOM, a, l]
+                                               + 2.0 * (vec[_OMB, a, l] * sc[_TRW, l] - WtOm))
+    for l in range(L):
+        om0, om1, om2 = vec[_OMB, 0, l], vec[_OMB, 1, l], vec[_OMB, 2, l]
+        sc[_OMSQ, l] = om0 * om0 + om1 * om1 + om2 * om2
     for a in range(3):
         for b in range(3):
-            mat[_A, a, b] = Om[a] * Om[b]
-        mat[_A, a, a] -= om2
-    mat[_SK, 0, 0] = mat[_SK, 1, 1] = mat[_SK, 2, 2] = 0.0
-    mat[_SK, 0, 1] = -Om[2]
-    mat[_SK, 0, 2] = Om[1]
-    mat[_SK, 1, 0] = Om[2]
-    mat[_SK, 1, 2] = -Om[0]
-    mat[_SK, 2, 0] = -Om[1]
-    mat[_SK, 2, 1] = Om[0]
+            for l in range(L):
+                mat[_A, a, b, l] = vec[_OMB, a, l] * vec[_OMB, b, l]
+        for l in range(L):
+            mat[_A, a, a, l] -= sc[_OMSQ, l]
+    for l in range(L):
+        om0, om1, om2 = vec[_OMB, 0, l], vec[_OMB, 1, l], vec[_OMB, 2, l]
+        mat[_SK, 0, 0, l] = 0.0
+        mat[_SK, 1, 1, l] = 0.0
+        mat[_SK, 2, 2, l] = 0.0
+        mat[_SK, 0, 1, l] = -om2
+        mat[_SK, 0, 2, l] = om1
+        mat[_SK, 1, 0, l] = om2
+        mat[_SK, 1, 2, l] = -om0
+        mat[_SK, 2, 0, l] = -om1
+        mat[_SK, 2, 1, l] = om0
     for k in range(n):
-        acc = 0.0
-        grav = 0.0
-        for a in range(3):
-            acc += OxV[a] * C1[a, k]
-            grav += g[a] * C1[a, k]
-            for b in range(3):
-                acc += mat[_A, a, b] * Y[b, a, k] + 2.0 * mat[_SK, a, b] * Zu[a, b, k]
-        r_b[6 + k] = grav - acc
-    return s
+        for l in range(L):
+            acc = 0.0
+            grav = 0.0
+            for a in range(3):
+                c = C1[a, k]
+                acc += vec[_OXV, a, l] * c
+                grav += vec[_GB, a, l] * c
+                for b in range(3):
+                    acc += (mat[_A, a, b, l] * Y[b, a, k, l]
+                            + 2.0 * mat[_SK, a, b, l] * Zu[a, b, k, l])
+            r_b[6 + k, l] = grav - acc
 
 
-@njit(cache=True)
-def workspace(n1, n2):
-    """Scratch arrays for :func:`accelerations` (allocated once a batch, not a call)."""
-    nq = 2 + n1 + n2
-    nmax = max(n1, n2, 1)
-    return (np.empty((3, 3, nmax)), np.empty((3, 3, nmax)), np.empty((3, 3, nmax)),
-            np.empty((7, 3, 3)),
-            np.empty((6 + n1, 6 + n1)), np.empty(6 + n1),
-            np.empty((6 + n2, 6 + n2)), np.empty(6 + n2),
-            np.empty((nq, nq)), np.empty(nq), np.empty((6, 2 + n1)), np.empty((6 + n2, nq)))
+@njit(inline="always", **_OPTS)
+def _link2_frame(q, qd, params, mat, vec, sc, tag):
+    """Link 1's deformed tip, the frame link 2 hangs on, for a block ``q, qd (nq, L)``: its
+    point ``a`` (``vec[_AV]``, link-1 axes) and rate (``_ADV``), its small rotation angles
+    (``_PV``, Rt = Rz Ry Rx) and rates (``_PDV``), their sines and cosines and those of
+    theta2 (``sc``), and ``Q = Rt Rz(theta2)``, link 2's axes in link 1's (``mat[_Q]``)."""
+    n1 = params[0]
+    Ta, Tpsi, a0 = params[4], params[5], params[6]
+    L = len(tag)
+    q1 = q[2:2 + n1]
+    qd1 = qd[2:2 + n1]
+    for r in range(3):
+        ar = a0[r]
+        for l in range(L):
+            vec[_AV, r, l] = ar
+            vec[_ADV, r, l] = 0.0
+            vec[_PV, r, l] = 0.0
+            vec[_PDV, r, l] = 0.0
+    for k in range(n1):
+        for r in range(3):
+            t = Ta[r, k]
+            p = Tpsi[r, k]
+            for l in range(L):
+                vec[_AV, r, l] += t * q1[k, l]
+                vec[_ADV, r, l] += t * qd1[k, l]
+                vec[_PV, r, l] += p * q1[k, l]
+                vec[_PDV, r, l] += p * qd1[k, l]
+    for l in range(L):
+        sc[_CX, l] = np.cos(vec[_PV, 0, l])
+        sc[_SX, l] = np.sin(vec[_PV, 0, l])
+        sc[_CY, l] = np.cos(vec[_PV, 1, l])
+        sc[_SY, l] = np.sin(vec[_PV, 1, l])
+        sc[_CZ, l] = np.cos(vec[_PV, 2, l])
+        sc[_SZ, l] = np.sin(vec[_PV, 2, l])
+        sc[_C2, l] = np.cos(q[1, l])
+        sc[_S2, l] = np.sin(q[1, l])
+    for l in range(L):
+        cx, sx = sc[_CX, l], sc[_SX, l]
+        cy, sy = sc[_CY, l], sc[_SY, l]
+        cz, sz = sc[_CZ, l], sc[_SZ, l]
+        c2, s2 = sc[_C2, l], sc[_S2, l]
+        # Q = Rt Rz(theta2).
+        rt00 = cz * cy
+        rt01 = cz * sy * sx - sz * cx
+        rt02 = cz * sy * cx + sz * sx
+        rt10 = sz * cy
+        rt11 = sz * sy * sx + cz * cx
+        rt12 = sz * sy * cx - cz * sx
+        rt20 = -sy
+        rt21 = cy * sx
+        rt22 = cy * cx
+        q00 = rt00 * c2 + rt01 * s2
+        q01 = -rt00 * s2 + rt01 * c2
+        q02 = rt02
+        q10 = rt10 * c2 + rt11 * s2
+        q11 = -rt10 * s2 + rt11 * c2
+        q12 = rt12
+        q20 = rt20 * c2 + rt21 * s2
+        q21 = -rt20 * s2 + rt21 * c2
+        q22 = rt22
+        mat[_Q, 0, 0, l] = q00
+        mat[_Q, 0, 1, l] = q01
+        mat[_Q, 0, 2, l] = q02
+        mat[_Q, 1, 0, l] = q10
+        mat[_Q, 1, 1, l] = q11
+        mat[_Q, 1, 2, l] = q12
+        mat[_Q, 2, 0, l] = q20
+        mat[_Q, 2, 1, l] = q21
+        mat[_Q, 2, 2, l] = q22
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always", **_OPTS)
 def _assemble(x, tau, params, ws):
-    """Fill ``ws``'s ``M`` (nq, nq) and ``f`` (nq) so that ``M qdd = f`` for one arm; return
-    the gravity potential energy."""
-    (n1, n2, b1, b2, Ta, Tpsi, a0, grav, Kmat, Dmat) = params
-    (Z, Zu, Y, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ) = ws
+    """Fill ``ws``'s ``M (nq, nq, L)`` and ``f (nq, L)`` so that ``M qdd = f`` for a block
+    ``x (nx, L)``, ``tau (2, L)``; the gravity potential energy goes to ``sc[_VG]``."""
+    (n1, n2, b1, b2, Ta, Tpsi, a0, grav, Kmat, Dmat, _tb, _l2) = params
+    (Z, Zu, Y, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ, vec, sc, bad, tag) = ws
     nq = 2 + n1 + n2
-    nf = 2 + n1  # coordinates that move link 2's frame: theta1, theta2, link 1's
+    nf = 2 + n1
+    L = len(tag)
     q = x[:nq]
     qd = x[nq:]
     q1 = q[2:nf]
     q2 = q[nf:]
     qd1 = qd[2:nf]
     qd2 = qd[nf:]
-    dth1 = qd[0]
-    dth2 = qd[1]
     for i in range(nq):
-        acc = 0.0
+        for l in range(L):
+            f[i, l] = 0.0
         for j in range(nq):
-            acc -= Kmat[i, j] * q[j] + Dmat[i, j] * qd[j]
-            M[i, j] = 0.0
-        f[i] = acc
-    f[0] += tau[0]
-    f[1] += tau[1]
+            kij = Kmat[i, j]
+            dij = Dmat[i, j]
+            for l in range(L):
+                f[i, l] -= kij * q[j, l] + dij * qd[j, l]
+                M[i, j, l] = 0.0
+    for l in range(L):
+        f[0, l] += tau[0, l]
+        f[1, l] += tau[1, l]
 
-    c1, s1 = np.cos(q[0]), np.sin(q[0])
-    g1 = (c1 * grav[0] + s1 * grav[1], -s1 * grav[0] + c1 * grav[1], grav[2])
+    for l in range(L):
+        sc[_C1, l] = np.cos(q[0, l])
+        sc[_S1, l] = np.sin(q[0, l])
+    gr0, gr1, gr2 = grav[0], grav[1], grav[2]
+    for l in range(L):
+        c1 = sc[_C1, l]
+        s1 = sc[_S1, l]
+        vec[_GB, 0, l] = c1 * gr0 + s1 * gr1
+        vec[_GB, 1, l] = -s1 * gr0 + c1 * gr1
+        vec[_GB, 2, l] = gr2
+        vec[_G1, 0, l] = vec[_GB, 0, l]
+        vec[_G1, 1, l] = vec[_GB, 1, l]
+        vec[_G1, 2, l] = gr2
+        vec[_VB, 0, l] = 0.0
+        vec[_VB, 1, l] = 0.0
+        vec[_VB, 2, l] = 0.0
+        vec[_OMB, 0, l] = 0.0
+        vec[_OMB, 1, l] = 0.0
+        vec[_OMB, 2, l] = qd[0, l]
 
     # Link 1: V = 0, Omega = dtheta1 e3; quasi-velocity rows 5 and 6.. map to q rows 0 and 2..
-    s_b = _body(b1, q1, qd1, (0.0, 0.0, 0.0), (0.0, 0.0, dth1), g1, Mb1, rb1, Z, Zu, Y, mat)
-    v_grav = -(g1[0] * s_b[0] + g1[1] * s_b[1] + g1[2] * s_b[2])
-    f[0] += rb1[5]
-    M[0, 0] += Mb1[5, 5]
+    _body(b1, q1, qd1, Mb1, rb1, Z, Zu, Y, mat, vec, sc, tag)
+    for l in range(L):
+        sc[_VG, l] = -(vec[_G1, 0, l] * vec[_S, 0, l] + vec[_G1, 1, l] * vec[_S, 1, l]
+                       + vec[_G1, 2, l] * vec[_S, 2, l])
+        f[0, l] += rb1[5, l]
+        M[0, 0, l] += Mb1[5, 5, l]
     for k in range(n1):
-        f[2 + k] += rb1[6 + k]
-        M[0, 2 + k] += Mb1[5, 6 + k]
-        M[2 + k, 0] += Mb1[6 + k, 5]
+        for l in range(L):
+            f[2 + k, l] += rb1[6 + k, l]
+            M[0, 2 + k, l] += Mb1[5, 6 + k, l]
+            M[2 + k, 0, l] += Mb1[6 + k, 5, l]
         for m in range(n1):
-            M[2 + k, 2 + m] += Mb1[6 + k, 6 + m]
+            for l in range(L):
+                M[2 + k, 2 + m, l] += Mb1[6 + k, 6 + m, l]
 
-    # Link 2 on link 1's deformed tip (all small vectors as scalars).
-    ax, ay, az = a0[0], a0[1], a0[2]
-    adx = ady = adz = 0.0
-    px = py = pz = 0.0
-    pdx = pdy = pdz = 0.0
-    for k in range(n1):
-        ax += Ta[0, k] * q1[k]
-        ay += Ta[1, k] * q1[k]
-        az += Ta[2, k] * q1[k]
-        adx += Ta[0, k] * qd1[k]
-        ady += Ta[1, k] * qd1[k]
-        adz += Ta[2, k] * qd1[k]
-        px += Tpsi[0, k] * q1[k]
-        py += Tpsi[1, k] * q1[k]
-        pz += Tpsi[2, k] * q1[k]
-        pdx += Tpsi[0, k] * qd1[k]
-        pdy += Tpsi[1, k] * qd1[k]
-        pdz += Tpsi[2, k] * qd1[k]
-    cx, sx = np.cos(px), np.sin(px)
-    cy, sy = np.cos(py), np.sin(py)
-    cz, sz = np.cos(pz), np.sin(pz)
-    # Body angular velocity of Rt = Rz Ry Rx and its velocity-product rate.
-    wtx = pdx - sy * pdz
-    wty = cx * pdy + sx * cy * pdz
-    wtz = -sx * pdy + cx * cy * pdz
-    ktx = -cy * pdz * pdy
-    kty = (-sx * pdy + cx * cy * pdz) * pdx - sx * sy * pdz * pdy
-    ktz = (-cx * pdy - sx * cy * pdz) * pdx - cx * sy * pdz * pdy
-    # Q = Rt Rz(theta2).
-    Rt = mat[_RT]
-    Q = mat[_Q]
-    Rt[0, 0] = cz * cy
-    Rt[0, 1] = cz * sy * sx - sz * cx
-    Rt[0, 2] = cz * sy * cx + sz * sx
-    Rt[1, 0] = sz * cy
-    Rt[1, 1] = sz * sy * sx + cz * cx
-    Rt[1, 2] = sz * sy * cx - cz * sx
-    Rt[2, 0] = -sy
-    Rt[2, 1] = cy * sx
-    Rt[2, 2] = cy * cx
-    c2, s2 = np.cos(q[1]), np.sin(q[1])
-    for r in range(3):
-        Q[r, 0] = Rt[r, 0] * c2 + Rt[r, 1] * s2
-        Q[r, 1] = -Rt[r, 0] * s2 + Rt[r, 1] * c2
-        Q[r, 2] = Rt[r, 2]
-    # v_A1 = (dtheta1 e3) x a + ad; V2 = Q^T v_A1.
-    vx = -dth1 * ay + adx
-    vy = dth1 * ax + ady
-    vz = adz
-    V2 = (0.0, 0.0, 0.0)
-    g2 = (0.0, 0.0, 0.0)
-    for r in range(3):
-        V2 = _set(V2, r, Q[0, r] * vx + Q[1, r] * vy + Q[2, r] * vz)
-        g2 = _set(g2, r, Q[0, r] * g1[0] + Q[1, r] * g1[1] + Q[2, r] * g1[2])
-    # omega_t2 = Rz2^T omega_t; omega_Q = omega_t2 + dtheta2 e3; Om2 = Q^T e3 dtheta1 + omega_Q.
-    w2x = c2 * wtx + s2 * wty
-    w2y = -s2 * wtx + c2 * wty
-    w2z = wtz
-    oqx, oqy, oqz = w2x, w2y, w2z + dth2
-    e3x, e3y, e3z = Q[2, 0] * dth1, Q[2, 1] * dth1, Q[2, 2] * dth1
-    Om2 = (e3x + oqx, e3y + oqy, e3z + oqz)
-    # kappa_V = -omega_Q x V2 + Q^T ((dtheta1 e3) x ad)
-    ux, uy, uz = -dth1 * ady, dth1 * adx, 0.0
-    kappa = (
-        -(oqy * V2[2] - oqz * V2[1]) + Q[0, 0] * ux + Q[1, 0] * uy + Q[2, 0] * uz,
-        -(oqz * V2[0] - oqx * V2[2]) + Q[0, 1] * ux + Q[1, 1] * uy + Q[2, 1] * uz,
-        -(oqx * V2[1] - oqy * V2[0]) + Q[0, 2] * ux + Q[1, 2] * uy + Q[2, 2] * uz,
+    # Link 2 on link 1's deformed tip; its V2, Om2, g2 go to _body's input slots.
+    _link2_frame(q, qd, params, mat, vec, sc, tag)
+    for l in range(L):
+        cx, sx = sc[_CX, l], sc[_SX, l]
+        cy, sy = sc[_CY, l], sc[_SY, l]
+        c2, s2 = sc[_C2, l], sc[_S2, l]
+        pdx, pdy, pdz = vec[_PDV, 0, l], vec[_PDV, 1, l], vec[_PDV, 2, l]
+        ax, ay = vec[_AV, 0, l], vec[_AV, 1, l]
+        adx, ady, adz = vec[_ADV, 0, l], vec[_ADV, 1, l], vec[_ADV, 2, l]
+        dth1 = qd[0, l]
+        dth2 = qd[1, l]
+        # Body angular velocity of Rt = Rz Ry Rx and its velocity-product rate.
+        wtx = pdx - sy * pdz
+        wty = cx * pdy + sx * cy * pdz
+        wtz = -sx * pdy + cx * cy * pdz
+        ktx = -cy * pdz * pdy
+        kty = (-sx * pdy + cx * cy * pdz) * pdx - sx * sy * pdz * pdy
+        ktz = (-cx * pdy - sx * cy * pdz) * pdx - cx * sy * pdz * pdy
+        q00, q01, q02 = mat[_Q, 0, 0, l], mat[_Q, 0, 1, l], mat[_Q, 0, 2, l]
+        q10, q11, q12 = mat[_Q, 1, 0, l], mat[_Q, 1, 1, l], mat[_Q, 1, 2, l]
+        q20, q21, q22 = mat[_Q, 2, 0, l], mat[_Q, 2, 1, l], mat[_Q, 2, 2, l]
+        # v_A1 = (dtheta1 e3) x a + ad; V2 = Q^T v_A1.
+        vx = -dth1 * ay + adx
+        vy = dth1 * ax + ady
+        vz = adz
+        # g1, read before link 2's g2 replaces it in the slot (as V2 and Om2 replace V, Om).
+        g10, g11, g12 = vec[_GB, 0, l], vec[_GB, 1, l], vec[_GB, 2, l]
+        v20 = q00 * vx + q10 * vy + q20 * vz
+        v21 = q01 * vx + q11 * vy + q21 * vz
+        v22 = q02 * vx + q12 * vy + q22 * vz
+        vec[_VB, 0, l] = v20
+        vec[_VB, 1, l] = v21
+        vec[_VB, 2, l] = v22
+        vec[_GB, 0, l] = q00 * g10 + q10 * g11 + q20 * g12
+        vec[_GB, 1, l] = q01 * g10 + q11 * g11 + q21 * g12
+        vec[_GB, 2, l] = q02 * g10 + q12 * g11 + q22 * g12
+        # omega_t2 = Rz2^T omega_t; omega_Q = omega_t2 + dtheta2 e3; Om2 = Q^T e3 dth1 + omega_Q.
+        w2x = c2 * wtx + s2 * wty
+        w2y = -s2 * wtx + c2 * wty
+        w2z = wtz
+        oqx, oqy, oqz = w2x, w2y, w2z + dth2
+        e3x, e3y, e3z = q20 * dth1, q21 * dth1, q22 * dth1
+        vec[_OMB, 0, l] = e3x + oqx
+        vec[_OMB, 1, l] = e3y + oqy
+        vec[_OMB, 2, l] = e3z + oqz
+        # kappa_V = -omega_Q x V2 + Q^T ((dtheta1 e3) x ad)
+        ux, uy, uz = -dth1 * ady, dth1 * adx, 0.0
+        vec[_KV, 0, l] = -(oqy * v22 - oqz * v21) + q00 * ux + q10 * uy + q20 * uz
+        vec[_KV, 1, l] = -(oqz * v20 - oqx * v22) + q01 * ux + q11 * uy + q21 * uz
+        vec[_KV, 2, l] = -(oqx * v21 - oqy * v20) + q02 * ux + q12 * uy + q22 * uz
         # kappa_O = -omega_Q x (Q^T e3 dtheta1) - (dtheta2 e3) x omega_t2 + Rz2^T kappa_t
-        -(oqy * e3z - oqz * e3y) + dth2 * w2y + c2 * ktx + s2 * kty,
-        -(oqz * e3x - oqx * e3z) - dth2 * w2x - s2 * ktx + c2 * kty,
-        -(oqx * e3y - oqy * e3x) + ktz)
+        vec[_KO, 0, l] = -(oqy * e3z - oqz * e3y) + dth2 * w2y + c2 * ktx + s2 * kty
+        vec[_KO, 1, l] = -(oqz * e3x - oqx * e3z) - dth2 * w2x - s2 * ktx + c2 * kty
+        vec[_KO, 2, l] = -(oqx * e3y - oqy * e3x) + ktz
 
-    # Jacobian of (V2, Omega2) with respect to the frame rates qd[:nf]; that of u2 is the
-    # identity on qd[nf:] and is applied implicitly below.
+    # Jacobian of (V2, Omega2) with respect to the frame rates qd[:nf].
     for k in range(n1):
         t0, t1, t2 = Ta[0, k], Ta[1, k], Ta[2, k]
-        e0 = Tpsi[0, k] - sy * Tpsi[2, k]
-        e1 = cx * Tpsi[1, k] + sx * cy * Tpsi[2, k]
-        e2 = -sx * Tpsi[1, k] + cx * cy * Tpsi[2, k]
-        for r in range(3):
-            J2[r, 2 + k] = Q[0, r] * t0 + Q[1, r] * t1 + Q[2, r] * t2
-        J2[3, 2 + k] = c2 * e0 + s2 * e1
-        J2[4, 2 + k] = -s2 * e0 + c2 * e1
-        J2[5, 2 + k] = e2
+        p0, p1, p2 = Tpsi[0, k], Tpsi[1, k], Tpsi[2, k]
+        for l in range(L):
+            cx, sx = sc[_CX, l], sc[_SX, l]
+            cy, sy = sc[_CY, l], sc[_SY, l]
+            c2, s2 = sc[_C2, l], sc[_S2, l]
+            e0 = p0 - sy * p2
+            e1 = cx * p1 + sx * cy * p2
+            e2 = -sx * p1 + cx * cy * p2
+            for r in range(3):
+                J2[r, 2 + k, l] = (mat[_Q, 0, r, l] * t0 + mat[_Q, 1, r, l] * t1
+                                   + mat[_Q, 2, r, l] * t2)
+            J2[3, 2 + k, l] = c2 * e0 + s2 * e1
+            J2[4, 2 + k, l] = -s2 * e0 + c2 * e1
+            J2[5, 2 + k, l] = e2
     for r in range(3):
-        J2[r, 0] = -Q[0, r] * ay + Q[1, r] * ax
-        J2[3 + r, 0] = Q[2, r]
-        J2[r, 1] = 0.0
-        J2[3 + r, 1] = 0.0
-    J2[5, 1] = 1.0
-    s_b = _body(b2, q2, qd2, V2, Om2, g2, Mb2, rb2, Z, Zu, Y, mat)
-    v_grav -= (g2[0] * s_b[0] + g2[1] * s_b[1] + g2[2] * s_b[2]
-               + b2[0] * (g1[0] * ax + g1[1] * ay + g1[2] * az))
+        for l in range(L):
+            J2[r, 0, l] = -mat[_Q, 0, r, l] * vec[_AV, 1, l] + mat[_Q, 1, r, l] * vec[_AV, 0, l]
+            J2[3 + r, 0, l] = mat[_Q, 2, r, l]
+            J2[r, 1, l] = 0.0
+            J2[3 + r, 1, l] = 0.0
+    for l in range(L):
+        J2[5, 1, l] = 1.0
+    _body(b2, q2, qd2, Mb2, rb2, Z, Zu, Y, mat, vec, sc, tag)
+    m2 = b2[0]
+    for l in range(L):
+        sc[_VG, l] -= (vec[_GB, 0, l] * vec[_S, 0, l] + vec[_GB, 1, l] * vec[_S, 1, l]
+                       + vec[_GB, 2, l] * vec[_S, 2, l]
+                       + m2 * (vec[_G1, 0, l] * vec[_AV, 0, l] + vec[_G1, 1, l] * vec[_AV, 1, l]
+                               + vec[_G1, 2, l] * vec[_AV, 2, l]))
     nb = 6 + n2
     for i in range(nb):
-        acc = 0.0
-        for j in range(6):
-            acc += Mb2[i, j] * kappa[j]
-        rb2[i] -= acc
+        for l in range(L):
+            acc = 0.0
+            for j in range(3):
+                acc += Mb2[i, j, l] * vec[_KV, j, l]
+            for j in range(3):
+                acc += Mb2[i, 3 + j, l] * vec[_KO, j, l]
+            rb2[i, l] -= acc
     # M += J2^T Mb2 J2 and f += J2^T rb2 with J2 = [[J2_frame, 0], [0, I]].
     for i in range(nb):
         for j in range(nf):
-            acc = 0.0
-            for r in range(6):
-                acc += Mb2[i, r] * J2[r, j]
-            MJ[i, j] = acc
+            for l in range(L):
+                acc = 0.0
+                for r in range(6):
+                    acc += Mb2[i, r, l] * J2[r, j, l]
+                MJ[i, j, l] = acc
         for k in range(n2):
-            MJ[i, nf + k] = Mb2[i, 6 + k]
+            for l in range(L):
+                MJ[i, nf + k, l] = Mb2[i, 6 + k, l]
     for i in range(nf):
-        acc = 0.0
-        for r in range(6):
-            acc += J2[r, i] * rb2[r]
-        f[i] += acc
-        for j in range(nq):
+        for l in range(L):
             acc = 0.0
             for r in range(6):
-                acc += J2[r, i] * MJ[r, j]
-            M[i, j] += acc
-    for k in range(n2):
-        f[nf + k] += rb2[6 + k]
+                acc += J2[r, i, l] * rb2[r, l]
+            f[i, l] += acc
         for j in range(nq):
-            M[nf + k, j] += MJ[6 + k, j]
+            for l in range(L):
+                acc = 0.0
+                for r in range(6):
+                    acc += J2[r, i, l] * MJ[r, j, l]
+                M[i, j, l] += acc
+    for k in range(n2):
+        for l in range(L):
+            f[nf + k, l] += rb2[6 + k, l]
+        for j in range(nq):
+            for l in range(L):
+                M[nf + k, j, l] += MJ[6 + k, j, l]
 
-    return v_grav
 
-
-@njit(cache=True, inline="always")
-def accelerations(x, tau, params, qdd, ws):
-    """``qdd`` of one arm (state ``x``, torques ``tau``) into ``qdd``; ``params`` from
-    :func:`pack`, ``ws`` from :func:`workspace`."""
-    _assemble(x, tau, params, ws)
-    M, f = ws[8], ws[9]
+@njit(inline="always", **_OPTS)
+def _solve(ws, qdd):
+    """``qdd (nq, L)`` solving the ``M qdd = f`` that :func:`_assemble` left in ``ws``: a
+    Cholesky factorisation per lane, in place."""
+    M, f, sc, bad = ws[8], ws[9], ws[13], ws[14]
     nq = f.shape[0]
-    # Cholesky solve M qdd = f in place (M is symmetric positive definite).
+    L = len(ws[15])
+    for l in range(L):
+        bad[l] = False
+    # Cholesky solve M qdd = f in place, every lane; a lane whose pivot is not positive gets
+    # NaN accelerations (its later values are discarded).
     for j in range(nq):
-        d = M[j, j]
+        for l in range(L):
+            sc[_D, l] = M[j, j, l]
         for k in range(j):
-            d -= M[j, k] * M[j, k]
-        if d <= 0.0:
-            for i in range(nq):
-                qdd[i] = np.nan
-            return
-        d = np.sqrt(d)
-        M[j, j] = d
+            for l in range(L):
+                sc[_D, l] -= M[j, k, l] * M[j, k, l]
+        for l in range(L):
+            d = sc[_D, l]
+            bad[l] |= d <= 0.0
+            d = np.sqrt(d)
+            sc[_D, l] = d
+            M[j, j, l] = d
         for i in range(j + 1, nq):
-            acc = M[i, j]
             for k in range(j):
-                acc -= M[i, k] * M[j, k]
-            M[i, j] = acc / d
+                for l in range(L):
+                    M[i, j, l] -= M[i, k, l] * M[j, k, l]
+            for l in range(L):
+                M[i, j, l] = M[i, j, l] / sc[_D, l]
     for i in range(nq):
-        acc = f[i]
         for k in range(i):
-            acc -= M[i, k] * f[k]
-        f[i] = acc / M[i, i]
+            for l in range(L):
+                f[i, l] -= M[i, k, l] * f[k, l]
+        for l in range(L):
+            f[i, l] = f[i, l] / M[i, i, l]
     for i in range(nq - 1, -1, -1):
-        acc = f[i]
+        for l in range(L):
+            qdd[i, l] = f[i, l]
         for k in range(i + 1, nq):
-            acc -= M[k, i] * qdd[k]
-        qdd[i] = acc / M[i, i]
+            for l in range(L):
+                qdd[i, l] -= M[k, i, l] * qdd[k, l]
+        for l in range(L):
+            qdd[i, l] = qdd[i, l] / M[i, i, l]
+    for l in range(L):
+        if bad[l]:
+            for i in range(nq):
+                qdd[i, l] = np.nan
 
 
-@njit(cache=True)
-def _rhs(x, tau, params, out, ws):
+@njit(**_OPTS)
+def _evaluate(x, tau, params, out, ws, mode):
+    """One block ``x (nx, L)``: the state derivative into ``out (nx, L)`` (``mode`` _STEP or
+    _RHS), or the kinetic, elastic and gravity energies into ``out[:3]`` (_ENERGIES)."""
     nq = x.shape[0] // 2
-    out[:nq] = x[nq:]
-    accelerations(x, tau, params, out[nq:], ws)
-
-
-@njit(cache=True)
-def _rk4_arm(x, tau, dt, substeps, params, ws, k1, k2, k3, k4, xs):
-    """Advance one arm's state ``x`` in place by ``dt`` in ``substeps`` RK4 steps."""
-    nx = x.shape[0]
-    h = dt / substeps
-    for _ in range(substeps):
-        _rhs(x, tau, params, k1, ws)
-        for i in range(nx):
-            xs[i] = x[i] + 0.5 * h * k1[i]
-        _rhs(xs, tau, params, k2, ws)
-        for i in range(nx):
-            xs[i] = x[i] + 0.5 * h * k2[i]
-        _rhs(xs, tau, params, k3, ws)
-        for i in range(nx):
-            xs[i] = x[i] + h * k3[i]
-        _rhs(xs, tau, params, k4, ws)
-        for i in range(nx):
-            x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-
-
-@njit(cache=True, nogil=True)
-def rk4_period(states, torques, dt, substeps, params):
-    """Advance every row of ``states (B, nx)`` by ``dt`` with ``torques (B, 2)`` held."""
-    batch, nx = states.shape
-    out = states.copy()
-    ws = workspace(params[0], params[1])
-    k1, k2, k3, k4, xs = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
-                          np.empty(nx))
-    for b in range(batch):
-        _rk4_arm(out[b], torques[b], dt, substeps, params, ws, k1, k2, k3, k4, xs)
-    return out
-
-
-@njit(cache=True)
-def rhs_batch(states, torques, params):
-    """State derivatives of every row of ``states (B, nx)``."""
-    out = np.empty_like(states)
-    ws = workspace(params[0], params[1])
-    for b in range(states.shape[0]):
-        _rhs(states[b], torques[b], params, out[b], ws)
-    return out
-
-
-@njit(cache=True)
-def energies_batch(states, params):
-    """Kinetic, elastic and gravity energy of every row of ``states (B, nx)``: ``(B, 3)``."""
-    batch, nx = states.shape
-    nq = nx // 2
-    Kmat = params[8]
-    out = np.empty((batch, 3))
-    ws = workspace(params[0], params[1])
-    tau = np.zeros(2)
-    for b in range(batch):
-        x = states[b]
-        v_grav = _assemble(x, tau, params, ws)
-        M = ws[8]
-        kinetic = 0.0
-        elastic = 0.0
+    L = len(ws[15])
+    _assemble(x, tau, params, ws)
+    if mode == _ENERGIES:
+        M, sc = ws[8], ws[13]
+        Kmat = params[8]
+        for r in range(3):
+            for l in range(L):
+                out[r, l] = 0.0
         for i in range(nq):
             for j in range(nq):
-                kinetic += x[nq + i] * M[i, j] * x[nq + j]
-                elastic += x[i] * Kmat[i, j] * x[j]
-        out[b, 0] = 0.5 * kinetic
-        out[b, 1] = 0.5 * elastic
-        out[b, 2] = v_grav
+                kij = Kmat[i, j]
+                for l in range(L):
+                    out[0, l] += x[nq + i, l] * M[i, j, l] * x[nq + j, l]
+                    out[1, l] += x[i, l] * kij * x[j, l]
+        for l in range(L):
+            out[0, l] *= 0.5
+            out[1, l] *= 0.5
+            out[2, l] = sc[_VG, l]
+        return
+    for i in range(nq):
+        for l in range(L):
+            out[i, l] = x[nq + i, l]
+    _solve(ws, out[nq:])
+
+
+@njit(inline="always", **_OPTS)
+def _tip(q, params, ws, out, o):
+    """Tip B of a block ``q (>= nq, L)`` in world axes into ``out[o:o + 3]``:
+    ``Rz(theta1) (a + Q (L2 e1 + Tb q2))`` (:func:`_link2_frame`)."""
+    n1, Tb, L2 = params[0], params[10], params[11]
+    mat, vec, sc, tag = ws[3], ws[12], ws[13], ws[15]
+    L = len(tag)
+    nf = 2 + n1
+    _link2_frame(q, q, params, mat, vec, sc, tag)
+    for l in range(L):
+        lx = L2
+        ly = lz = 0.0
+        for k in range(Tb.shape[1]):
+            lx += Tb[0, k] * q[nf + k, l]
+            ly += Tb[1, k] * q[nf + k, l]
+            lz += Tb[2, k] * q[nf + k, l]
+        bx = vec[_AV, 0, l] + mat[_Q, 0, 0, l] * lx + mat[_Q, 0, 1, l] * ly + mat[_Q, 0, 2, l] * lz
+        by = vec[_AV, 1, l] + mat[_Q, 1, 0, l] * lx + mat[_Q, 1, 1, l] * ly + mat[_Q, 1, 2, l] * lz
+        bz = vec[_AV, 2, l] + mat[_Q, 2, 0, l] * lx + mat[_Q, 2, 1, l] * ly + mat[_Q, 2, 2, l] * lz
+        c1, s1 = np.cos(q[0, l]), np.sin(q[0, l])
+        out[o, l] = c1 * bx - s1 * by
+        out[o + 1, l] = s1 * bx + c1 * by
+        out[o + 2, l] = bz
+
+
+@njit(**_OPTS)
+def _tip_motion(x, params, ws, h, xs, out):
+    """Tip B, its velocity (the central difference ``(tip(q + h qd) - tip(q - h qd)) / 2h``)
+    and the rigid arm's tip at the same joint angles, of a block ``x (nx, L)``: ``out (9, L)``.
+    """
+    nq = x.shape[0] // 2
+    L = len(ws[15])
+    L1, L2 = params[6][0], params[11]
+    for m in range(3):
+        step = (0.0, h, -h)[m]
+        for i in range(nq):
+            for l in range(L):
+                xs[i, l] = x[i, l] + step * x[nq + i, l]
+        _tip(xs, params, ws, out, 3 * m)
+    for l in range(L):
+        for r in range(3):
+            out[3 + r, l] = (out[3 + r, l] - out[6 + r, l]) / (2.0 * h)
+        th1, th12 = x[0, l], x[0, l] + x[1, l]
+        out[6, l] = L1 * np.cos(th1) + L2 * np.cos(th12)
+        out[7, l] = L1 * np.sin(th1) + L2 * np.sin(th12)
+        out[8, l] = 0.0
+
+
+@njit(**_OPTS)
+def _rk4_block(x, tau, dt, substeps, params, ws, k1, k2, k3, k4, xs):
+    """Advance a block ``x (nx, L)`` in place by ``dt`` in ``substeps`` RK4 steps."""
+    nx = x.shape[0]
+    L = len(ws[15])
+    h = dt / substeps
+    for _ in range(substeps):
+        _evaluate(x, tau, params, k1, ws, _STEP)
+        for i in range(nx):
+            for l in range(L):
+                xs[i, l] = x[i, l] + 0.5 * h * k1[i, l]
+        _evaluate(xs, tau, params, k2, ws, _STEP)
+        for i in range(nx):
+            for l in range(L):
+                xs[i, l] = x[i, l] + 0.5 * h * k2[i, l]
+        _evaluate(xs, tau, params, k3, ws, _STEP)
+        for i in range(nx):
+            for l in range(L):
+                xs[i, l] = x[i, l] + h * k3[i, l]
+        _evaluate(xs, tau, params, k4, ws, _STEP)
+        for i in range(nx):
+            for l in range(L):
+                x[i, l] += (h / 6.0) * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
+
+
+@njit(nogil=True, **_OPTS)
+def _run(mode, states, torques, dt, substeps, params, tag):
+    """Every row of ``states (B, nx)`` with ``torques (B, 2)`` held, in blocks of
+    ``len(tag)`` arms, by ``mode``: one RK4 period of ``dt`` (``(B, nx)`` new states), the state
+    derivatives (``(B, nx)``), the energies (``(B, 3)``) or :func:`_tip_motion` with
+    ``h = dt`` (``(B, 9)``)."""
+    batch, nx = states.shape
+    L = len(tag)
+    width = nx
+    if mode == _ENERGIES:
+        width = 3
+    elif mode == _TIPS:
+        width = 9
+    out = np.empty((batch, width))
+    if batch == 0:
+        return out
+    ws = workspace(params[0], params[1], tag)
+    x = np.empty((nx, L))
+    tau = np.empty((2, L))
+    k1, k2, k3, k4, xs = (np.empty((nx, L)), np.empty((nx, L)), np.empty((nx, L)),
+                          np.empty((nx, L)), np.empty((nx, L)))
+    tips = np.empty((9, L))
+    for b0 in range(0, batch, L):
+        for l in range(L):
+            row = min(b0 + l, batch - 1)  # pad the last block by repeating the last row
+            for i in range(nx):
+                x[i, l] = states[row, i]
+            tau[0, l] = torques[row, 0]
+            tau[1, l] = torques[row, 1]
+        if mode == _STEP:
+            _rk4_block(x, tau, dt, substeps, params, ws, k1, k2, k3, k4, xs)
+            result = x
+        elif mode == _TIPS:
+            _tip_motion(x, params, ws, dt, xs, tips)
+            result = tips
+        else:
+            _evaluate(x, tau, params, k1, ws, mode)
+            result = k1
+        for l in range(min(L, batch - b0)):
+            for i in range(out.shape[1]):
+                out[b0 + l, i] = result[i, l]
     return out
+
+
+def _tag(batch: int, lanes: int | None):
+    return lane_tag(lanes_for(batch) if lanes is None else lanes)
+
+
+def _rows(a) -> np.ndarray:
+    """`a` as a writeable C-contiguous float64 array: one array type, so that no second
+    specialisation compiles for a read-only or strided input."""
+    a = np.ascontiguousarray(a, dtype=float)
+    return a if a.flags.writeable else a.copy()
+
+
+def rk4_period(states, torques, dt, substeps, params, lanes=None):
+    """Every row of ``states (B, nx)`` advanced by ``dt`` in ``substeps`` RK4 steps with
+    ``torques (B, 2)`` held, in blocks of ``lanes`` arms (default :func:`lanes_for`); a new
+    array. Every ``lanes`` gives the same result bit for bit."""
+    return _run(_STEP, _rows(states), _rows(torques), float(dt), int(substeps), params,
+                _tag(states.shape[0], lanes))
+
+
+def rhs_batch(states, torques, params, lanes=None):
+    """State derivatives of every row of ``states (B, nx)``."""
+    return _run(_RHS, _rows(states), _rows(torques), 0.0, 1, params,
+                _tag(states.shape[0], lanes))
+
+
+def energies_batch(states, params, lanes=None):
+    """Kinetic, elastic and gravity energy of every row of ``states (B, nx)``: ``(B, 3)``."""
+    return _run(_ENERGIES, _rows(states), np.zeros((states.shape[0], 2)), 0.0, 1, params,
+                _tag(states.shape[0], lanes))
+
+
+def tip_motion_batch(states, h, params, lanes=None):
+    """Tip B, its velocity (central difference of step ``h`` along ``qd``) and the rigid-arm
+    tip of every row of ``states (B, nx)``: ``(B, 9)``."""
+    return _run(_TIPS, _rows(states), np.zeros((states.shape[0], 2)), float(h), 1, params,
+                _tag(states.shape[0], lanes))
 
 
 _PARAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -494,7 +826,7 @@ def energies(model, states):
 
 
 def pack(model) -> tuple:
-    """The model's arrays in the layout :func:`accelerations` expects: contiguous float64,
+    """The model's arrays in the layout :func:`_assemble` expects: contiguous float64,
     except ``Sab``, stored as the nonzeros of its ``(9 n, n)`` reshape in compressed-row form
     (int64 row pointers and column indices, float64 values)."""
     def body(inv):
@@ -513,4 +845,6 @@ def pack(model) -> tuple:
             np.ascontiguousarray(b1.tip_rotation, float),
             np.array([model.config.links[0].length, 0.0, 0.0]),
             np.ascontiguousarray(model.gravity, float),
-            np.ascontiguousarray(model.K, float), np.ascontiguousarray(model.D, float))
+            np.ascontiguousarray(model.K, float), np.ascontiguousarray(model.D, float),
+            np.ascontiguousarray(b2.tip_displacement, float),
+            float(model.config.links[1].length))

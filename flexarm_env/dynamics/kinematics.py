@@ -2,21 +2,19 @@
 and each link's tip deflections and twist in its own frame.
 
 All functions take a batch of generalised coordinates ``q (B, nq)`` (a single ``(nq,)`` vector
-also works and gives unbatched results). Tip B and the rigid-arm tip are compiled scalar loops
-(:func:`~flexarm_env.dynamics.kernel.njit`; plain Python when numba is off): for the few rows an
-environment step needs, numpy's per-call overhead dominates (three tip positions: about 30 us
-through numpy, 2 us compiled).
+also works and gives unbatched results). Tip B and its velocity come from the compiled kernel
+(:func:`~flexarm_env.dynamics.kernel.tip_motion_batch`, the same frame chain as its equations
+of motion): for the few rows an environment step needs, numpy's per-call overhead would
+dominate.
 """
 
 from __future__ import annotations
 
-import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from flexarm_env.dynamics.kernel import njit
+from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.model import FlexArmModel
 
 
@@ -46,104 +44,11 @@ def link_points(model: FlexArmModel, q: np.ndarray, link: int, x: np.ndarray) ->
     return pts[0] if single else pts
 
 
-@njit(cache=True, inline="always")
-def _tip(q, n1, Ta, Tpsi, a0, Tb, L2):
-    """Tip B of one configuration ``q (>= nq,)`` as a 3-tuple: ``Rz(theta1) (a + Rt Rz(theta2)
-    (L2 e1 + Tb q2))`` with ``a``, ``Rt`` link 1's tip point and rotation (:meth:`FlexArmModel
-    .frames`)."""
-    ax = ay = az = px = py = pz = 0.0
-    for k in range(n1):
-        x = q[2 + k]
-        ax += Ta[0, k] * x
-        ay += Ta[1, k] * x
-        az += Ta[2, k] * x
-        px += Tpsi[0, k] * x
-        py += Tpsi[1, k] * x
-        pz += Tpsi[2, k] * x
-    lx = ly = lz = 0.0
-    for k in range(Tb.shape[1]):
-        x = q[2 + n1 + k]
-        lx += Tb[0, k] * x
-        ly += Tb[1, k] * x
-        lz += Tb[2, k] * x
-    lx += L2
-    c, s = math.cos(q[1]), math.sin(q[1])
-    lx, ly = c * lx - s * ly, s * lx + c * ly
-    c, s = math.cos(px), math.sin(px)
-    ly, lz = c * ly - s * lz, s * ly + c * lz
-    c, s = math.cos(py), math.sin(py)
-    lx, lz = c * lx + s * lz, c * lz - s * lx
-    c, s = math.cos(pz), math.sin(pz)
-    lx, ly = c * lx - s * ly, s * lx + c * ly
-    lx += a0[0] + ax
-    ly += a0[1] + ay
-    lz += a0[2] + az
-    c, s = math.cos(q[0]), math.sin(q[0])
-    return c * lx - s * ly, s * lx + c * ly, lz
-
-
-@njit(cache=True, inline="always")
-def _rigid_tip(th1, th2, L1, L2):
-    """Tip of the rigid arm at joint angles ``th1, th2`` as a 3-tuple."""
-    a12 = th1 + th2
-    return (L1 * math.cos(th1) + L2 * math.cos(a12), L1 * math.sin(th1) + L2 * math.sin(a12),
-            0.0)
-
-
-@njit(cache=True)
-def _tips(q, n1, Ta, Tpsi, a0, Tb, L2):
-    out = np.empty((q.shape[0], 3))
-    for b in range(q.shape[0]):
-        out[b, 0], out[b, 1], out[b, 2] = _tip(q[b], n1, Ta, Tpsi, a0, Tb, L2)
-    return out
-
-
-@njit(cache=True)
-def _rigid_tips(theta, L1, L2):
-    out = np.empty((theta.shape[0], 3))
-    for b in range(theta.shape[0]):
-        out[b, 0], out[b, 1], out[b, 2] = _rigid_tip(theta[b, 0], theta[b, 1], L1, L2)
-    return out
-
-
-@njit(cache=True)
-def _tip_motion(states, h, n1, Ta, Tpsi, a0, Tb, L1, L2):
-    batch, nx = states.shape
-    nq = nx // 2
-    out = np.empty((batch, 9))
-    plus = np.empty(nq)
-    minus = np.empty(nq)
-    for b in range(batch):
-        x = states[b]
-        for i in range(nq):
-            plus[i] = x[i] + h * x[nq + i]
-            minus[i] = x[i] - h * x[nq + i]
-        tip = _tip(x, n1, Ta, Tpsi, a0, Tb, L2)
-        tp = _tip(plus, n1, Ta, Tpsi, a0, Tb, L2)
-        tm = _tip(minus, n1, Ta, Tpsi, a0, Tb, L2)
-        rigid = _rigid_tip(x[0], x[1], L1, L2)
-        for r in range(3):
-            out[b, r] = tip[r]
-            out[b, 3 + r] = (tp[r] - tm[r]) / (2.0 * h)
-            out[b, 6 + r] = rigid[r]
-    return out
-
-
-@functools.lru_cache(maxsize=16)
-def _args(model: FlexArmModel) -> tuple:
-    """``(n1, Ta, Tpsi, a0, Tb, L1, L2)`` of `model` for the compiled loops (built once)."""
-    b1, b2 = model.bodies
-    c = np.ascontiguousarray
-    L1, L2 = (float(link.length) for link in model.config.links)
-    return (int(b1.n), c(b1.tip_displacement, float), c(b1.tip_rotation, float),
-            np.array([L1, 0.0, 0.0]), c(b2.tip_displacement, float), L1, L2)
-
-
 def tip_position(model: FlexArmModel, q: np.ndarray) -> np.ndarray:
     """Tip B of the flexible arm (link 2's deformed tip) in world axes."""
     qb, single = _batch(q)
-    n1, Ta, Tpsi, a0, Tb, _, L2 = _args(model)
-    tip = _tips(np.ascontiguousarray(qb), n1, Ta, Tpsi, a0, Tb, L2)
+    states = np.concatenate([qb, np.zeros_like(qb)], axis=1)
+    tip = kernel.tip_motion_batch(states, 1.0, kernel.params(model))[:, :3]
     return tip[0] if single else tip
 
 
@@ -154,17 +59,17 @@ def tip_motion(model: FlexArmModel, states: np.ndarray, step: float) -> np.ndarr
     The velocity is the central difference of :func:`tip_position` along ``qd``:
     ``(tip(q + step qd) - tip(q - step qd)) / (2 step)``. One compiled pass over the rows.
     """
-    n1, Ta, Tpsi, a0, Tb, L1, L2 = _args(model)
-    out = _tip_motion(np.ascontiguousarray(states, dtype=float), float(step), n1, Ta, Tpsi, a0,
-                      Tb, L1, L2)
-    return out.reshape(-1, 3, 3)
+    X = np.ascontiguousarray(np.atleast_2d(states), dtype=float)
+    return kernel.tip_motion_batch(X, step, kernel.params(model)).reshape(-1, 3, 3)
 
 
 def rigid_tip_position(model: FlexArmModel, theta: np.ndarray) -> np.ndarray:
     """Tip of the rigid arm with the same joint angles ``theta (B, 2)``."""
-    th = np.ascontiguousarray(np.atleast_2d(np.asarray(theta, dtype=float)))
-    _, _, _, _, _, L1, L2 = _args(model)
-    tip = _rigid_tips(th, L1, L2)
+    th = np.atleast_2d(np.asarray(theta, dtype=float))
+    L1, L2 = (float(link.length) for link in model.config.links)
+    a12 = th[:, 0] + th[:, 1]
+    tip = np.stack([L1 * np.cos(th[:, 0]) + L2 * np.cos(a12),
+                    L1 * np.sin(th[:, 0]) + L2 * np.sin(a12), np.zeros_like(a12)], axis=-1)
     return tip[0] if np.ndim(theta) == 1 else tip
 
 
