@@ -100,8 +100,8 @@ _OPTS = dict(cache=True, error_model="numpy")
 # What _run computes per block.
 _STEP, _RHS, _ENERGIES, _TIPS = 0, 1, 2, 3
 
-# Planes of the (7, 3, 3, L) workspace ``mat``.
-_R2, _W, _J, _A, _SK, _RT, _Q = 0, 1, 2, 3, 4, 5, 6
+# Planes of the (6, 3, 3, L) workspace ``mat``.
+_R2, _W, _J, _A, _SK, _Q = 0, 1, 2, 3, 4, 5
 
 # 3-vector slots of the (NVEC, 3, L) workspace ``vec``.
 (_VB, _OMB, _GB, _S, _SU, _OXV, _OXS, _OXOXS, _OXSU, _JOM, _OXJOM, _SXOXV,
@@ -109,9 +109,8 @@ _R2, _W, _J, _A, _SK, _RT, _Q = 0, 1, 2, 3, 4, 5, 6
 _NVEC = 20
 
 # Scalar slots of the (NSC, L) workspace ``sc``.
-(_TR, _TRW, _OMSQ, _ACC, _GRAV, _C1, _S1, _CX, _SX, _CY, _SY, _CZ, _SZ, _C2, _S2,
- _D, _VG) = range(17)
-_NSC = 17
+(_TR, _TRW, _OMSQ, _C1, _S1, _CX, _SX, _CY, _SY, _CZ, _SZ, _C2, _S2, _D, _VG) = range(15)
+_NSC = 15
 
 
 @njit(**_OPTS)
@@ -121,7 +120,7 @@ def workspace(n1, n2, tag):
     nq = 2 + n1 + n2
     nmax = max(n1, n2, 1)
     return (np.empty((3, 3, nmax, L)), np.empty((3, 3, nmax, L)), np.empty((3, 3, nmax, L)),
-            np.empty((7, 3, 3, L)),
+            np.empty((6, 3, 3, L)),
             np.empty((6 + n1, 6 + n1, L)), np.empty((6 + n1, L)),
             np.empty((6 + n2, 6 + n2, L)), np.empty((6 + n2, L)),
             np.empty((nq, nq, L)), np.empty((nq, L)), np.empty((6, 2 + n1, L)),
