@@ -144,17 +144,45 @@ def _cross(vec, a, b, o, tag):
 
 
 @njit(**_OPTS)
+def _quadratic_forms(G, q, u, gq, sc, half, uu, uq, tag):
+    """``gq[0, :n] = G q``, ``sc[half] = q G q / 2``, ``sc[uu] = u G u`` and ``sc[uq] = u G q``
+    for ``q, u (n, L)``: the foreshortening's forms of a body's ``G_m`` and of link 1's
+    ``H_tip``."""
+    n = q.shape[0]
+    L = len(tag)
+    for l in range(L):
+        sc[half, l] = 0.0
+        sc[uu, l] = 0.0
+        sc[uq, l] = 0.0
+    for k in range(n):
+        for l in range(L):
+            gq[0, k, l] = 0.0
+        for m in range(n):
+            g = G[k, m]
+            for l in range(L):
+                gq[0, k, l] += g * q[m, l]
+                sc[uu, l] += u[k, l] * g * u[m, l]
+        for l in range(L):
+            sc[half, l] += 0.5 * q[k, l] * gq[0, k, l]
+            sc[uq, l] += u[k, l] * gq[0, k, l]
+
+
+@njit(**_OPTS)
 def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
     """The foreshortening's corrections to one body's ``M_b``, ``J`` (``mat[_J]``), ``W``
     (``mat[_W]``), N rows (``vec[_NX]``) and elastic rows (``gq[1]``), summed over its mass
     points (:func:`flexarm_env.dynamics.body.body_terms`); ``mat[_A]`` and ``vec[_OXV]`` are
-    read. A separate compiled function: it keeps :func:`_body`'s compile time down."""
+    read. Each point's sums run over its active coordinates only (``A_idx[A_ptr[p]:A_ptr[p +
+    1]]``, :func:`pack`): a point of a full FE link moves with the slopes of the elements
+    between it and the hub only. A separate compiled function: it keeps :func:`_body`'s
+    compile time down."""
     m_pts, x_pts, S_pts, H_pts = body[12], body[13], body[14], body[15]
-    n = q.shape[0]
+    A_ptr, A_idx = body[16], body[17]
     L = len(tag)
     for p in range(m_pts.shape[0]):
         mp = m_pts[p]
         xp = x_pts[p]
+        a0, a1 = A_ptr[p], A_ptr[p + 1]
         for l in range(L):
             sc[_FC, l] = 0.0
             sc[_FF, l] = 0.0
@@ -163,10 +191,12 @@ def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
                 vec[_RHO, a, l] = 0.0
                 vec[_SPU, a, l] = 0.0
             vec[_RHO, 0, l] = xp
-        for k in range(n):
+        for j in range(a0, a1):
+            k = A_idx[j]
             for l in range(L):
                 gq[2, k, l] = 0.0
-            for m in range(n):
+            for i in range(a0, a1):
+                m = A_idx[i]
                 h = H_pts[p, k, m]
                 for l in range(L):
                     gq[2, k, l] += h * q[m, l]
@@ -218,7 +248,8 @@ def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
             vec[_DP, 0, l] = mat[_A, 0, 0, l] * f - c
             vec[_DP, 1, l] = mat[_A, 1, 0, l] * f - 2.0 * w * om2
             vec[_DP, 2, l] = mat[_A, 2, 0, l] * f + 2.0 * w * om1
-        for k in range(n):
+        for j in range(a0, a1):
+            k = A_idx[j]
             sx, sy, sz = S_pts[p, 0, k], S_pts[p, 1, k], S_pts[p, 2, k]
             for l in range(L):
                 f = sc[_FF, l]
@@ -231,7 +262,8 @@ def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
                 M_b[6 + k, 5, l] += m2
                 gq[1, k, l] += mp * (sx * vec[_DP, 0, l] + sy * vec[_DP, 1, l]
                                      + sz * vec[_DP, 2, l] - gk * sc[_FACC, l])
-            for m in range(n):
+            for i in range(a0, a1):
+                m = A_idx[i]
                 sxm = S_pts[p, 0, m]
                 for l in range(L):
                     gk = gq[2, k, l]
@@ -251,22 +283,10 @@ def _body(body, q, u, M_b, r_b, Z, Zu, Y, mat, vec, sc, tag, gq):
     n = q.shape[0]
     L = len(tag)
     # Foreshortening: G_m q, q G_m q / 2, u G_m u and u G_m q.
-    for l in range(L):
-        sc[_FA, l] = 0.0
-        sc[_FUU, l] = 0.0
-        sc[_FSU, l] = 0.0
+    _quadratic_forms(G_m, q, u, gq, sc, _FA, _FUU, _FSU, tag)
     for k in range(n):
         for l in range(L):
-            gq[0, k, l] = 0.0
             gq[1, k, l] = 0.0
-        for m in range(n):
-            gm = G_m[k, m]
-            for l in range(L):
-                gq[0, k, l] += gm * q[m, l]
-                sc[_FUU, l] += u[k, l] * gm * u[m, l]
-        for l in range(L):
-            sc[_FA, l] += 0.5 * q[k, l] * gq[0, k, l]
-            sc[_FSU, l] += u[k, l] * gq[0, k, l]
     for a in range(3):
         for b in range(3):
             for k in range(n):
@@ -454,21 +474,7 @@ def _link2_frame(q, qd, params, mat, vec, sc, tag, gq):
     L = len(tag)
     q1 = q[2:2 + n1]
     qd1 = qd[2:2 + n1]
-    for l in range(L):
-        sc[_FA, l] = 0.0
-        sc[_FSU, l] = 0.0
-        sc[_FHH, l] = 0.0
-    for k in range(n1):
-        for l in range(L):
-            gq[0, k, l] = 0.0
-        for m in range(n1):
-            h = Ht[k, m]
-            for l in range(L):
-                gq[0, k, l] += h * q1[m, l]
-                sc[_FHH, l] += qd1[k, l] * h * qd1[m, l]
-        for l in range(L):
-            sc[_FA, l] += 0.5 * q1[k, l] * gq[0, k, l]
-            sc[_FSU, l] += qd1[k, l] * gq[0, k, l]
+    _quadratic_forms(Ht, q1, qd1, gq, sc, _FA, _FHH, _FSU, tag)
     for r in range(3):
         ar = a0[r]
         for l in range(L):
@@ -990,6 +996,16 @@ def energies(model, states):
     return Energies(e[:, 0], e[:, 1], e[:, 2])
 
 
+def _active_coordinates(inv) -> tuple:
+    """``(A_ptr, A_idx)``: for each mass point, in compressed-row form, the coordinates its
+    ``H_p`` (rows or columns) or ``S_p`` touch; the others add exact zeros to its sums."""
+    H = np.asarray(inv.H_points, float)
+    S = np.asarray(inv.S_points, float)
+    active = ((H != 0.0).any(axis=2) | (H != 0.0).any(axis=1) | (S != 0.0).any(axis=1))
+    A_ptr = np.concatenate(([0], np.cumsum(active.sum(axis=1)))).astype(np.int64)
+    return A_ptr, np.ascontiguousarray(np.nonzero(active)[1], np.int64)
+
+
 def pack(model) -> tuple:
     """The model's arrays in the layout :func:`_assemble` expects: contiguous float64,
     except ``Sab``, stored as the nonzeros of its ``(9 n, n)`` reshape in compressed-row form
@@ -1005,7 +1021,7 @@ def pack(model) -> tuple:
                 c(inv.D, float), S_ptr, S_idx, c(S[nonzero]), c(inv.I_rot, float),
                 c(inv.P, float), c(inv.M_uu, float), c(inv.G_m, float),
                 c(inv.m_points, float), c(inv.x_points, float), c(inv.S_points, float),
-                c(inv.H_points, float))
+                c(inv.H_points, float)) + _active_coordinates(inv)
     b1, b2 = model.bodies
     return (int(b1.n), int(b2.n), body(b1), body(b2),
             np.ascontiguousarray(b1.tip_displacement, float),
