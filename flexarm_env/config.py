@@ -563,10 +563,9 @@ class ArmConfig(Validated):
     geometric_stiffening : bool
         Keep the links' second-order axial foreshortening, which stiffens a link under the
         axial load of its own rotation, of the frame's acceleration and of gravity
-        (:mod:`flexarm_env.dynamics.body`). Default False for now: the classical linear
-        floating-frame model of the paper, accurate at slow link rates only; the default
-        becomes True once the stored references (env rollouts, the full-model reference, the
-        paper-reproduction numbers) are regenerated with it.
+        (:mod:`flexarm_env.dynamics.body`). Default True. False gives the classical linear
+        floating-frame model of the paper, accurate at slow link rates only: a link spun near
+        its first bending frequency softens and diverges (Kane, Ryan and Banerjee, 1987).
     discretization : Discretization
         Default: 5 space-frame elements a link, no axial DOFs, full FE model.
     torques : tuple of 2 TorqueProfile
@@ -582,7 +581,7 @@ class ArmConfig(Validated):
     payload: RigidBody = RigidBody()
     gravity: tuple[float, float, float]
     damping: Damping = Damping()
-    geometric_stiffening: bool = False
+    geometric_stiffening: bool = True
     discretization: Discretization = Discretization()
     torques: tuple[TorqueProfile, TorqueProfile] = (TorqueProfile(), TorqueProfile())
     initial: InitialState = InitialState()

@@ -139,7 +139,7 @@ class FlexArmModel:
     that track the full model within 1 % on Table 5 over 5 s (measured errors and the cost in
     frequency and RK4 substeps in ``docs/model_reduction.md``, the check in
     ``tests/test_dynamics.py``). The links are linear-elastic in their floating frames; with
-    ``geometric_stiffening`` (the config's, default False for now) their second-order axial
+    ``geometric_stiffening`` (the config's, default True) their second-order axial
     foreshortening is kept (:mod:`flexarm_env.dynamics.body`), link 1's tip included, so that
     link 2's centrifugal pull stiffens link 1 too.
     """

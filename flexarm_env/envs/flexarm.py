@@ -154,9 +154,9 @@ class FlexArm2BTEnv(gym.Env, EzPickle):
        length (5 cm), or a tip twist beyond ``max_twist = 0.3`` rad (small-deformation
        kinematics);
     2. a link angular rate (``theta1_dot`` or ``theta1_dot + theta2_dot``) beyond
-       ``max_link_rate = 10`` rad/s (the default config's floating-frame model has no
-       centrifugal stiffening, so a link spun near its first bending frequency, 18 rad/s for
-       link 2, softens unphysically; ``geometric_stiffening: true`` in the config adds it);
+       ``max_link_rate = 40`` rad/s, a backstop (the default config's geometric stiffening
+       keeps a fast link stiff; the motors do not reach 40 rad/s with the deflections in
+       range, ``benchmarks/stiffening.py``);
     3. a non-finite state (the state is then left at the last finite one, ``info["diverged"]``
        is True and the observation stays finite).
 

@@ -191,13 +191,13 @@ class EnvSettings:
         Termination when a tip twist exceeds this [rad] (> 0).
     max_link_rate : float
         Termination when a link's angular rate (``theta1_dot`` or ``theta1_dot +
-        theta2_dot``) exceeds this [rad/s] (> 0): the default arm's linear floating-frame
-        model has no centrifugal stiffening, so a link spun near its first bending frequency
-        softens unphysically (the default 10 rad/s is about half of the default arm's link-2
-        first bending frequency, 18 rad/s). With ``geometric_stiffening: true`` in the config
-        a fast link no longer softens and this is a backstop only: 40 rad/s is beyond what the
-        default arm's motors reach in an episode with its deflections within
-        ``max_deflection`` (``benchmarks/stiffening.py``).
+        theta2_dot``) exceeds this [rad/s] (> 0). A backstop: with the config's
+        ``geometric_stiffening`` (the default) a fast link stiffens as a spinning beam does,
+        and the default 40 rad/s is beyond what the default arm's motors reach in an episode
+        with its deflections within ``max_deflection`` (``benchmarks/stiffening.py``). A
+        config with ``geometric_stiffening: false`` (the paper's linear floating-frame model)
+        softens unphysically near a link's first bending frequency (18 rad/s for the default
+        arm's link 2): give it 10 rad/s or less.
     success_tolerance : float
         ``is_success`` needs the tip within this distance of the target [m] (> 0).
     success_speed : float
@@ -228,7 +228,7 @@ class EnvSettings:
     termination_penalty: float = _ge0(100.0)
     max_deflection: float = _gt0(0.1)
     max_twist: float = _gt0(0.3)
-    max_link_rate: float = _gt0(10.0)
+    max_link_rate: float = _gt0(40.0)
     success_tolerance: float = _gt0(0.01)
     success_speed: float = _gt0(0.02)
     energy_info: bool = True
