@@ -85,18 +85,20 @@ def test_dlqr_rejects_bad_input_with_a_clear_message(args, words):
 
 
 @pytest.mark.parametrize("env_id, theta, scipy_outcomes, scipy_fails", [
-    ("FlexArm2BT-v0", (0.0, 0.5), ["ValueError", "ok"], False),  # scipy without balancing
-    # the doubling algorithm, with scipy made to fail on the same designs (on the clamped basis
-    # of the 2BT arm before 2026-12-17 both scipy calls failed here by themselves; whether
-    # scipy's balanced solver fails on the 2B design turns on round-off: it did until the tip
+    # scipy itself: its balanced solver succeeds on this design since the geometric
+    # stiffening (before it, it failed and scipy without balancing succeeded; on the clamped
+    # basis both failed): whether it fails turns on round-off
+    ("FlexArm2BT-v0", (0.0, 0.5), ["ok"], False),
+    # the doubling algorithm, with scipy made to fail on the same designs (whether scipy's
+    # balanced solver fails on the 2B design also turns on round-off: it did until the tip
     # kinematics' round-off changed with the one-source kernel)
     ("FlexArm2BT-v0", (0.0, 0.5), ["ValueError", "ValueError"], True),
     ("FlexArm2B-v0", (0.0, 1.25), ["ValueError", "ValueError"], True),
 ])
 def test_riccati_fallbacks_solve_the_arms_suppress_designs_where_scipy_fails(
         monkeypatch, env_id, theta, scipy_outcomes, scipy_fails):
-    # scipy.linalg.solve_discrete_are (balanced) fails on these arms' own suppress designs;
-    # the fallbacks of agents.linalg still give a stabilising solution.
+    # Where scipy.linalg.solve_discrete_are fails on these arms' own suppress designs (by
+    # itself or made to), the fallbacks of agents.linalg still give a stabilising solution.
     outcomes = []
     solve = scipy.linalg.solve_discrete_are
 

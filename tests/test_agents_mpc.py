@@ -57,7 +57,7 @@ def _wrap(a):
     return np.remainder(a + np.pi, 2 * np.pi) - np.pi
 
 
-def test_condensed_cost_equals_the_simulated_linear_model(policy):
+def test_condensed_cost_equals_the_simulated_linear_model(env, policy):
     """Away from the target (an LTV operating point), the QP's objective of any action
     sequence equals the cost of simulating the linearised plant about that point directly:
     ``x+ - x_c = Ad (x - x_c) + Bd (tau - tau_c)``, its weights on ``e = x - x*`` with its
@@ -75,7 +75,8 @@ def test_condensed_cost_equals_the_simulated_linear_model(policy):
     e0 = state - lqr.point.state
     e0[:2] = _wrap(e0[:2])
 
-    Cz, zmax = validity_constraints(policy.model, 10.0, [0.05, 0.05])
+    Cz, zmax = validity_constraints(policy.model, env.unwrapped.settings.max_link_rate,
+                                    [0.05, 0.05])
 
     def simulate(a):
         x, J, z = state.copy(), 0.0, []
@@ -159,10 +160,10 @@ def test_actions_within_the_limits_for_any_state(policy, theta, target, rates, e
 
 
 def test_state_constraints_keep_a_large_move_within_the_link_rate_limit(config, mpc_config):
-    """A 3.6 rad move of joint 1 with joint 2 swinging 3 rad: without state constraints MPC
-    drives link 2 past the env's 10 rad/s limit within 0.6 s (measured 10.35 rad/s, the
-    episode terminated); with them the link rates stay within the limit."""
-    env = gym.make(ENV_ID, task="reach")
+    """A 3.6 rad move of joint 1 with joint 2 swinging 3 rad, with the link-rate limit at
+    10 rad/s (the default 40 is a backstop the motors do not reach): without state
+    constraints MPC drives link 2 past it, with them the link rates stay within it."""
+    env = gym.make(ENV_ID, task="reach", max_link_rate=10.0)
     peaks = {}
     for margin in (None, mpc_config.constraint_margin):
         policy = MPCPolicy.from_env(env, config,

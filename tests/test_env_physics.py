@@ -213,27 +213,8 @@ def test_100k_random_steps_with_the_default_limits():
     print(counts)
     assert counts["steps"] >= 100_000
     assert counts["truncated"] > 0 and counts["terminated"] > 0
-
-
-def stiffened_config() -> dict:
-    """The default arm and settings with geometric stiffening on, and the link-rate backstop
-    that goes with it (40 rad/s, ``EnvSettings.max_link_rate``)."""
-    from flexarm_env.config import CONFIG_DIR
-    from flexarm_env.yamlio import read_yaml
-
-    data = dict(read_yaml(CONFIG_DIR / "flexarm2bt_v0.yaml"))
-    data["geometric_stiffening"] = True
-    data["env"] = {**(data.get("env") or {}), "max_link_rate": 40.0}
-    return data
-
-
-@slow_without_kernel
-def test_100k_random_steps_with_stiffening_never_reach_the_link_rate_backstop():
-    counts = random_run(330, 320, seed=2, config=stiffened_config())
-    print(counts)
-    assert counts["steps"] >= 100_000
-    assert counts["truncated"] > 0 and counts["terminated"] > 0
-    # The link rate is no validity bound of the stiffened model: no episode ends on it.
+    # With the geometric stiffening (the default) the link rate is no validity bound: no
+    # episode ends on the 40 rad/s backstop, none diverges.
     assert counts["rate_limited"] == 0 and counts["diverged"] == 0
 
 
@@ -298,12 +279,12 @@ print(json.dumps([kernel.available(), obs.tolist(), rewards]))
 
 
 def test_full_torque_for_a_whole_episode_stays_finite():
-    """Stiffened arm, both motors at full torque for 300 steps (3 s), the limits lifted: no
-    divergence. Same
-    signs: the arm spins up past 25 rad/s with its deflections within the default 10 % of a
-    link. Opposite signs: link 2 whirls round the elbow; its deflection grows past the
-    small-deformation range (the default env ends the episode there) but stays finite."""
-    env = FlexArm2BTEnv(stiffened_config(), max_link_rate=1e6, max_deflection=1e6,
+    """The default (stiffened) arm, both motors at full torque for 300 steps (3 s), the limits
+    lifted: no divergence. Same signs: the arm spins up past 25 rad/s with its deflections
+    within the default 10 % of a link. Opposite signs: link 2 whirls round the elbow; its
+    deflection grows past the small-deformation range (the default env ends the episode
+    there) but stays finite."""
+    env = FlexArm2BTEnv(max_link_rate=1e6, max_deflection=1e6,
                         max_twist=1e6, energy_info=False)
     nq = env.model.nq
     lengths = np.array([link.length for link in env.model.config.links] * 2)

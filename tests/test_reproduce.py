@@ -99,18 +99,18 @@ def test_full_fe_spectra(report) -> None:
     assert paper["spectra"]["paper_100"]["Z"]["peaks"] == []
     assert _peaks(paper["spectra"]["paper_100"]["Y"]) == [
         (10.0, 13.5, "inplane"), (210.0, 219.8, "inplane"), (250.0, 257.0, "inplane"),
-        (350.0, 357.9, "inplane")]
+        (350.0, 357.9, "inplane"), (430.0, 397.7, "inplane")]
     x = {p["hz"]: p["mode"] for p in paper["spectra"]["paper_100"]["X"]["peaks"]}
-    assert x[340.0]["aliased"] and x[340.0]["mode_hz"] == pytest.approx(645.0, abs=0.05)
-    assert x[490.0]["aliased"] and x[490.0]["mode_hz"] == pytest.approx(524.2, abs=0.05)
+    assert sorted(x) == [10.0, 100.0, 150.0, 250.0, 470.0]
+    assert x[470.0]["aliased"] and x[470.0]["mode_hz"] == pytest.approx(524.2, abs=0.05)
     # Out-of-plane modes of the paper's Table 4 (39.6, 60.46 Hz), gravity in plane.
     out = [m["hz"] for m in paper["modes"] if m["kind"] == "outplane"]
     assert min(abs(f - 39.59) for f in out) < 0.01 and min(abs(f - 60.46) for f in out) < 0.01
     # Out-of-plane load: Z rings in the out-of-plane modes.
     assert not horiz["planar"]
     assert _peaks(horiz["spectra"]["paper_100"]["Z"]) == [
-        (40.0, 39.0, "outplane"), (100.0, 96.6, "outplane"), (210.0, 207.6, "outplane"),
-        (300.0, 289.6, "outplane"), (360.0, 357.9, "inplane")]
+        (40.0, 39.4, "outplane"), (240.0, 244.5, "outplane"), (300.0, 294.4, "outplane"),
+        (360.0, 357.9, "inplane"), (440.0, 448.1, "outplane")]
     z = {m["paper_hz"]: m for m in horiz["paper_peaks"]["paper_100"]["Z"]}
     assert z[35.0]["found"] and z[350.0]["found"] and not z[56.0]["found"]
     y300 = paper["paper_peaks"]["paper_100"]["Y"][2]
@@ -232,7 +232,8 @@ def _doc_numbers(rep):
 
 @pytest.mark.slow
 def test_full_run_matches_the_report(tmp_path) -> None:
-    """The full ``flexarm reproduce`` (about 2-3 minutes): the numbers and the Fig. 16-18 peak
+    """The full ``flexarm reproduce`` (about 20 minutes on a loaded 2-core machine): the
+    numbers and the Fig. 16-18 peak
     table that docs/paper_reproduction.md quotes are the ones it prints."""
     out = tmp_path / "full"
     assert main(["reproduce", "--out", str(out), "--quiet"]) == 0
