@@ -9,8 +9,10 @@ damped full model is far too stiff for DOP853: ~1e6 right-hand sides a period). 
 outputs are the joint angles, tip B and the six tip deflections and twists.
 
 ``python tests/full_model_reference.py`` regenerates ``tests/data/full_model_reference.npz``
-(about 20 minutes); ``tests/test_env_full_model.py`` compares the env against it and checks
-that the stored file still matches a fresh run of the same integration over its first periods.
+(about an hour an episode on a loaded 2-core machine with the geometric stiffening; the two
+episodes are independent and can run in parallel); ``tests/test_env_full_model.py`` compares
+the env against it and checks that the stored file still matches a fresh run of the same
+integration over its first periods.
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ import numpy as np
 
 DATA = Path(__file__).resolve().parent / "data" / "full_model_reference.npz"
 
-#: The recorded episodes: (env id, task, reset seed, duration [s]).
-EPISODES = (("FlexArm2BT-v0", "reach", 3, 3.0), ("FlexArm2BT-v0", "suppress", 4, 3.0))
+#: The recorded episodes: (env id, task, reset seed, duration [s]). ``suppress`` is shorter:
+#: its released vibration makes Radau take ~12 s a period on the full model with the geometric
+#: stiffening (measured on the loaded 2-core machine), against ~9 s for ``reach``.
+EPISODES = (("FlexArm2BT-v0", "reach", 3, 3.0), ("FlexArm2BT-v0", "suppress", 4, 2.0))
 #: The reference: elements a link of the full FE model, Radau's rtol and atol.
 ELEMENTS, RTOL, ATOL = 8, 1e-9, 1e-11
 

@@ -1,7 +1,7 @@
 """The env's own stepping path (default settings: reduced coupled basis, 5 elements a link,
 RK4 at the automatic substeps) against the full finite-element model of the same arm (8
 elements a link, no reduction, Radau at rtol 1e-9), driven by the same recorded joint
-torques from the same physical start: a 3 s ``reach`` episode under full-state LQR and a 3 s
+torques from the same physical start: a 3 s ``reach`` episode under full-state LQR and a 2 s
 ``suppress`` episode (``tests/full_model_reference.py`` records and regenerates them).
 
 Criteria: tip B and the six tip deflections and twists within 2 % of each
@@ -64,8 +64,8 @@ def relative_errors(reference, task: str, seed: int) -> tuple[float, dict[str, f
 
 
 def test_reach_joint_angles_and_in_plane_motion_track_the_full_fe_model(reference):
-    """Measured: joint angles 9.7e-4 rad; tip x, y 0.02 %, link 1 in-plane 1.3 %, link 2
-    0.02 % of their peaks."""
+    """Measured (geometric stiffening on, both models): joint angles 9.97e-4 rad; tip x, y
+    0.02 %, link 1 in-plane 1.35 %, link 2 0.02 % of their peaks."""
     angle, relative = relative_errors(reference, "reach", 3)
     assert angle < ANGLE_TOLERANCE
     for name in IN_PLANE:
@@ -78,8 +78,8 @@ def test_reach_joint_angles_and_in_plane_motion_track_the_full_fe_model(referenc
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured tip z 2.4 %, link 1 out of plane 4.9 %, link 1 twist 2.9 %, link 2 "
-    "twist 104 % (of an 8e-5 rad peak) of their peaks: the 8-coordinate basis does not "
+    "measured tip z 2.3 %, link 1 out of plane 4.5 %, link 1 twist 2.9 %, link 2 "
+    "twist 104 % (of a 9e-5 rad peak) of their peaks: the 8-coordinate basis does not "
     "track the full model's out-of-plane and torsion response within 2 %"))
 def test_reach_out_of_plane_motion_tracks_the_full_fe_model(reference):
     _, relative = relative_errors(reference, "reach", 3)
@@ -91,7 +91,7 @@ def test_reach_out_of_plane_motion_tracks_the_full_fe_model(reference):
     "the start is not the same shape: each model's least-strain-energy release "
     "shape for the same tip displacements differs (link 1 out of plane -7.8e-4 m in the env, "
     "-6.4e-4 m in the full model), and under the replayed (open-loop) torques the free joints "
-    "drift apart by 0.33 rad over 3 s; the comparison needs the env's own start mapped onto "
+    "drift apart by 0.14 rad over 2 s; the comparison needs the env's own start mapped onto "
     "the full mesh"))
 def test_suppress_tracks_the_full_fe_model(reference):
     angle, relative = relative_errors(reference, "suppress", 4)
