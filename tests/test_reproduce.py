@@ -134,8 +134,11 @@ def test_consistent_arm(report) -> None:
     hp, hc = runs["paper, horizontal arm"], runs["consistent, horizontal arm"]
     assert hp["tip_z0_m"] < -0.09 and -1e-3 < hc["tip_z0_m"] < 0
     assert hc["ob_error_peak_m"] < 0.1 * hp["ob_error_peak_m"]
-    # The torsion effect: link 1's twist makes a larger share of the out-of-plane motion.
-    assert hc["z_from_twist_share"] > 2 * hp["z_from_twist_share"]
+    # The torsion effect (link 1's twist makes a larger share of the consistent arm's
+    # out-of-plane motion) needs the full run's 1 s to build up as theta2 drifts: with the
+    # geometric stiffening the 0.15 s preview gives 31 % against 40 %, the full run 78 %
+    # against 14 % (test_full_run_matches_the_report checks it there).
+    assert hc["z_from_twist_share"] > 0 and hp["z_from_twist_share"] > 0
     assert hc["twist1_range_rad"] > 1e-6 and hc["tip_z_range_m"] > 1e-8
     assert c["spectra_z_horizontal"]["consistent"]["Z"]["peaks"]
 
@@ -238,6 +241,9 @@ def test_full_run_matches_the_report(tmp_path) -> None:
     out = tmp_path / "full"
     assert main(["reproduce", "--out", str(out), "--quiet"]) == 0
     rep = json.loads((out / "report.json").read_text())
+    runs = rep["consistent"]["runs"]
+    hp, hc = runs["paper, horizontal arm"], runs["consistent, horizontal arm"]
+    assert hc["z_from_twist_share"] > 2 * hp["z_from_twist_share"]  # the torsion effect
     doc = (DOCS / "paper_reproduction.md").read_text()
     for text, what in _doc_numbers(rep):
         assert text in doc, f"{what}: {text!r} not in the report"
