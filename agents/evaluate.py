@@ -71,6 +71,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -141,12 +142,18 @@ def parse_policy(text: str) -> PolicySpec:
                     f"{names})")
 
 
+#: An SB3 ``CheckpointCallback`` model file's stem: ``<prefix>_<steps>_steps``.
+_CHECKPOINT = re.compile(r"(.+)_(\d+)_steps")
+
+
 def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
     """``(model .zip, VecNormalize .pkl or None)`` of a model policy.
 
     A folder gives its ``best_model.zip`` (with ``best_vecnormalize.pkl`` if present, else
     ``vecnormalize.pkl``) or else ``model.zip`` (with ``vecnormalize.pkl``); a file gives
-    itself with the ``vecnormalize.pkl`` beside it.
+    itself with the ``vecnormalize.pkl`` beside it, and a checkpoint of SB3's
+    ``CheckpointCallback`` (``rl_model_<N>_steps.zip``) the statistics saved with it
+    (``rl_model_vecnormalize_<N>_steps.pkl``).
     """
     path = os.path.expanduser(spec.path or "")
     if os.path.isdir(path):
@@ -171,6 +178,16 @@ def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
         norms = ("vecnormalize.pkl", os.path.join(stem, "vecnormalize.pkl"))
         if os.path.basename(model) == "best_model.zip":
             norms = ("best_vecnormalize.pkl", "vecnormalize.pkl")
+        checkpoint = _CHECKPOINT.fullmatch(stem)
+        if checkpoint:
+            # SB3's CheckpointCallback: <prefix>_<N>_steps.zip beside
+            # <prefix>_vecnormalize_<N>_steps.pkl; nothing else is that checkpoint's statistics
+            prefix, steps = checkpoint.groups()
+            name = f"{prefix}_vecnormalize_{steps}_steps.pkl"
+            if not os.path.isfile(os.path.join(folder, name)):
+                raise UserError(f"checkpoint {model} has no {name} beside it: its observation "
+                                "statistics are needed to run it")
+            norms = (name,)
     for name in norms:
         candidate = os.path.join(folder, name)
         if os.path.isfile(candidate):

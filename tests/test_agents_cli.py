@@ -215,6 +215,48 @@ def test_evaluate_writes_every_field_for_every_policy_and_is_deterministic(ppo_r
     assert "`lqr`" in table and "`ppo`" in table and "RMS tip deflection" in table
 
 
+def test_evaluate_a_checkpoint_runs_with_the_statistics_saved_with_it(ppo_run, tmp_path):
+    import shutil
+
+    from agents.evaluate import PolicySpec, UserError, resolve_model
+
+    model = sorted((ppo_run[0] / "checkpoints").glob("rl_model_*_steps.zip"))[0]
+    steps = model.stem.split("_")[-2]
+    norm = model.parent / f"rl_model_vecnormalize_{steps}_steps.pkl"
+    assert norm.is_file()
+    assert resolve_model(PolicySpec("ppo", str(model), f"ppo:{model}")) == (str(model), str(norm))
+    # without its own statistics a checkpoint is refused, not run unnormalised
+    alone = tmp_path / model.name
+    shutil.copy(model, alone)
+    (tmp_path / "vecnormalize.pkl").write_bytes(b"")  # another model's: must not be taken
+    with pytest.raises(UserError, match="rl_model_vecnormalize_"):
+        resolve_model(PolicySpec("ppo", str(alone), f"ppo:{alone}"))
+
+
+def test_select_checkpoint_ranks_every_model_of_a_run_on_validation_episodes(ppo_run, tmp_path):
+    out = tmp_path / "select"
+    proc = run("agents.select_checkpoint", ppo_run[0], "--episodes", 2, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads((out / "selection.json").read_text())
+    assert (out / "selection.png").is_file()
+    assert record["seed"] == 5000 and record["task"] == "reach"
+    names = [os.path.basename(r["model"]) for r in record["models"]]
+    steps = [r["steps"] for r in record["models"]]
+    assert names[-2:] == ["best_model.zip", "model.zip"] and steps[-2:] == [None, None]
+    assert steps[:-2] == sorted(steps[:-2]) and len(steps) >= 3
+    ranked = max(record["models"], key=lambda r: (r["success_rate"], r["return_mean"]))
+    assert record["best"] == ranked and record["best"]["model"] in proc.stdout
+    # a checkpoint is judged exactly as agents.evaluate judges it on the same episodes
+    first = record["models"][0]
+    again = tmp_path / "again"
+    proc = run("agents.evaluate", "--policy", f"ppo:{first['model']}", "--episodes", 2,
+               "--seed", 5000, "--out", again, "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((again / "results.json").read_text())["policies"]["ppo"]["summary"]
+    assert summary["return_mean"] == first["return_mean"]
+    one_line_error(run("agents.select_checkpoint", tmp_path, "--out", out), "no config.yaml")
+
+
 def test_evaluate_bad_input_is_one_line_and_overwrites_nothing(tmp_path):
     out = tmp_path / "res"
     proc = run("agents.evaluate", "--policy", "zero", *EVAL, "--out", out, "--no-plots")
