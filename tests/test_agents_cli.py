@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -255,6 +256,59 @@ def test_select_checkpoint_ranks_every_model_of_a_run_on_validation_episodes(ppo
     summary = json.loads((again / "results.json").read_text())["policies"]["ppo"]["summary"]
     assert summary["return_mean"] == first["return_mean"]
     one_line_error(run("agents.select_checkpoint", tmp_path, "--out", out), "no config.yaml")
+
+
+def test_seeds_aggregates_runs_with_rliable_intervals_and_curves(ppo_run, tmp_path):
+    # a second seed: the same tiny training with another seed
+    other = tmp_path / "ppo-seed4"
+    args = [a if a != "3" else "4" for a in TINY_PPO]
+    proc = run("agents.train", *args, "--timesteps", 256, "--out", other)
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "seeds"
+    group = f"ppo={ppo_run[0]},{other}"
+    proc = run("agents.seeds", "--group", group, "--episodes", 2, "--test-episodes", 3,
+               "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("seeds.json", "seeds.md", "curves.png", "profile.png"):
+        assert (out / name).is_file(), name
+    record = json.loads((out / "seeds.json").read_text())
+    runs = record["runs"]["ppo"]
+    assert [r["seed"] for r in runs] == [3, 4]
+    success = record["summary"]["ppo"]["test_success_rate"]
+    per_run = [r["test_success_rate"] for r in runs]
+    assert success["per_run"] == per_run
+    assert min(per_run) <= success["iqm"] <= max(per_run)  # IQM of two values is their mean
+    assert np.isclose(success["iqm"], np.mean(per_run))
+    lo, hi = success["ci95"]
+    assert min(per_run) - 1e-12 <= lo <= success["iqm"] <= hi <= max(per_run) + 1e-12
+    curve = record["curves"]["ppo"]
+    assert curve["steps"] == sorted(curve["steps"]) and len(curve["steps"]) >= 1
+    seconds = [s for s in curve["seconds"] if s is not None]
+    assert seconds == sorted(seconds) and all(s > 0 for s in seconds)
+    # each run's model is scored as agents.evaluate scores it on the test episodes
+    proc = run("agents.evaluate", "--policy", f"ppo:{runs[1]['model']}", "--episodes", 3,
+               "--seed", 1000, "--out", tmp_path / "check", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    check = json.loads((tmp_path / "check" / "results.json").read_text())
+    assert check["policies"]["ppo"]["summary"]["return_mean"] == runs[1]["test_return"]
+    cache = out / "ppo" / "ppo-seed4" / "selection.json"
+    before = cache.stat().st_mtime_ns
+    proc = run("agents.seeds", "--group", group, "--episodes", 2, "--test-episodes", 3,
+               "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert cache.stat().st_mtime_ns == before  # the cached selection is reused
+    one_line_error(run("agents.seeds", "--group", "nogroup", "--out", out), "NAME=RUN")
+
+
+def test_run_seconds_adds_a_resumed_part_to_the_time_before_it(tmp_path):
+    from agents.seeds import run_seconds
+
+    header = '#{"t_start": 0, "env_id": "None"}\nr,l,t,is_success\n'
+    (tmp_path / "train_0.monitor.csv").write_text(header + "-1,100,10.0,False\n"
+                                                           "-1,100,20.0,False\n")
+    (tmp_path / "train_200.monitor.csv").write_text(header + "-1,100,5.0,False\n")
+    assert run_seconds(str(tmp_path), [0, 50, 200, 250, 300, 301]) == [
+        0.0, 5.0, 20.0, 22.5, 25.0, None]
 
 
 def test_evaluate_bad_input_is_one_line_and_overwrites_nothing(tmp_path):
