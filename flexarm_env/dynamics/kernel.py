@@ -996,14 +996,20 @@ def energies(model, states):
     return Energies(e[:, 0], e[:, 1], e[:, 2])
 
 
+def _compressed_rows(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(row pointers, column indices)`` of the True entries of a 2-d boolean `mask`, in
+    compressed-row form (int64, contiguous)."""
+    ptr = np.concatenate(([0], np.cumsum(mask.sum(axis=1)))).astype(np.int64)
+    return ptr, np.ascontiguousarray(np.nonzero(mask)[1], np.int64)
+
+
 def _active_coordinates(inv) -> tuple:
     """``(A_ptr, A_idx)``: for each mass point, in compressed-row form, the coordinates its
     ``H_p`` (rows or columns) or ``S_p`` touch; the others add exact zeros to its sums."""
     H = np.asarray(inv.H_points, float)
     S = np.asarray(inv.S_points, float)
-    active = ((H != 0.0).any(axis=2) | (H != 0.0).any(axis=1) | (S != 0.0).any(axis=1))
-    A_ptr = np.concatenate(([0], np.cumsum(active.sum(axis=1)))).astype(np.int64)
-    return A_ptr, np.ascontiguousarray(np.nonzero(active)[1], np.int64)
+    return _compressed_rows((H != 0.0).any(axis=2) | (H != 0.0).any(axis=1)
+                            | (S != 0.0).any(axis=1))
 
 
 def pack(model) -> tuple:
@@ -1015,8 +1021,7 @@ def pack(model) -> tuple:
         n = int(inv.n)
         S = np.asarray(inv.Sab, float).reshape(9 * n, n)
         nonzero = S != 0.0
-        S_ptr = np.concatenate(([0], np.cumsum(nonzero.sum(axis=1)))).astype(np.int64)
-        S_idx = c(np.nonzero(nonzero)[1], np.int64)
+        S_ptr, S_idx = _compressed_rows(nonzero)
         return (float(inv.mass), c(inv.c0, float), c(inv.C1, float), c(inv.E0, float),
                 c(inv.D, float), S_ptr, S_idx, c(S[nonzero]), c(inv.I_rot, float),
                 c(inv.P, float), c(inv.M_uu, float), c(inv.G_m, float),
