@@ -1,0 +1,73 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - ppo
+  - - checkpoint_freq
+    - 25000
+  - - device
+    - cpu
+  - - env
+    - FlexArm2BT-v0
+  - - env_kwargs
+    - {}
+  - - eval_episodes
+    - 8
+  - - eval_freq
+    - 0
+  - - force
+    - true
+  - - hyperparams
+    - - learning_rate=lin_1e-4
+      - target_kl=0.02
+      - n_epochs=5
+      - policy_kwargs=dict(log_std_init=-2.5, activation_fn=nn.Tanh, net_arch=dict(pi=[64,
+        64], vf=[64, 64]))
+  - - hyperparams_file
+    - null
+  - - max_total_trials
+    - null
+  - - n_envs
+    - null
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - no_progress
+    - true
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - out
+    - runs/rppo-s2
+  - - pruner
+    - median
+  - - residual
+    - lqr
+  - - residual_scale
+    - 0.3
+  - - resume
+    - false
+  - - sampler
+    - tpe
+  - - save_replay_buffer
+    - true
+  - - seed
+    - 2
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - timesteps
+    - 200000
+  - - torch_threads
+    - 1
+  - - trial_id
+    - null
+  - - vec_env
+    - native
