@@ -5,11 +5,14 @@ validation episodes (:mod:`agents.select_checkpoint`, seeds 5000-5049), and that
 scored on the evaluation episodes of ``docs/results.md`` (seeds 1000-1049). Across the runs of
 a group, rliable gives the interquartile mean (IQM) of the success rate and of the return with
 95 % stratified-bootstrap intervals, and the performance profile of the success rate (the
-fraction of runs above each threshold). The learning curves are the validation success rate and
-return of every checkpoint, mean and 95 % bootstrap interval over the runs, against training
-steps and against wall-clock time (from each run's ``train_*.monitor.csv``).
+fraction of runs above each threshold). The learning curves are the validation success rate
+and return of every checkpoint, mean and 95 % bootstrap interval over the runs, against
+training steps and against wall-clock time (from each run's ``train_*.monitor.csv``).
+``--baseline lqr`` scores a model-based policy on the same episodes: a row of the table and
+a dashed line on the curves.
 
-    python -m agents.seeds --group residual-ppo=runs/rppo-s0,runs/rppo-s1 --out results/seeds
+    python -m agents.seeds --group residual-ppo=runs/rppo-s0,runs/rppo-s1 --baseline lqr \
+        --out results/seeds
 
 writes ``seeds.json``, ``seeds.md``, ``curves.png`` and ``profile.png`` in ``--out``; each
 run's ``selection.json`` (under ``--out/<group>/<run>/``) is reused when it is there.
@@ -94,12 +97,31 @@ def score_run(run: str, folder: str, task: str | None, episodes: int, seed: int,
     summary = next(iter(results["policies"].values()))["summary"]
     curve = [r for r in record["models"] if r["steps"] is not None]
     steps = [r["steps"] for r in curve]
-    return {"run": run, "seed": config.get("seed"), "task": record["task"], "model": best,
+    return {"run": run, "seed": config.get("seed"), "env_id": env_id, "task": record["task"],
+            "model": best,
             "test_success_rate": summary["success_rate"], "test_return": summary["return_mean"],
             "test_rms_tip_deflection": summary["rms_tip_deflection_mean"],
             "curve_steps": steps, "curve_seconds": run_seconds(run, steps),
             "curve_success_rate": [r["success_rate"] for r in curve],
             "curve_return": [r["return_mean"] for r in curve]}
+
+
+def score_baselines(names: Sequence[str], env_id: str, task: str, episodes: int, seed: int,
+                    test_episodes: int = TEST_EPISODES) -> dict[str, Any]:
+    """Success rate and return of model-based `names` (``lqr``, ``mpc``, ...) on the
+    validation and the evaluation episodes, for the curves' and the table's reference."""
+    from agents.evaluate import evaluate, parse_policy
+
+    out: dict[str, Any] = {name: {} for name in names}
+    for part, n, first in (("validation", episodes, seed), ("test", test_episodes, TEST_SEED)):
+        results, _ = evaluate([parse_policy(name) for name in names], env_id, task, n, first,
+                              verbose=False)
+        for name, entry in zip(names, results["policies"].values(), strict=True):
+            summary = entry["summary"]
+            out[name][part] = {"success_rate": summary["success_rate"],
+                               "return": summary["return_mean"],
+                               "rms_tip_deflection": summary["rms_tip_deflection_mean"]}
+    return out
 
 
 def _interval(scores: dict[str, np.ndarray], func: Any) -> tuple[dict, dict]:
@@ -150,7 +172,8 @@ def _curves(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     return curves
 
 
-def plot_curves(curves: dict[str, Any], path: str, title: str) -> None:
+def plot_curves(curves: dict[str, Any], path: str, title: str,
+                baselines: dict[str, Any] | None = None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -164,6 +187,10 @@ def plot_curves(curves: dict[str, Any], path: str, title: str) -> None:
                 ax = axes[row, col]
                 ax.plot(x, c[key]["mean"], label=name)
                 ax.fill_between(x, c[key]["ci95"][0], c[key]["ci95"][1], alpha=0.25)
+    for name, b in (baselines or {}).items():
+        for row, key in enumerate(("success_rate", "return")):
+            for ax in axes[row]:
+                ax.axhline(b["validation"][key], ls="--", color="k", lw=1, label=name)
     axes[0, 0].set_ylabel("validation success rate")
     axes[1, 0].set_ylabel("validation return")
     axes[1, 0].set_xlabel("training steps")
@@ -198,7 +225,7 @@ def plot_profile(groups: dict[str, list[dict[str, Any]]], path: str) -> None:
     plt.close(fig)
 
 
-def markdown(summary: dict[str, Any]) -> str:
+def markdown(summary: dict[str, Any], baselines: dict[str, Any] | None = None) -> str:
     lines = ["| Group | Runs | Success IQM [95 % CI] | Return IQM [95 % CI] | "
              "RMS tip deflection IQM [mm] | Success per run |",
              "|---|---|---|---|---|---|"]
@@ -210,6 +237,10 @@ def markdown(summary: dict[str, Any]) -> str:
             f"{succ['ci95'][1]:.2f}] | {ret['iqm']:.2f} [{ret['ci95'][0]:.2f}, "
             f"{ret['ci95'][1]:.2f}] | {1e3 * rms['iqm']:.3f} | "
             f"{', '.join(f'{v:.2f}' for v in succ['per_run'])} |")
+    for name, b in (baselines or {}).items():
+        t = b["test"]
+        lines.append(f"| `{name}` (baseline) | - | {t['success_rate']:.2f} | {t['return']:.2f} | "
+                     f"{1e3 * t['rms_tip_deflection']:.3f} | - |")
     return "\n".join(lines) + "\n"
 
 
@@ -225,6 +256,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=50, help="validation episodes")
     parser.add_argument("--seed", type=int, default=None,
                         help="seed of validation episode 0 (default 5000)")
+    parser.add_argument("--baseline", action="append", default=[], metavar="POLICY",
+                        help="a model-based policy of agents.evaluate (lqr, mpc, ...) to "
+                             "score on the same episodes, for reference (repeatable)")
     parser.add_argument("--test-episodes", type=int, default=TEST_EPISODES,
                         help="evaluation episodes from seed 1000 (default %(default)s)")
     parser.add_argument("--out", required=True, metavar="DIR")
@@ -232,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from agents.evaluate import UserError
+    from agents.evaluate import UserError, parse_policy
     from agents.select_checkpoint import VALIDATION_SEED
 
     args = build_parser().parse_args(argv)
@@ -241,6 +275,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if min(args.episodes, args.test_episodes) < 1:
             raise UserError("--episodes and --test-episodes must be >= 1")
+        for name in args.baseline:
+            parse_policy(name)  # an unknown name fails before any evaluation
         for text in args.group:
             name, sep, runs = text.partition("=")
             if not sep or not name or not runs:
@@ -259,19 +295,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     summary = aggregate(scored)
     curves = _curves(scored)
-    task = next(iter(scored.values()))[0]["task"]
+    first = next(iter(scored.values()))[0]
+    task = first["task"]
+    baselines = {}
+    if args.baseline:
+        try:
+            baselines = score_baselines(args.baseline, first["env_id"], task, args.episodes,
+                                        seed, args.test_episodes)
+        except UserError as exc:
+            print(f"python -m agents.seeds: error: {exc}", file=sys.stderr)
+            return 2
     os.makedirs(args.out, exist_ok=True)
     record = {"task": task, "validation": {"episodes": args.episodes, "seed": seed},
               "test": {"episodes": args.test_episodes, "seed": TEST_SEED}, "summary": summary,
-              "curves": curves, "runs": scored}
+              "baselines": baselines, "curves": curves, "runs": scored}
     with open(os.path.join(args.out, "seeds.json"), "w", encoding="utf-8") as stream:
         json.dump(record, stream, indent=2)
         stream.write("\n")
-    table = markdown(summary)
+    table = markdown(summary, baselines)
     with open(os.path.join(args.out, "seeds.md"), "w", encoding="utf-8") as stream:
         stream.write(table)
     plot_curves(curves, os.path.join(args.out, "curves.png"),
-                f"{task}: mean and 95 % bootstrap interval over seeds")
+                f"{task}: mean and 95 % bootstrap interval over seeds", baselines)
     plot_profile(scored, os.path.join(args.out, "profile.png"))
     print(table)
     return 0

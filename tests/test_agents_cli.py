@@ -267,8 +267,9 @@ def test_seeds_aggregates_runs_with_rliable_intervals_and_curves(ppo_run, tmp_pa
     out = tmp_path / "seeds"
     group = f"ppo={ppo_run[0]},{other}"
     proc = run("agents.seeds", "--group", group, "--episodes", 2, "--test-episodes", 3,
-               "--out", out)
+               "--baseline", "zero", "--out", out)
     assert proc.returncode == 0, proc.stderr
+    assert "`zero` (baseline)" in (out / "seeds.md").read_text()
     for name in ("seeds.json", "seeds.md", "curves.png", "profile.png"):
         assert (out / name).is_file(), name
     record = json.loads((out / "seeds.json").read_text())
@@ -291,6 +292,9 @@ def test_seeds_aggregates_runs_with_rliable_intervals_and_curves(ppo_run, tmp_pa
     assert proc.returncode == 0, proc.stderr
     check = json.loads((tmp_path / "check" / "results.json").read_text())
     assert check["policies"]["ppo"]["summary"]["return_mean"] == runs[1]["test_return"]
+    # the baseline on the same test episodes: zero torque never succeeds
+    zero = record["baselines"]["zero"]["test"]
+    assert zero["success_rate"] == 0.0 and zero["return"] < 0.0
     cache = out / "ppo" / "ppo-seed4" / "selection.json"
     before = cache.stat().st_mtime_ns
     proc = run("agents.seeds", "--group", group, "--episodes", 2, "--test-episodes", 3,
@@ -298,6 +302,8 @@ def test_seeds_aggregates_runs_with_rliable_intervals_and_curves(ppo_run, tmp_pa
     assert proc.returncode == 0, proc.stderr
     assert cache.stat().st_mtime_ns == before  # the cached selection is reused
     one_line_error(run("agents.seeds", "--group", "nogroup", "--out", out), "NAME=RUN")
+    one_line_error(run("agents.seeds", "--group", group, "--baseline", "bogus", "--out", out),
+                   "unknown policy 'bogus'")
 
 
 def test_run_seconds_adds_a_resumed_part_to_the_time_before_it(tmp_path):
