@@ -72,7 +72,7 @@ def score_run(run: str, folder: str, task: str | None, episodes: int, seed: int,
     import yaml
 
     from agents.evaluate import PolicySpec, evaluate
-    from agents.select_checkpoint import select
+    from agents.select_checkpoint import candidates, select
 
     with open(os.path.join(run, "config.yaml"), encoding="utf-8") as stream:
         config = yaml.safe_load(stream)
@@ -83,8 +83,10 @@ def score_run(run: str, folder: str, task: str | None, episodes: int, seed: int,
     if os.path.isfile(cache):
         with open(cache, encoding="utf-8") as stream:
             record = json.load(stream)
-        if (record["episodes"], record["seed"], record["run"]) != (episodes, seed, run):
-            record = None
+        models = [path for path, _ in candidates(run)]
+        if ((record["episodes"], record["seed"], record["run"]) != (episodes, seed, run)
+                or [r["model"] for r in record["models"]] != models):
+            record = None  # other episodes, or the run has changed (resumed, pruned)
     if record is None:
         record = select(run, algo, env_id, task, episodes, seed)
         os.makedirs(folder, exist_ok=True)

@@ -259,6 +259,8 @@ def test_select_checkpoint_ranks_every_model_of_a_run_on_validation_episodes(ppo
 
 
 def test_seeds_aggregates_runs_with_rliable_intervals_and_curves(ppo_run, tmp_path):
+    import shutil
+
     # a second seed: the same tiny training with another seed
     other = tmp_path / "ppo-seed4"
     args = [a if a != "3" else "4" for a in TINY_PPO]
@@ -301,6 +303,15 @@ def test_seeds_aggregates_runs_with_rliable_intervals_and_curves(ppo_run, tmp_pa
                "--out", out)
     assert proc.returncode == 0, proc.stderr
     assert cache.stat().st_mtime_ns == before  # the cached selection is reused
+    # a run that has changed (a new checkpoint) is selected again
+    shutil.copy(other / "model.zip", other / "checkpoints" / "rl_model_999999_steps.zip")
+    shutil.copy(other / "vecnormalize.pkl",
+                other / "checkpoints" / "rl_model_vecnormalize_999999_steps.pkl")
+    proc = run("agents.seeds", "--group", group, "--episodes", 2, "--test-episodes", 3,
+               "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    steps = [r["steps"] for r in json.loads(cache.read_text())["models"]]
+    assert 999999 in steps
     one_line_error(run("agents.seeds", "--group", "nogroup", "--out", out), "NAME=RUN")
     one_line_error(run("agents.seeds", "--group", group, "--baseline", "bogus", "--out", out),
                    "unknown policy 'bogus'")
