@@ -85,8 +85,9 @@ def score_run(run: str, folder: str, task: str | None, episodes: int, seed: int,
             record = json.load(stream)
         models = [path for path, _ in candidates(run)]
         if ((record["episodes"], record["seed"], record["run"]) != (episodes, seed, run)
+                or (task is not None and record["task"] != task)
                 or [r["model"] for r in record["models"]] != models):
-            record = None  # other episodes, or the run has changed (resumed, pruned)
+            record = None  # other episodes or task, or the run has changed (resumed, pruned)
     if record is None:
         record = select(run, algo, env_id, task, episodes, seed)
         os.makedirs(folder, exist_ok=True)
