@@ -143,7 +143,7 @@ def parse_policy(text: str) -> PolicySpec:
 
 
 #: An SB3 ``CheckpointCallback`` model file's stem: ``<prefix>_<steps>_steps``.
-_CHECKPOINT = re.compile(r"(.+)_(\d+)_steps")
+CHECKPOINT = re.compile(r"(.+)_(\d+)_steps")
 
 
 def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
@@ -178,7 +178,7 @@ def resolve_model(spec: PolicySpec) -> tuple[str, str | None]:
         norms = ("vecnormalize.pkl", os.path.join(stem, "vecnormalize.pkl"))
         if os.path.basename(model) == "best_model.zip":
             norms = ("best_vecnormalize.pkl", "vecnormalize.pkl")
-        checkpoint = _CHECKPOINT.fullmatch(stem)
+        checkpoint = CHECKPOINT.fullmatch(stem)
         if checkpoint:
             # SB3's CheckpointCallback: <prefix>_<N>_steps.zip beside
             # <prefix>_vecnormalize_<N>_steps.pkl; nothing else is that checkpoint's statistics

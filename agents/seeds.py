@@ -69,15 +69,10 @@ def score_run(run: str, folder: str, task: str | None, episodes: int, seed: int,
               test_episodes: int = TEST_EPISODES) -> dict[str, Any]:
     """Select `run`'s best checkpoint on the validation episodes (cached in `folder`) and
     score it on the evaluation episodes."""
-    import yaml
-
     from agents.evaluate import PolicySpec, evaluate
-    from agents.select_checkpoint import candidates, select
+    from agents.select_checkpoint import candidates, run_settings, select
 
-    with open(os.path.join(run, "config.yaml"), encoding="utf-8") as stream:
-        config = yaml.safe_load(stream)
-    algo, env_id = config["algo"], config.get("env_id", "FlexArm2BT-v0")
-    task = task or (config.get("env_kwargs") or {}).get("task")
+    algo, env_id, task, run_seed = run_settings(run, task)
     cache = os.path.join(folder, "selection.json")
     record = None
     if os.path.isfile(cache):
@@ -100,7 +95,7 @@ def score_run(run: str, folder: str, task: str | None, episodes: int, seed: int,
     summary = next(iter(results["policies"].values()))["summary"]
     curve = [r for r in record["models"] if r["steps"] is not None]
     steps = [r["steps"] for r in curve]
-    return {"run": run, "seed": config.get("seed"), "env_id": env_id, "task": record["task"],
+    return {"run": run, "seed": run_seed, "env_id": env_id, "task": record["task"],
             "model": best,
             "test_success_rate": summary["success_rate"], "test_return": summary["return_mean"],
             "test_rms_tip_deflection": summary["rms_tip_deflection_mean"],
@@ -270,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from agents.evaluate import UserError, parse_policy
-    from agents.select_checkpoint import VALIDATION_SEED
+    from agents.select_checkpoint import VALIDATION_SEED, run_settings
 
     args = build_parser().parse_args(argv)
     seed = VALIDATION_SEED if args.seed is None else args.seed
@@ -286,28 +281,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise UserError(f"--group must be NAME=RUN[,RUN...], got {text!r}")
             groups[name] = runs.split(",")
             for run in groups[name]:
-                if not os.path.isfile(os.path.join(run, "config.yaml")):
-                    raise UserError(f"{run} is not an agents.train run folder (no config.yaml)")
+                run_settings(run)  # a folder that is not a run fails before any evaluation
         scored = {name: [score_run(run, os.path.join(args.out, name,
                                                      os.path.basename(os.path.normpath(run))),
                                    args.task, args.episodes, seed, args.test_episodes)
                            for run in runs]
                   for name, runs in groups.items()}
+        first = next(iter(scored.values()))[0]
+        task = first["task"]
+        baselines = score_baselines(args.baseline, first["env_id"], task, args.episodes, seed,
+                                    args.test_episodes) if args.baseline else {}
     except UserError as exc:
         print(f"python -m agents.seeds: error: {exc}", file=sys.stderr)
         return 2
     summary = aggregate(scored)
     curves = _curves(scored)
-    first = next(iter(scored.values()))[0]
-    task = first["task"]
-    baselines = {}
-    if args.baseline:
-        try:
-            baselines = score_baselines(args.baseline, first["env_id"], task, args.episodes,
-                                        seed, args.test_episodes)
-        except UserError as exc:
-            print(f"python -m agents.seeds: error: {exc}", file=sys.stderr)
-            return 2
     os.makedirs(args.out, exist_ok=True)
     record = {"task": task, "validation": {"episodes": args.episodes, "seed": seed},
               "test": {"episodes": args.test_episodes, "seed": TEST_SEED}, "summary": summary,

@@ -18,35 +18,54 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import sys
 from collections.abc import Sequence
 from typing import Any
 
 from agents.cliutils import OneLineErrorParser
 
-__all__ = ["VALIDATION_SEED", "candidates", "main", "select"]
+__all__ = ["VALIDATION_SEED", "candidates", "main", "run_settings", "select"]
 
 #: Seed of the first validation episode (episode i uses seed + i).
 VALIDATION_SEED = 5000
-_STEPS = re.compile(r"rl_model_(\d+)_steps\.zip")
 
 
 def candidates(run: str) -> list[tuple[str, int | None]]:
     """``(model .zip, training steps or None)`` of every model of run folder `run`:
     its checkpoints by steps, then ``best_model.zip`` and ``model.zip`` (steps unknown)."""
+    from agents.evaluate import CHECKPOINT
+
     found: list[tuple[str, int | None]] = []
     folder = os.path.join(run, "checkpoints")
     if os.path.isdir(folder):
         for name in os.listdir(folder):
-            match = _STEPS.fullmatch(name)
-            if match:
-                found.append((os.path.join(folder, name), int(match.group(1))))
+            stem, ext = os.path.splitext(name)
+            match = CHECKPOINT.fullmatch(stem)
+            if ext == ".zip" and match and match.group(1) == "rl_model":
+                found.append((os.path.join(folder, name), int(match.group(2))))
     found.sort(key=lambda item: item[1])
     for name in ("best_model.zip", "model.zip"):
         if os.path.isfile(os.path.join(run, name)):
             found.append((os.path.join(run, name), None))
     return found
+
+
+def run_settings(run: str, task: str | None = None
+                 ) -> tuple[str, str, str | None, int | None]:
+    """``(algo, env id, task, seed)`` of :mod:`agents.train` run folder `run` (its
+    ``config.yaml``); `task` if given, else the run's ``env_kwargs`` task (``None``: the
+    env's default). Raises ``UserError`` for a folder that is not a run."""
+    import yaml
+
+    from agents.evaluate import UserError
+
+    path = os.path.join(run, "config.yaml")
+    if not os.path.isfile(path):
+        raise UserError(f"{run} is not an agents.train run folder (no config.yaml)")
+    with open(path, encoding="utf-8") as stream:
+        config = yaml.safe_load(stream)
+    return (config["algo"], config.get("env_id", "FlexArm2BT-v0"),
+            task or (config.get("env_kwargs") or {}).get("task"), config.get("seed"))
 
 
 def select(run: str, algo: str, env_id: str = "FlexArm2BT-v0", task: str | None = None,
@@ -111,22 +130,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    import yaml
-
     from agents.evaluate import UserError
 
     args = build_parser().parse_args(argv)
     try:
-        config_path = os.path.join(args.run, "config.yaml")
-        if not os.path.isfile(config_path):
-            raise UserError(f"{args.run} is not an agents.train run folder (no config.yaml)")
-        with open(config_path, encoding="utf-8") as stream:
-            config = yaml.safe_load(stream)
+        algo, env_id, task, _ = run_settings(args.run, args.task)
         if args.episodes < 1:
             raise UserError(f"--episodes must be >= 1, got {args.episodes}")
-        task = args.task or (config.get("env_kwargs") or {}).get("task")
-        record = select(args.run, config["algo"], config.get("env_id", "FlexArm2BT-v0"),
-                        task, args.episodes, args.seed)
+        record = select(args.run, algo, env_id, task, args.episodes, args.seed)
     except UserError as exc:
         print(f"python -m agents.select_checkpoint: error: {exc}", file=sys.stderr)
         return 2
