@@ -9,13 +9,17 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["DISCRETE_ONLY", "EVAL_SEED_OFFSET", "REWARD_TERMS", "ZOO_KEYS", "RunPaths",
-           "TrainingError"]
+__all__ = ["DISCRETE_ONLY", "EVAL_SEED_OFFSET", "REWARD_TERMS", "VALIDATION_SEED", "ZOO_KEYS",
+           "RunPaths", "TrainingError"]
 
 #: Reward terms of the env's ``info`` logged to TensorBoard.
 REWARD_TERMS = ("reward_tip", "reward_deflection", "reward_rate", "reward_control")
-#: Seed offset of the evaluation env.
+#: Seed offset of a training run's evaluation env (its episodes: ``seed + 10000 + i``).
 EVAL_SEED_OFFSET = 10_000
+#: Seed of the first validation episode (episode i uses seed + i): the episodes on which
+#: ``agents.select_checkpoint`` chooses a checkpoint and every Optuna trial is scored,
+#: whatever the worker's ``--seed``.
+VALIDATION_SEED = 5000
 #: rl_zoo3 algorithms for discrete actions only (the FlexArm action is a Box).
 DISCRETE_ONLY = ("dqn", "qrdqn")
 #: Keys of a zoo hyperparameter entry that are not keywords of the algorithm.

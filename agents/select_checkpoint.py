@@ -23,11 +23,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from agents.cliutils import OneLineErrorParser
+from agents.run_folder import VALIDATION_SEED
 
 __all__ = ["VALIDATION_SEED", "candidates", "main", "run_settings", "select"]
-
-#: Seed of the first validation episode (episode i uses seed + i).
-VALIDATION_SEED = 5000
 
 
 def candidates(run: str) -> list[tuple[str, int | None]]:

@@ -28,8 +28,10 @@ loads it. A folder holding a run is not overwritten without ``--force``;
 with 130.
 
 Seeds: ``--seed`` (random when omitted; printed and saved) goes to ``set_random_seed`` and the
-model; training env ``i`` is seeded ``seed + steps done + i``, evaluation env ``i``
-``seed + 10000 + i``.
+model; training env ``i`` is seeded ``seed + steps done + i``. Every evaluation replays the
+same ``--eval-episodes`` episodes (one arm each on the native env), arm ``i`` seeded
+``seed + 10000 + i``; with ``-optimize``, ``5000 + i`` whatever the worker's seed (the
+validation episodes of ``agents.select_checkpoint``), so all trials are scored alike.
 """
 
 from __future__ import annotations
@@ -254,7 +256,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
         clear=args.force and not optimize, algo=run["algo"], env_id=run["env_id"],
         tensorboard_log=paths.tensorboard, n_timesteps=int(timesteps),
         eval_freq=run["eval_freq"], n_eval_episodes=run["eval_episodes"],
-        n_eval_envs=min(run["eval_episodes"], 8), save_freq=run["checkpoint_freq"],
+        n_eval_envs=run["eval_episodes"] if run["vec_env"] == "native" else min(
+            run["eval_episodes"], 8), save_freq=run["checkpoint_freq"],
         hyperparams=None if args.resume else run["custom"], env_kwargs=run["env_kwargs"],
         trained_agent=paths.model if args.resume else "", optimize_hyperparameters=optimize,
         seed=run["seed"], save_replay_buffer=run["save_replay_buffer"], device=args.device,

@@ -24,12 +24,34 @@ from stable_baselines3.common.callbacks import (
     ProgressBarCallback,
 )
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import (
+    DummyVecEnv,
+    VecEnvWrapper,
+    VecMonitor,
+    VecNormalize,
+)
 
 from agents.residual import ResidualLQR, ResidualLQRVecEnv
-from agents.run_folder import EVAL_SEED_OFFSET, REWARD_TERMS, ZOO_KEYS, RunPaths, TrainingError
+from agents.run_folder import (
+    EVAL_SEED_OFFSET,
+    REWARD_TERMS,
+    VALIDATION_SEED,
+    ZOO_KEYS,
+    RunPaths,
+    TrainingError,
+)
 
-__all__ = ["FlexArmExperiment", "RewardTermsCallback", "SaveBestVecNormalize"]
+__all__ = ["FlexArmExperiment", "RewardTermsCallback", "SameEpisodesVecEnv",
+           "SaveBestVecNormalize"]
+
+#: Algorithms whose policy is a diagonal Gaussian with a state-independent ``log_std_init``:
+#: the tuner adds it to zoo's search space.
+GAUSSIAN_ON_POLICY = ("a2c", "ppo", "ppo_lstm", "trpo")
+#: Ranges the tuner adds to zoo's samplers: the initial log standard deviation of the action
+#: (on-policy algorithms), and the residual's scale (``--residual``), both log-uniform in the
+#: scale.
+LOG_STD_INIT_RANGE = (-4.0, -0.5)
+RESIDUAL_SCALE_RANGE = (0.1, 1.0)
 
 
 class RewardTermsCallback(BaseCallback):
@@ -55,6 +77,23 @@ class SaveBestVecNormalize(BaseCallback):
         if norm is not None:
             norm.save(self.path)
         return True
+
+class SameEpisodesVecEnv(VecEnvWrapper):
+    """Reseeds the wrapped VecEnv at every ``reset()``, so that each evaluation
+    (``evaluate_policy`` resets once, then the arms auto-reset) replays the same episodes:
+    arm ``i`` starts from seed ``seed + i``, and its later episodes follow from it."""
+
+    def __init__(self, venv: Any, seed: int):
+        super().__init__(venv)
+        self.base_seed = int(seed)
+
+    def reset(self) -> Any:
+        self.venv.seed(self.base_seed)
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        return self.venv.step_wait()
+
 
 class FlexArmExperiment(ExperimentManager):
     """zoo's ``ExperimentManager`` on the batched FlexArm env, writing an agents run folder.
@@ -130,8 +169,41 @@ class FlexArmExperiment(ExperimentManager):
                 os.remove(path)
         super().create_log_folder()
 
+    def evaluation_seed(self) -> int:
+        """Seed of the evaluation env's first arm. A training run's own (``seed + 10000``);
+        every Optuna trial of every worker: :data:`VALIDATION_SEED`, so that trials are
+        compared on the same episodes (``--eval-episodes 50`` with the native env: exactly
+        ``agents.select_checkpoint``'s validation episodes)."""
+        return VALIDATION_SEED if self.optimize_hyperparameters else (
+            self.seed + EVAL_SEED_OFFSET)
+
+    def objective(self, trial: Any) -> float:
+        """zoo's objective, with :data:`LOG_STD_INIT_RANGE` (on-policy Gaussian policies) and,
+        for a residual, :data:`RESIDUAL_SCALE_RANGE` added to zoo's sampler. zoo has no hook
+        for extra parameters, so its sampler is wrapped for the duration of the trial."""
+        from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
+
+        zoo_sampler = HYPERPARAMS_SAMPLER[self.algo]
+
+        def sampler(trial: Any, *args: Any) -> dict[str, Any]:
+            params = zoo_sampler(trial, *args)
+            if self.algo in GAUSSIAN_ON_POLICY:
+                params["policy_kwargs"] = {**params.get("policy_kwargs", {}),
+                                           "log_std_init": trial.suggest_float(
+                                               "log_std_init", *LOG_STD_INIT_RANGE)}
+            if self.residual:
+                self.residual_scale = trial.suggest_float(
+                    "residual_scale", *RESIDUAL_SCALE_RANGE, log=True)
+            return params
+
+        HYPERPARAMS_SAMPLER[self.algo] = sampler
+        try:
+            return super().objective(trial)
+        finally:
+            HYPERPARAMS_SAMPLER[self.algo] = zoo_sampler
+
     def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
-        seed = self.seed + (EVAL_SEED_OFFSET if eval_env else self.seed_shift)
+        seed = self.evaluation_seed() if eval_env else self.seed + self.seed_shift
         env_kwargs = dict(self.eval_env_kwargs if eval_env else self.env_kwargs)
         log = not (eval_env or no_log)
         if self.native:
@@ -161,6 +233,8 @@ class FlexArmExperiment(ExperimentManager):
                 monitor_kwargs=self.monitor_kwargs)
         if self.vec_env_wrapper is not None:
             env = self.vec_env_wrapper(env)
+        if eval_env:
+            env = SameEpisodesVecEnv(env, seed)
         return self._maybe_normalize(env, eval_env)
 
     def _maybe_normalize(self, env: Any, eval_env: bool) -> Any:

@@ -100,13 +100,14 @@ def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
     # As docs/training.md says: create the study once, then start the workers (two processes
     # creating a fresh database at the same instant race on its schema).
     optuna.create_study(storage=storage, study_name="s", direction="maximize")
-    common = ["--algo", "sac", "--n-envs", "1", "--seed", "0", "--no-progress",
+    common = ["--algo", "sac", "--n-envs", "1", "--no-progress",
               "--env-kwargs", "max_episode_steps=20", "--hyperparams", "learning_starts=1000",
               "buffer_size=1000", "-optimize", "--storage", storage, "--study-name", "s",
               "--n-trials", "1", "--timesteps", "60", "--n-evaluations", "1",
               "--eval-episodes", "1", "--pruner", "none", "--no-optim-plots"]
     workers = [subprocess.Popen(
-        [sys.executable, "-m", "agents.train", *common, "--out", str(tmp_path / f"w{i}"),
+        [sys.executable, "-m", "agents.train", *common, "--seed", str(i),
+         "--out", str(tmp_path / f"w{i}"),
          "--optimization-log-path", str(tmp_path / f"trials{i}")],
         cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         for i in range(2)]
@@ -119,3 +120,58 @@ def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
     done = [sorted(p.name for p in (tmp_path / f"trials{i}").iterdir()) for i in range(2)]
     assert sorted(done[0] + done[1]) == ["trial_0", "trial_1"]
     assert all(np.isfinite(t.value) for t in study.trials)
+
+
+def test_optuna_trials_are_scored_on_the_validation_episodes_whatever_the_worker_seed(
+        tmp_path):
+    import argparse
+
+    import gymnasium as gym
+
+    from agents.run_folder import VALIDATION_SEED
+    from agents.zoo_experiment import FlexArmExperiment
+
+    def first_observations(seed, optimize, n=4):
+        experiment = FlexArmExperiment(
+            argparse.Namespace(), out=str(tmp_path / f"{seed}{optimize}"), algo="ppo",
+            env_id="FlexArm2BT-v0", seed=seed, optimize_hyperparameters=optimize,
+            env_kwargs={"task": "reach"}, residual="lqr", residual_scale=0.3)
+        env = experiment.create_envs(n, eval_env=True)
+        first = env.reset()
+        for _ in range(25):  # an evaluation, with auto-resets (episodes of 20 steps)
+            env.step(np.full((n, 2), 0.5, dtype=np.float32))
+        assert np.array_equal(env.reset(), first), "a second evaluation starts elsewhere"
+        env.close()
+        return first
+
+    def episodes(seed, n=4):
+        venv = gym.make_vec("FlexArm2BT-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                            task="reach")
+        return venv.reset(seed=seed)[0]
+
+    worker1, worker2 = first_observations(1, True), first_observations(2, True)
+    np.testing.assert_array_equal(worker1, worker2)
+    np.testing.assert_array_equal(worker1, episodes(VALIDATION_SEED))
+    # a training run's own evaluation episodes follow its seed
+    np.testing.assert_array_equal(first_observations(1, False), episodes(1 + 10_000))
+
+
+def test_optuna_searches_the_residual_scale_and_the_initial_action_noise(tmp_path):
+    import optuna
+
+    from agents.zoo_experiment import LOG_STD_INIT_RANGE, RESIDUAL_SCALE_RANGE
+
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    study = optuna.create_study(storage=storage, study_name="r", direction="maximize")
+    # a cheap trial: zoo's own parameters fixed, the two added ones left to the sampler
+    study.enqueue_trial({"n_steps_pow": 5, "batch_size_pow": 5, "n_epochs": 1,
+                         "net_arch": "tiny"}, skip_if_exists=False)
+    check(run("agents.train", "--algo", "ppo", "--residual", "lqr", *TINY, "-optimize",
+              "--storage", storage, "--study-name", "r", "--n-trials", "1", "--timesteps",
+              64, "--n-evaluations", "1", "--eval-episodes", "2", "--pruner", "none",
+              "--no-optim-plots", "--out", tmp_path / "w"))
+    trial, = optuna.load_study(study_name="r", storage=storage).trials
+    assert trial.state == optuna.trial.TrialState.COMPLETE and np.isfinite(trial.value)
+    assert trial.params["n_steps_pow"] == 5
+    assert LOG_STD_INIT_RANGE[0] <= trial.params["log_std_init"] <= LOG_STD_INIT_RANGE[1]
+    assert RESIDUAL_SCALE_RANGE[0] <= trial.params["residual_scale"] <= RESIDUAL_SCALE_RANGE[1]
