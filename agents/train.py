@@ -14,7 +14,9 @@ checkpoints, continuing a trained agent, and Optuna (``-optimize``, ``--storage`
 sb3-contrib). :class:`FlexArmExperiment` adds what zoo lacks: the natively batched env through
 :class:`flexarm_env.envs.sb3.FlexArmSB3VecEnv` (``--vec-env dummy``: zoo's ``DummyVecEnv``),
 ``--residual lqr`` (:mod:`agents.residual`), TensorBoard ``reward_terms/*``, a resume that
-carries the step count on, and the run folder below. Hyperparameter files, tuning and the run
+carries the step count on, the run folder below, and for Optuna a trial value that counts
+successes before return (``agents.zoo_experiment.tuning_score``) and a search space with
+``log_std_init`` and the residual's scale. Hyperparameter files, tuning and the run
 folder are described in ``docs/training.md``.
 
 Run folder ``--out``: ``config.yaml`` (the resolved run, written before training),
@@ -29,7 +31,7 @@ with 130.
 
 Seeds: ``--seed`` (random when omitted; printed and saved) goes to ``set_random_seed`` and the
 model; training env ``i`` is seeded ``seed + steps done + i``. Every evaluation replays the
-same ``--eval-episodes`` episodes (one arm each on the native env), arm ``i`` seeded
+same ``--eval-episodes`` episodes (one evaluation env each), env ``i`` seeded
 ``seed + 10000 + i``; with ``-optimize``, ``5000 + i`` whatever the worker's seed (the
 validation episodes of ``agents.select_checkpoint``), so all trials are scored alike.
 """
@@ -256,8 +258,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
         clear=args.force and not optimize, algo=run["algo"], env_id=run["env_id"],
         tensorboard_log=paths.tensorboard, n_timesteps=int(timesteps),
         eval_freq=run["eval_freq"], n_eval_episodes=run["eval_episodes"],
-        n_eval_envs=run["eval_episodes"] if run["vec_env"] == "native" else min(
-            run["eval_episodes"], 8), save_freq=run["checkpoint_freq"],
+        n_eval_envs=run["eval_episodes"], save_freq=run["checkpoint_freq"],
         hyperparams=None if args.resume else run["custom"], env_kwargs=run["env_kwargs"],
         trained_agent=paths.model if args.resume else "", optimize_hyperparameters=optimize,
         seed=run["seed"], save_replay_buffer=run["save_replay_buffer"], device=args.device,

@@ -14,6 +14,7 @@ import time
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import yaml
 from rl_zoo3.exp_manager import ExperimentManager
 from rl_zoo3.utils import ALGOS
@@ -52,6 +53,8 @@ GAUSSIAN_ON_POLICY = ("a2c", "ppo", "ppo_lstm", "trpo")
 #: scale.
 LOG_STD_INIT_RANGE = (-4.0, -0.5)
 RESIDUAL_SCALE_RANGE = (0.1, 1.0)
+#: Value of one successful evaluation episode in a trial's score (:func:`tuning_score`).
+SUCCESS_VALUE = 1000.0
 
 
 class RewardTermsCallback(BaseCallback):
@@ -81,18 +84,69 @@ class SaveBestVecNormalize(BaseCallback):
 class SameEpisodesVecEnv(VecEnvWrapper):
     """Reseeds the wrapped VecEnv at every ``reset()``, so that each evaluation
     (``evaluate_policy`` resets once, then the arms auto-reset) replays the same episodes:
-    arm ``i`` starts from seed ``seed + i``, and its later episodes follow from it."""
+    arm ``i`` starts from seed ``seed + i``, and its later episodes follow from it.
+
+    It also keeps ``is_success`` of each arm's first episode since the last reset: with one
+    arm an evaluation episode (as :mod:`agents.train` builds it), :attr:`successes` are
+    those of the evaluation.
+    """
 
     def __init__(self, venv: Any, seed: int):
         super().__init__(venv)
         self.base_seed = int(seed)
+        self.first_success: list[bool | None] = [None] * self.num_envs
+        self._first_done = [False] * self.num_envs
+
+    @property
+    def successes(self) -> int | None:
+        """Successful first episodes since the last reset (None: no episode reported one)."""
+        known = [s for s in self.first_success if s is not None]
+        return sum(known) if known else None
 
     def reset(self) -> Any:
+        self.first_success = [None] * self.num_envs
+        self._first_done = [False] * self.num_envs
         self.venv.seed(self.base_seed)
         return self.venv.reset()
 
     def step_wait(self) -> Any:
-        return self.venv.step_wait()
+        observations, rewards, dones, infos = self.venv.step_wait()
+        for i in np.flatnonzero(dones):
+            if not self._first_done[i]:
+                self._first_done[i] = True
+                if "is_success" in infos[i]:
+                    self.first_success[i] = bool(infos[i]["is_success"])
+        return observations, rewards, dones, infos
+
+
+def tuning_score(mean_return: float, successes: int | None) -> float:
+    """An Optuna trial's value: ``SUCCESS_VALUE * successes + mean return``, or the mean
+    return where the env reports no success. Successes first, then return (mean returns
+    above -1000), as ``agents.select_checkpoint`` ranks models; zoo's own objective, the mean
+    return alone, prefers on ``reach`` policies that get close fast but settle less often."""
+    return float(mean_return) + (0.0 if successes is None else SUCCESS_VALUE * successes)
+
+
+class _ScoredTrial:
+    """An Optuna trial whose reported values are :func:`tuning_score` of the last evaluation
+    of `experiment`'s evaluation env (zoo's ``TrialEvalCallback`` reports the mean return);
+    the success count and the mean return of each report are kept as the trial's user
+    attributes."""
+
+    def __init__(self, trial: Any, experiment: FlexArmExperiment):
+        self._trial, self._experiment = trial, experiment
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._trial, name)
+
+    def score(self, mean_return: float) -> float:
+        successes = self._experiment.evaluation_env.successes
+        self._trial.set_user_attr("mean_return", float(mean_return))
+        self._trial.set_user_attr("successes", successes)
+        return tuning_score(mean_return, successes)
+
+    def report(self, value: float, step: int) -> None:
+        self._trial.report(self.score(value), step)
 
 
 class FlexArmExperiment(ExperimentManager):
@@ -133,6 +187,8 @@ class FlexArmExperiment(ExperimentManager):
             saved_hyperparams, seed_shift, clear)
         self.monitor_kwargs = {"info_keywords": ("is_success",)}
         self.interrupted = False
+        #: The last evaluation env built (scores the Optuna trial it evaluates).
+        self.evaluation_env: SameEpisodesVecEnv | None = None
 
     def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
         if self.saved_hyperparams is not None:
@@ -178,9 +234,10 @@ class FlexArmExperiment(ExperimentManager):
             self.seed + EVAL_SEED_OFFSET)
 
     def objective(self, trial: Any) -> float:
-        """zoo's objective, with :data:`LOG_STD_INIT_RANGE` (on-policy Gaussian policies) and,
-        for a residual, :data:`RESIDUAL_SCALE_RANGE` added to zoo's sampler. zoo has no hook
-        for extra parameters, so its sampler is wrapped for the duration of the trial."""
+        """zoo's objective scored by :func:`tuning_score`, with :data:`LOG_STD_INIT_RANGE`
+        (on-policy Gaussian policies) and, for a residual, :data:`RESIDUAL_SCALE_RANGE` added
+        to zoo's sampler. zoo has no hook for either, so its sampler is wrapped for the
+        duration of the trial, and the trial it is given reports scores."""
         from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
 
         zoo_sampler = HYPERPARAMS_SAMPLER[self.algo]
@@ -196,9 +253,10 @@ class FlexArmExperiment(ExperimentManager):
                     "residual_scale", *RESIDUAL_SCALE_RANGE, log=True)
             return params
 
+        scored = _ScoredTrial(trial, self)
         HYPERPARAMS_SAMPLER[self.algo] = sampler
         try:
-            return super().objective(trial)
+            return scored.score(super().objective(scored))
         finally:
             HYPERPARAMS_SAMPLER[self.algo] = zoo_sampler
 
@@ -234,7 +292,7 @@ class FlexArmExperiment(ExperimentManager):
         if self.vec_env_wrapper is not None:
             env = self.vec_env_wrapper(env)
         if eval_env:
-            env = SameEpisodesVecEnv(env, seed)
+            env = self.evaluation_env = SameEpisodesVecEnv(env, seed)
         return self._maybe_normalize(env, eval_env)
 
     def _maybe_normalize(self, env: Any, eval_env: bool) -> Any:

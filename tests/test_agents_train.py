@@ -172,6 +172,46 @@ def test_optuna_searches_the_residual_scale_and_the_initial_action_noise(tmp_pat
               "--no-optim-plots", "--out", tmp_path / "w"))
     trial, = optuna.load_study(study_name="r", storage=storage).trials
     assert trial.state == optuna.trial.TrialState.COMPLETE and np.isfinite(trial.value)
+    # the value counts the evaluation's successes first, then its mean return
+    assert trial.user_attrs["successes"] in (0, 1, 2)
+    assert trial.value == pytest.approx(1000 * trial.user_attrs["successes"]
+                                        + trial.user_attrs["mean_return"], abs=1e-9)
     assert trial.params["n_steps_pow"] == 5
     assert LOG_STD_INIT_RANGE[0] <= trial.params["log_std_init"] <= LOG_STD_INIT_RANGE[1]
     assert RESIDUAL_SCALE_RANGE[0] <= trial.params["residual_scale"] <= RESIDUAL_SCALE_RANGE[1]
+
+
+def test_an_evaluation_counts_the_first_episode_of_each_env_once():
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.zoo_experiment import SameEpisodesVecEnv, tuning_score
+
+    class Episodes(gym.Env):
+        """Episodes of `length` steps; the k-th succeeds when k is even."""
+        observation_space = gym.spaces.Box(-1, 1, (1,))
+        action_space = gym.spaces.Box(-1, 1, (1,))
+
+        def __init__(self, length):
+            self.length, self.episode = length, -1
+
+        def reset(self, seed=None, options=None):
+            super().reset(seed=seed)
+            self.t, self.episode = 0, self.episode + 1
+            return np.zeros(1, np.float32), {}
+
+        def step(self, action):
+            self.t += 1
+            done = self.t == self.length
+            return np.zeros(1, np.float32), 0.0, done, False, {
+                "is_success": done and self.episode % 2 == 0}
+
+    env = SameEpisodesVecEnv(DummyVecEnv([lambda: Episodes(1), lambda: Episodes(3),
+                                          lambda: Episodes(5)]), seed=0)
+    env.reset()
+    for _ in range(4):  # env 0 ends 4 episodes (True, False, True, False), env 1 one (True)
+        env.step(np.zeros((3, 1), np.float32))
+    assert env.first_success == [True, True, None] and env.successes == 2
+    env.reset()
+    assert env.successes is None
+    assert tuning_score(-120.5, 39) == 39 * 1000 - 120.5 and tuning_score(-3.0, None) == -3.0
