@@ -272,7 +272,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     record = {key: run[key] for key in (
         "algo", "env_id", "seed", "vec_env", "residual", "residual_scale", "eval_freq",
         "eval_episodes", "checkpoint_freq", "save_replay_buffer", "hyperparams_file")}
-    record.update(env_kwargs=dict(experiment.env_kwargs), n_envs=experiment.n_envs,
+    record.update(residual_scale=experiment.residual_scale,  # a --trial-id may set it
+                  env_kwargs=dict(experiment.env_kwargs), n_envs=experiment.n_envs,
                   n_timesteps=experiment.n_timesteps, hyperparams=dict(saved_hyperparams),
                   versions=_versions(), commands=[*run.get("commands", []), " ".join(
                       ["python -m agents.train", *map(shlex.quote, argv)])])

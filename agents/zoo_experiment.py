@@ -260,6 +260,28 @@ class FlexArmExperiment(ExperimentManager):
         finally:
             HYPERPARAMS_SAMPLER[self.algo] = zoo_sampler
 
+    def load_trial(self, storage: str, study_name: str, trial_id: int | None = None,
+                   convert: bool = True) -> dict[str, Any]:
+        """zoo's ``load_trial`` (``--trial-id``) for a study of :meth:`objective`: its
+        ``log_std_init`` goes into ``policy_kwargs`` and its ``residual_scale`` becomes the
+        run's (which then needs ``--residual``)."""
+        from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER
+
+        params = dict(super().load_trial(storage, study_name, trial_id, convert=False))
+        log_std_init, scale = params.pop("log_std_init", None), params.pop("residual_scale", None)
+        if scale is not None:
+            if not self.residual:
+                raise TrainingError(f"trial {trial_id} of {study_name} tuned a residual "
+                                    "policy: pass --residual")
+            self.residual_scale = float(scale)
+        if not convert:
+            return params
+        hyperparams = HYPERPARAMS_CONVERTER[self.algo](params)
+        if log_std_init is not None:
+            hyperparams["policy_kwargs"] = {**hyperparams.get("policy_kwargs", {}),
+                                            "log_std_init": float(log_std_init)}
+        return hyperparams
+
     def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
         seed = self.evaluation_seed() if eval_env else self.seed + self.seed_shift
         env_kwargs = dict(self.eval_env_kwargs if eval_env else self.env_kwargs)

@@ -215,3 +215,39 @@ def test_an_evaluation_counts_the_first_episode_of_each_env_once():
     env.reset()
     assert env.successes is None
     assert tuning_score(-120.5, 39) == 39 * 1000 - 120.5 and tuning_score(-3.0, None) == -3.0
+
+
+def test_a_tuned_trial_sets_the_residual_scale_and_the_initial_action_noise(tmp_path):
+    import argparse
+
+    import optuna
+    import torch.nn as nn
+
+    from agents.run_folder import TrainingError
+    from agents.zoo_experiment import FlexArmExperiment
+
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    study = optuna.create_study(storage=storage, study_name="t", direction="maximize")
+    params = {"batch_size_pow": 6, "n_steps_pow": 7, "one_minus_gamma": 0.01,
+              "one_minus_gae_lambda": 0.05, "learning_rate": 1e-4, "ent_coef": 1e-6,
+              "clip_range": 0.2, "n_epochs": 5, "max_grad_norm": 0.5, "net_arch": "tiny",
+              "activation_fn": "tanh", "log_std_init": -2.25, "residual_scale": 0.4}
+    distributions = {k: (optuna.distributions.CategoricalDistribution([v])
+                         if isinstance(v, str) else
+                         optuna.distributions.FloatDistribution(v - 1, v + 1))
+                     for k, v in params.items()}
+    study.add_trial(optuna.trial.create_trial(params=params, distributions=distributions,
+                                              value=0.0))
+
+    def experiment(residual):
+        return FlexArmExperiment(argparse.Namespace(), out=str(tmp_path / "run"), algo="ppo",
+                                 env_id="FlexArm2BT-v0", residual=residual)
+
+    residual = experiment("lqr")
+    hyper = residual.load_trial(storage, "t", 0)
+    assert residual.residual_scale == 0.4
+    assert hyper["policy_kwargs"] == {"net_arch": {"pi": [64], "vf": [64]},
+                                      "activation_fn": nn.Tanh, "log_std_init": -2.25}
+    assert hyper["n_steps"] == 128 and hyper["gamma"] == pytest.approx(0.99)
+    with pytest.raises(TrainingError, match="pass --residual"):
+        experiment(None).load_trial(storage, "t", 0)
