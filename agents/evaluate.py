@@ -277,25 +277,23 @@ def saved_frame_stack(model_path: str, env_id: str) -> int:
 
 class ResidualAgent:
     """A residual policy on full-state LQR, as :mod:`agents.train` ``--residual lqr`` trained
-    it: the applied action is ``clip(a_LQR + scale * r, -1, 1)``
-    (:func:`agents.residual.combine`), with ``r`` the learned agent's action."""
+    it: the applied action is :class:`agents.residual.ResidualLaw` of the learned agent's
+    action ``r``, ``clip(a_LQR + scale * g * r, -1, 1)``."""
 
-    def __init__(self, agent: SB3Agent, lqr: Any, scale: float):
-        self.agent, self.lqr, self.scale = agent, lqr, float(scale)
+    def __init__(self, agent: SB3Agent, residual_law: Any):
+        self.agent, self.residual_law = agent, residual_law
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        from agents.residual import combine
-
         residual, state = self.agent.predict(observation, state, episode_start, deterministic)
-        base, _ = self.lqr.predict(observation)
-        return combine(base, residual, self.scale), state
+        applied = self.residual_law(residual)
+        return (applied[0] if np.ndim(observation) == 1 else applied), state
 
 
-def saved_residual(model_path: str) -> tuple[str | None, float]:
-    """``(residual, residual_scale)`` of the :mod:`agents.train` run holding `model_path`
-    (its ``config.yaml``; a model in ``checkpoints/`` belongs to the folder above), else
-    ``(None, 1.0)``."""
+def saved_residual(model_path: str) -> tuple[str | None, float, float | None]:
+    """``(residual, residual_scale, residual_fade)`` of the :mod:`agents.train` run holding
+    `model_path` (its ``config.yaml``; a model in ``checkpoints/`` belongs to the folder
+    above), else ``(None, 1.0, None)``."""
     import yaml
 
     from agents.run_folder import RunPaths
@@ -305,7 +303,7 @@ def saved_residual(model_path: str) -> tuple[str | None, float]:
         folder = os.path.dirname(folder)
     config = RunPaths(folder, "").config
     if not os.path.isfile(config):
-        return None, 1.0
+        return None, 1.0, None
     try:
         with open(config, encoding="utf-8") as stream:
             run = dict(yaml.safe_load(stream) or {})
@@ -314,7 +312,9 @@ def saved_residual(model_path: str) -> tuple[str | None, float]:
     residual = run.get("residual")
     if residual not in (None, "lqr"):
         raise UserError(f"{config}: residual must be 'lqr' or null, got {residual!r}")
-    return residual, float(run.get("residual_scale") or 1.0)
+    fade = run.get("residual_fade")
+    return residual, float(run.get("residual_scale") or 1.0), (
+        None if fade is None else float(fade))
 
 
 def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
@@ -391,13 +391,17 @@ def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str,
             raise UserError(f"policy 'optimal': {exc}") from None
     agent = load_sb3_agent(spec, env_id, env_kwargs, venv.single_observation_space,
                            deterministic)
-    residual, scale = saved_residual(resolve_model(spec)[0])
+    residual, scale, fade = saved_residual(resolve_model(spec)[0])
     if residual == "lqr":
-        from agents.residual import baseline_lqr
+        from agents.residual import ResidualLaw, baseline_lqr
 
         # the LQR the residual was trained on (the shipped configs/lqr.yaml entry), whatever
         # --controller-config says for the lqr rows
-        return ResidualAgent(agent, baseline_lqr(venv, env_id), scale)
+        try:
+            law = ResidualLaw(baseline_lqr(venv, env_id), scale, fade)
+        except ValueError as exc:
+            raise UserError(f"{spec.text}: {exc}") from None
+        return ResidualAgent(agent, law)
     return agent
 
 

@@ -160,6 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="native: the batched env's SB3 adapter; dummy: DummyVecEnv of single envs")
     add("--residual", choices=RESIDUALS, help="learn a residual on this controller's action")
     add("--residual-scale", type=float, default=1.0, help="multiplier of the residual action")
+    add("--residual-fade", type=float, metavar="RAD",
+        help="fade the residual out linearly below this joint-angle error to the target "
+             "(default: the residual acts everywhere)")
     add("--eval-freq", type=int, default=20_000, help="timesteps between evaluations (0: off)")
     add("--eval-episodes", type=int, default=8, help="episodes an evaluation")
     add("--checkpoint-freq", type=int, default=50_000,
@@ -208,6 +211,12 @@ def _run_settings(args: argparse.Namespace, paths: RunPaths) -> dict[str, Any]:
         return saved
     if args.algo is None:
         raise TrainingError("--algo is required unless --resume is given")
+    for flag, value in (("--residual-scale", args.residual_scale),
+                        ("--residual-fade", args.residual_fade)):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise TrainingError(f"{flag} must be a positive number, got {value}")
+    if args.residual_fade is not None and not args.residual:
+        raise TrainingError("--residual-fade needs --residual")
     custom = parse_assignments(args.hyperparams, "--hyperparams")
     if args.n_envs is not None:
         custom["n_envs"] = args.n_envs
@@ -215,6 +224,7 @@ def _run_settings(args: argparse.Namespace, paths: RunPaths) -> dict[str, Any]:
         np.random.SeedSequence().entropy % (2**31))
     return {"algo": args.algo, "env_id": args.env, "seed": int(seed), "vec_env": args.vec_env,
             "residual": args.residual, "residual_scale": args.residual_scale,
+            "residual_fade": args.residual_fade,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
             "checkpoint_freq": args.checkpoint_freq,
             "save_replay_buffer": args.save_replay_buffer,
@@ -253,7 +263,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     timesteps = args.timesteps or (run["n_timesteps"] if args.resume else 0)
     experiment = _experiment_class()(
         args, out=args.out, vec_env=run["vec_env"], residual=run["residual"],
-        residual_scale=run["residual_scale"], seed_shift=done,
+        residual_scale=run["residual_scale"], residual_fade=run.get("residual_fade"),
+        seed_shift=done,
         saved_hyperparams=run["hyperparams"] if args.resume else None,
         clear=args.force and not optimize, algo=run["algo"], env_id=run["env_id"],
         tensorboard_log=paths.tensorboard, n_timesteps=int(timesteps),
@@ -269,8 +280,9 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
         experiment.hyperparameters_optimization()
         return 0
     model, saved_hyperparams = setup
-    record = {key: run[key] for key in (
-        "algo", "env_id", "seed", "vec_env", "residual", "residual_scale", "eval_freq",
+    record = {key: run.get(key) for key in (
+        "algo", "env_id", "seed", "vec_env", "residual", "residual_scale", "residual_fade",
+        "eval_freq",
         "eval_episodes", "checkpoint_freq", "save_replay_buffer", "hyperparams_file")}
     record.update(residual_scale=experiment.residual_scale,  # a --trial-id may set it
                   env_kwargs=dict(experiment.env_kwargs), n_envs=experiment.n_envs,

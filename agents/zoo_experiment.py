@@ -164,6 +164,8 @@ class FlexArmExperiment(ExperimentManager):
         Train a residual on the full-state LQR (:mod:`agents.residual`).
     residual_scale : float
         Multiplier of the residual action.
+    residual_fade : float, optional
+        Joint-angle error [rad] below which the residual fades out (:mod:`agents.residual`).
     saved_hyperparams : dict, optional
         A resumed run's hyperparameters, used instead of the zoo file.
     seed_shift : int
@@ -176,13 +178,14 @@ class FlexArmExperiment(ExperimentManager):
 
     def __init__(self, args: argparse.Namespace, out: str, vec_env: str = "native",
                  residual: str | None = None, residual_scale: float = 1.0,
+                 residual_fade: float | None = None,
                  saved_hyperparams: dict[str, Any] | None = None, seed_shift: int = 0,
                  clear: bool = False, **kwargs: Any):
         super().__init__(args, log_folder=out, **kwargs)
         self.paths = RunPaths(out, self.env_name.gym_id)
         self.save_path, self.params_path = out, self.paths.zoo_params
-        self.native, self.residual, self.residual_scale = (
-            vec_env == "native", residual, residual_scale)
+        self.native, self.residual, self.residual_scale, self.residual_fade = (
+            vec_env == "native", residual, residual_scale, residual_fade)
         self.saved_hyperparams, self.seed_shift, self.clear = (
             saved_hyperparams, seed_shift, clear)
         self.monitor_kwargs = {"info_keywords": ("is_success",)}
@@ -211,8 +214,10 @@ class FlexArmExperiment(ExperimentManager):
         # as the single-env wrapper that reproduces it.
         saved = dict(saved_hyperparams)
         if self.residual and "env_wrapper" not in saved:
-            saved["env_wrapper"] = [{"agents.residual.ResidualLQR": {
-                "scale": self.residual_scale}}]
+            law = {"scale": self.residual_scale}
+            if self.residual_fade is not None:
+                law["fade"] = self.residual_fade
+            saved["env_wrapper"] = [{"agents.residual.ResidualLQR": law}]
         self.args = argparse.Namespace(**{**vars(self.args),
                                           "env_kwargs": dict(self.env_kwargs)})
         super()._save_config(saved)
@@ -297,7 +302,7 @@ class FlexArmExperiment(ExperimentManager):
             env.seed(seed)
             if self.residual:
                 env = ResidualLQRVecEnv(env, scale=self.residual_scale,
-                                        env_id=self.env_name.gym_id)
+                                        env_id=self.env_name.gym_id, fade=self.residual_fade)
             monitor = os.path.join(self.save_path, f"train_{self.seed_shift}")
             env = VecMonitor(env, filename=monitor if log else None,
                              **self.monitor_kwargs)
@@ -305,7 +310,8 @@ class FlexArmExperiment(ExperimentManager):
             inner, wrapper = self.env_wrapper, self.env_wrapper
             if self.residual:
                 def wrapper(env):
-                    return ResidualLQR(inner(env) if inner else env, self.residual_scale)
+                    return ResidualLQR(inner(env) if inner else env, self.residual_scale,
+                                       fade=self.residual_fade)
             env = make_vec_env(
                 gym.spec(self.env_name.gym_id).make, n_envs=n_envs, seed=seed,
                 env_kwargs=env_kwargs, monitor_dir=self.save_path if log else None,

@@ -119,6 +119,11 @@ def test_train_refuses_to_overwrite_a_run_without_force(ppo_run):
     (["--algo", "dqn"], ["invalid choice"]),
     (["--algo", "ppo", "--hyperparams-file", "nope.yaml"], ["nope.yaml"]),
     (["--resume"], ["holds no run to resume"]),
+    (["--algo", "ppo", "--residual", "lqr", "--residual-scale", "0"],
+     ["--residual-scale must be a positive number"]),
+    (["--algo", "ppo", "--residual-fade", "0.1"], ["--residual-fade needs --residual"]),
+    (["--algo", "ppo", "--residual", "lqr", "--residual-fade", "nan"],
+     ["--residual-fade must be a positive number"]),
 ])
 def test_train_bad_input_is_one_line(tmp_path, args, words):
     proc = run("agents.train", *args, "--out", tmp_path / "x", "--timesteps", 64)

@@ -85,11 +85,16 @@ def test_agents_train_dummy_vec_env_with_a_residual(tmp_path):
     from stable_baselines3 import PPO
 
     out = tmp_path / "ppo"
+    import yaml
+
     check(run("agents.train", "--algo", "ppo", *TINY, "--vec-env", "dummy", "--residual",
-              "lqr", "--timesteps", 128, "--out", out, "--hyperparams", "n_steps=64",
-              "batch_size=64", "n_epochs=1"))
+              "lqr", "--residual-fade", "0.5", "--timesteps", 128, "--out", out,
+              "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1"))
     assert PPO.load(out / "model.zip", device="cpu").num_timesteps >= 128
     assert (out / "vecnormalize.pkl").is_file()
+    assert yaml.safe_load((out / "config.yaml").read_text())["residual_fade"] == 0.5
+    zoo = yaml.safe_load((out / "FlexArm2BT-v0" / "config.yml").read_text())
+    assert zoo["env_wrapper"] == [{"agents.residual.ResidualLQR": {"scale": 1.0, "fade": 0.5}}]
 
 
 # ---------------------------------------------------------------------------- Optuna

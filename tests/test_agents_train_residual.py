@@ -1,6 +1,7 @@
 """Residual RL on LQR (agents/residual.py): with a zero residual the wrapped env is the LQR
 closed loop, step for step, on the single env and on the batched env's SB3 adapter; a
-residual is added to the saturated LQR action and the sum saturated again."""
+residual is added to the saturated LQR action and the sum saturated again; with a fade radius
+it is scaled by min(1, |theta - theta*| / fade) first."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.controller_config import load_controller_config
 from agents.lqr import FullStateLQR
-from agents.residual import ResidualLQR, combine
+from agents.residual import ResidualLQR, combine, residual_gain
 
 STEPS = 60
 #: The base controller a residual must add to: the evaluated ``lqr`` baseline.
@@ -88,9 +89,54 @@ def test_zero_residual_on_the_batched_env_reproduces_lqr_exactly():
         np.testing.assert_array_equal(a, b)
 
 
+def test_the_residual_gain_fades_linearly_with_the_joint_angle_error():
+    states = np.zeros((4, 20))
+    states[:, :2] = [[0.3, 0.4], [0.03, 0.04], [0.0, 0.0], [-0.06, 0.08]]
+    target = np.zeros((4, 2))
+    # |error| = 0.5, 0.05, 0, 0.1 rad against a 0.1 rad radius
+    np.testing.assert_allclose(residual_gain(states, target, 0.1), [1.0, 0.5, 0.0, 1.0])
+    np.testing.assert_array_equal(residual_gain(states, target, None), np.ones(4))
+    np.testing.assert_allclose(combine(np.zeros((2, 2)), np.ones((2, 2)), np.array([0.5, 2.0])),
+                               [[0.5, 0.5], [1.0, 1.0]])
+
+
+def test_a_faded_residual_is_scaled_by_the_gain_on_the_single_and_the_batched_env():
+    from agents.residual import ResidualLQRVecEnv
+    from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+    residual = np.array([0.7, -0.5], dtype=np.float32)
+    scale, fade = 0.6, 2.0
+    plain = gym.make("FlexArm2BT-v0", task="reach", max_episode_steps=STEPS)
+    lqr = FullStateLQR.from_env(plain, BASELINE)
+    gains = []
+
+    def act(obs):
+        states, targets = lqr.state_source()
+        gains.append(min(1.0, np.linalg.norm(states[0, :2] - targets[0]) / fade))
+        return np.clip(lqr.predict(obs)[0] + scale * gains[-1] * residual, -1, 1)
+
+    expected = single_episode(plain, act, seed=21)
+    wrapped = ResidualLQR(gym.make("FlexArm2BT-v0", task="reach", max_episode_steps=STEPS),
+                          scale=scale, fade=fade)
+    got = single_episode(wrapped, lambda obs: residual, seed=21)
+    # float32 observations; the gain's norm is summed in another order here (1 ulp)
+    np.testing.assert_allclose(got[0], expected[0], rtol=0, atol=1e-6)
+    assert max(gains) == 1.0 and min(gains) < 0.9  # both sides of the radius were exercised
+    # the batched env's wrapper applies the same law, arm for arm
+    venv = FlexArmSB3VecEnv(num_envs=2, task="reach", max_episode_steps=STEPS)
+    venv.seed(21)
+    batched = ResidualLQRVecEnv(venv, scale=scale, fade=fade, env_id="FlexArm2BT-v0")
+    rows = [batched.reset()]
+    for _ in range(STEPS - 1):
+        rows.append(batched.step(np.tile(residual, (2, 1)))[0])
+    np.testing.assert_allclose(np.array(rows)[:, 0], got[0][:STEPS], atol=1e-6)
+
+
 def test_bad_residual_input_is_refused():
     with pytest.raises(ValueError, match="residual scale"):
         ResidualLQR(gym.make("FlexArm2BT-v0"), scale=0.0)
+    with pytest.raises(ValueError, match="residual fade"):
+        ResidualLQR(gym.make("FlexArm2BT-v0"), fade=-1.0)
     with pytest.raises(ValueError, match="finite"):
         combine(np.zeros(2), np.array([np.nan, 0.0]))
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -105,7 +151,7 @@ def test_bad_residual_input_is_refused():
         ResidualLQRVecEnv(FlexArmSB3VecEnv(num_envs=1))
 
 
-def _constant_ppo(folder, action, residual=None, scale=1.0):
+def _constant_ppo(folder, action, residual=None, scale=1.0, fade=None):
     """A PPO model in `folder` whose deterministic action is always `action`, with the
     ``config.yaml`` that agents.train writes (its residual keys only)."""
     import torch
@@ -120,7 +166,7 @@ def _constant_ppo(folder, action, residual=None, scale=1.0):
     folder.mkdir(parents=True, exist_ok=True)
     model.save(folder / "model.zip")
     (folder / "config.yaml").write_text(yaml.safe_dump(
-        {"algo": "ppo", "residual": residual, "residual_scale": scale}))
+        {"algo": "ppo", "residual": residual, "residual_scale": scale, "residual_fade": fade}))
     return folder
 
 
@@ -132,11 +178,13 @@ def test_evaluate_runs_a_residual_run_as_trained(tmp_path):
     zero = _constant_ppo(tmp_path / "zero", [0.0, 0.0], residual="lqr")
     push = _constant_ppo(tmp_path / "push", [0.4, -0.2], residual="lqr", scale=0.5)
     alone = _constant_ppo(tmp_path / "alone", [0.4, -0.2])
-    specs = [parse_policy(p) for p in ("lqr", f"ppo:{zero}", f"ppo:{push}", f"ppo:{alone}")]
+    faded = _constant_ppo(tmp_path / "faded", [0.4, -0.2], residual="lqr", scale=0.5, fade=100.0)
+    specs = [parse_policy(p) for p in ("lqr", f"ppo:{zero}", f"ppo:{push}", f"ppo:{alone}",
+                                       f"ppo:{faded}")]
     results, traces = evaluate(specs, task="reach", episodes=2, seed=7, verbose=False)
     rows = results["policies"]
     labels = list(rows)
-    lqr, zero_row, push_row, alone_row = (rows[k]["summary"] for k in labels)
+    lqr, zero_row, push_row, alone_row, _ = (rows[k]["summary"] for k in labels)
     assert zero_row["return_mean"] == lqr["return_mean"]
     np.testing.assert_array_equal(traces[labels[1]]["torque"], traces[labels[0]]["torque"])
     assert push_row["return_mean"] != lqr["return_mean"]
@@ -145,6 +193,11 @@ def test_evaluate_runs_a_residual_run_as_trained(tmp_path):
     first_lqr = FullStateLQR.from_env(env, BASELINE).predict(None)[0]
     expected = combine(first_lqr.reshape(2), np.array([0.4, -0.2]), 0.5) * env.torque_limits
     np.testing.assert_allclose(traces[labels[2]]["torque"][0], expected, rtol=1e-6)
+    # the run's fade radius applies: far inside a 100 rad radius, gain |theta - theta*| / 100
+    gain = np.linalg.norm(env.get_state()[:2] - env.target) / 100.0
+    expected = combine(first_lqr.reshape(2), np.array([0.4, -0.2]), 0.5 * gain)
+    np.testing.assert_allclose(traces[labels[4]]["torque"][0], expected * env.torque_limits,
+                               rtol=1e-6)
     np.testing.assert_allclose(traces[labels[3]]["torque"][0],
                                np.array([0.4, -0.2]) * env.torque_limits, rtol=1e-6)
     assert alone_row["return_mean"] != push_row["return_mean"]
