@@ -161,7 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     add("--residual", choices=RESIDUALS, help="learn a residual on this controller's action")
     add("--residual-scale", type=float, default=1.0, help="multiplier of the residual action")
     add("--residual-fade", type=float, metavar="RAD",
-        help="fade the residual out linearly below this joint-angle error to the target "
+        help="fade the residual out (quadratically) below this joint-angle error to the target "
              "(default: the residual acts everywhere)")
     add("--eval-freq", type=int, default=20_000, help="timesteps between evaluations (0: off)")
     add("--eval-episodes", type=int, default=8, help="episodes an evaluation")

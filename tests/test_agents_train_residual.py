@@ -1,7 +1,7 @@
 """Residual RL on LQR (agents/residual.py): with a zero residual the wrapped env is the LQR
 closed loop, step for step, on the single env and on the batched env's SB3 adapter; a
 residual is added to the saturated LQR action and the sum saturated again; with a fade radius
-it is scaled by min(1, |theta - theta*| / fade) first."""
+it is scaled by min(1, (|theta - theta*| / fade)^2) first."""
 
 from __future__ import annotations
 
@@ -89,12 +89,12 @@ def test_zero_residual_on_the_batched_env_reproduces_lqr_exactly():
         np.testing.assert_array_equal(a, b)
 
 
-def test_the_residual_gain_fades_linearly_with_the_joint_angle_error():
+def test_the_residual_gain_fades_quadratically_with_the_joint_angle_error():
     states = np.zeros((4, 20))
     states[:, :2] = [[0.3, 0.4], [0.03, 0.04], [0.0, 0.0], [-0.06, 0.08]]
     target = np.zeros((4, 2))
     # |error| = 0.5, 0.05, 0, 0.1 rad against a 0.1 rad radius
-    np.testing.assert_allclose(residual_gain(states, target, 0.1), [1.0, 0.5, 0.0, 1.0])
+    np.testing.assert_allclose(residual_gain(states, target, 0.1), [1.0, 0.25, 0.0, 1.0])
     np.testing.assert_array_equal(residual_gain(states, target, None), np.ones(4))
     np.testing.assert_allclose(combine(np.zeros((2, 2)), np.ones((2, 2)), np.array([0.5, 2.0])),
                                [[0.5, 0.5], [1.0, 1.0]])
@@ -112,7 +112,7 @@ def test_a_faded_residual_is_scaled_by_the_gain_on_the_single_and_the_batched_en
 
     def act(obs):
         states, targets = lqr.state_source()
-        gains.append(min(1.0, np.linalg.norm(states[0, :2] - targets[0]) / fade))
+        gains.append(min(1.0, (np.linalg.norm(states[0, :2] - targets[0]) / fade) ** 2))
         return np.clip(lqr.predict(obs)[0] + scale * gains[-1] * residual, -1, 1)
 
     expected = single_episode(plain, act, seed=21)
@@ -178,7 +178,7 @@ def test_evaluate_runs_a_residual_run_as_trained(tmp_path):
     zero = _constant_ppo(tmp_path / "zero", [0.0, 0.0], residual="lqr")
     push = _constant_ppo(tmp_path / "push", [0.4, -0.2], residual="lqr", scale=0.5)
     alone = _constant_ppo(tmp_path / "alone", [0.4, -0.2])
-    faded = _constant_ppo(tmp_path / "faded", [0.4, -0.2], residual="lqr", scale=0.5, fade=100.0)
+    faded = _constant_ppo(tmp_path / "faded", [0.4, -0.2], residual="lqr", scale=0.5, fade=10.0)
     specs = [parse_policy(p) for p in ("lqr", f"ppo:{zero}", f"ppo:{push}", f"ppo:{alone}",
                                        f"ppo:{faded}")]
     results, traces = evaluate(specs, task="reach", episodes=2, seed=7, verbose=False)
@@ -193,8 +193,8 @@ def test_evaluate_runs_a_residual_run_as_trained(tmp_path):
     first_lqr = FullStateLQR.from_env(env, BASELINE).predict(None)[0]
     expected = combine(first_lqr.reshape(2), np.array([0.4, -0.2]), 0.5) * env.torque_limits
     np.testing.assert_allclose(traces[labels[2]]["torque"][0], expected, rtol=1e-6)
-    # the run's fade radius applies: far inside a 100 rad radius, gain |theta - theta*| / 100
-    gain = np.linalg.norm(env.get_state()[:2] - env.target) / 100.0
+    # the run's fade radius applies: far inside a 10 rad radius, gain (|theta - theta*| / 10)^2
+    gain = (np.linalg.norm(env.get_state()[:2] - env.target) / 10.0) ** 2
     expected = combine(first_lqr.reshape(2), np.array([0.4, -0.2]), 0.5 * gain)
     np.testing.assert_allclose(traces[labels[4]]["torque"][0], expected * env.torque_limits,
                                rtol=1e-6)
