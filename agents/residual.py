@@ -9,13 +9,14 @@ state, and the sum is saturated again:
 with ``a_LQR`` from :class:`agents.lqr.FullStateLQR` (privileged: it reads the model state,
 as that baseline does). With ``r = 0`` the wrapped env is the LQR closed loop, so any SB3
 algorithm starts from LQR and learns a correction. The gain ``g`` is 1 by default; with a
-``fade`` radius it is ``min(1, (|theta - theta*| / fade)^2)`` (joint-angle error, 2-norm,
-rad), so the residual fades out near the target and LQR alone settles the arm there: the
-residual can change the large motion without disturbing the final approach that success is
-judged on. The fade is quadratic so that the residual adds nothing to LQR's linear feedback
-at the target: a residual ``r(x*) != 0`` faded linearly acts as an extra stiffness of
-``scale * |r| / fade`` in a fixed direction and holds the tip off the target (measured: 12-19
-mm steady errors with a 0.3 rad linear fade, where the success tolerance is 10 mm).
+``fade`` radius it is ``min(1, (|theta - theta*| / fade)^2)`` (the joint-angle error wrapped
+to ``[-pi, pi)`` as LQR wraps it, 2-norm, rad), so the residual fades out near the target and
+LQR alone settles the arm there: the residual can change the large motion without disturbing
+the final approach that success is judged on. The fade is quadratic so that the residual adds
+nothing to LQR's linear feedback at the target; faded linearly, a residual ``r(x*) != 0``
+would act as an extra stiffness ``scale * |r| / fade`` in a fixed direction and move the
+equilibrium off the target.
+
 :class:`ResidualLaw` is the law; two wrappers apply it:
 :class:`ResidualLQR` for a single env (a ``gymnasium.ActionWrapper``; rl_zoo3's
 ``env_wrapper``) and :class:`ResidualLQRVecEnv` for the natively batched env's SB3 adapter
@@ -55,11 +56,14 @@ def combine(base: np.ndarray, residual: np.ndarray, scale: Any = 1.0) -> np.ndar
 def residual_gain(states: np.ndarray, target_theta: np.ndarray,
                   fade: float | None) -> np.ndarray:
     """``g (B,)``: ``min(1, (|theta - theta*|_2 / fade)^2)`` for states ``(B, nx)`` (joint
-    angles first) and targets ``(B, 2)``; ones without a `fade` radius."""
+    angles first) and targets ``(B, 2)``, the errors wrapped to ``[-pi, pi)`` as the LQR
+    wraps them; ones without a `fade` radius."""
+    from flexarm_env.envs.physics import wrap_angle
+
     states = np.atleast_2d(states)
     if fade is None:
         return np.ones(states.shape[0])
-    error = states[:, :2] - np.atleast_2d(target_theta)
+    error = wrap_angle(states[:, :2] - np.atleast_2d(target_theta))
     return np.minimum(np.einsum("Bi,Bi->B", error, error) / fade**2, 1.0)
 
 

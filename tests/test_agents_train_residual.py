@@ -90,12 +90,13 @@ def test_zero_residual_on_the_batched_env_reproduces_lqr_exactly():
 
 
 def test_the_residual_gain_fades_quadratically_with_the_joint_angle_error():
-    states = np.zeros((4, 20))
-    states[:, :2] = [[0.3, 0.4], [0.03, 0.04], [0.0, 0.0], [-0.06, 0.08]]
-    target = np.zeros((4, 2))
-    # |error| = 0.5, 0.05, 0, 0.1 rad against a 0.1 rad radius
-    np.testing.assert_allclose(residual_gain(states, target, 0.1), [1.0, 0.25, 0.0, 1.0])
-    np.testing.assert_array_equal(residual_gain(states, target, None), np.ones(4))
+    states = np.zeros((5, 20))
+    states[:, :2] = [[0.3, 0.4], [0.03, 0.04], [0.0, 0.0], [-0.06, 0.08],
+                     [0.03, 2 * np.pi + 0.04]]
+    target = np.zeros((5, 2))
+    # |error| = 0.5, 0.05, 0, 0.1 rad against a 0.1 rad radius; angles wrap as LQR's do
+    np.testing.assert_allclose(residual_gain(states, target, 0.1), [1.0, 0.25, 0.0, 1.0, 0.25])
+    np.testing.assert_array_equal(residual_gain(states, target, None), np.ones(5))
     np.testing.assert_allclose(combine(np.zeros((2, 2)), np.ones((2, 2)), np.array([0.5, 2.0])),
                                [[0.5, 0.5], [1.0, 1.0]])
 
@@ -112,7 +113,8 @@ def test_a_faded_residual_is_scaled_by_the_gain_on_the_single_and_the_batched_en
 
     def act(obs):
         states, targets = lqr.state_source()
-        gains.append(min(1.0, (np.linalg.norm(states[0, :2] - targets[0]) / fade) ** 2))
+        error = (states[0, :2] - targets[0] + np.pi) % (2 * np.pi) - np.pi
+        gains.append(min(1.0, (np.linalg.norm(error) / fade) ** 2))
         return np.clip(lqr.predict(obs)[0] + scale * gains[-1] * residual, -1, 1)
 
     expected = single_episode(plain, act, seed=21)
@@ -194,7 +196,8 @@ def test_evaluate_runs_a_residual_run_as_trained(tmp_path):
     expected = combine(first_lqr.reshape(2), np.array([0.4, -0.2]), 0.5) * env.torque_limits
     np.testing.assert_allclose(traces[labels[2]]["torque"][0], expected, rtol=1e-6)
     # the run's fade radius applies: far inside a 10 rad radius, gain (|theta - theta*| / 10)^2
-    gain = (np.linalg.norm(env.get_state()[:2] - env.target) / 10.0) ** 2
+    error = (env.get_state()[:2] - env.target + np.pi) % (2 * np.pi) - np.pi
+    gain = (np.linalg.norm(error) / 10.0) ** 2
     expected = combine(first_lqr.reshape(2), np.array([0.4, -0.2]), 0.5 * gain)
     np.testing.assert_allclose(traces[labels[4]]["torque"][0], expected * env.torque_limits,
                                rtol=1e-6)
