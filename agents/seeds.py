@@ -245,7 +245,7 @@ def markdown(summary: dict[str, Any], baselines: dict[str, Any] | None = None) -
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineErrorParser(prog="python -m agents.seeds",
                                 description="Aggregate training runs over seeds with rliable: "
-                                            "IQM and 95 %% intervals of the test success and "
+                                            "IQM and 95 % intervals of the test success and "
                                             "return, performance profiles, learning curves.")
     parser.add_argument("--group", action="append", required=True, metavar="NAME=RUN,RUN",
                         help="a configuration's runs, one per seed (repeatable)")
