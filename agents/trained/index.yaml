@@ -18,9 +18,10 @@ residual-reach:
   algo: ppo
   env_id: FlexArm2BT-v0
   folder: ppo/FlexArm2BT-v0_3
-  made_by: residual PPO on full-state LQR (python -m agents.train --algo ppo --residual
-    lqr --residual-scale 0.3 --seed 2 --timesteps 200000, learning_rate lin_1e-4,
-    target_kl 0.02, n_epochs 5, log_std_init -2.5), checkpoint at 100k steps chosen
-    on validation seeds 5000-5049 (agents.select_checkpoint); trained on commit 7ea05e8
-    dynamics (2026-12-17)
+  made_by: residual PPO on full-state LQR with a quadratic fade (python -m agents.train
+    --algo ppo --residual lqr --residual-scale 1.0 --residual-fade 0.3 --seed 4 --timesteps
+    150000, learning_rate lin_1e-4, target_kl 0.02, n_epochs 5, gamma 0.995, log_std_init
+    -2.0), checkpoint at 125k steps, the best of five seeds' checkpoints on validation
+    seeds 5000-5049 (agents.select_checkpoint); trained on commit f9ca3f9 dynamics
+    (unchanged since 7ea05e8), 2026-12-17
   task: reach

@@ -19,7 +19,8 @@
     - - learning_rate=lin_1e-4
       - target_kl=0.02
       - n_epochs=5
-      - policy_kwargs=dict(log_std_init=-2.5, activation_fn=nn.Tanh, net_arch=dict(pi=[64,
+      - gamma=0.995
+      - policy_kwargs=dict(log_std_init=-2.0, activation_fn=nn.Tanh, net_arch=dict(pi=[64,
         64], vf=[64, 64]))
   - - hyperparams_file
     - null
@@ -44,13 +45,15 @@
   - - optimize_hyperparameters
     - false
   - - out
-    - runs/rppo-s2
+    - runs/fade-s4
   - - pruner
     - median
   - - residual
     - lqr
-  - - residual_scale
+  - - residual_fade
     - 0.3
+  - - residual_scale
+    - 1.0
   - - resume
     - false
   - - sampler
@@ -58,13 +61,13 @@
   - - save_replay_buffer
     - true
   - - seed
-    - 2
+    - 4
   - - storage
     - null
   - - study_name
     - null
   - - timesteps
-    - 200000
+    - 150000
   - - torch_threads
     - 1
   - - trial_id
