@@ -49,8 +49,8 @@ __all__ = ["FlexArmExperiment", "RewardTermsCallback", "SameEpisodesVecEnv",
 #: the tuner adds it to zoo's search space.
 GAUSSIAN_ON_POLICY = ("a2c", "ppo", "ppo_lstm", "trpo")
 #: Ranges the tuner adds to zoo's samplers: the initial log standard deviation of the action
-#: (on-policy algorithms), and the residual's scale (``--residual``), both log-uniform in the
-#: scale.
+#: (on-policy algorithms; uniform in the log, so log-uniform in the standard deviation), and
+#: the residual's scale (``--residual``; log-uniform).
 LOG_STD_INIT_RANGE = (-4.0, -0.5)
 RESIDUAL_SCALE_RANGE = (0.1, 1.0)
 #: Value of one successful evaluation episode in a trial's score (:func:`tuning_score`).
