@@ -33,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.lqr import FullStateLQR
+from flexarm_env.envs.physics import wrap_angle
 
 __all__ = ["RESIDUALS", "ResidualLQR", "ResidualLQRVecEnv", "ResidualLaw", "baseline_lqr",  # noqa: F822 (lazy)
            "combine", "residual_gain"]
@@ -48,8 +49,9 @@ def combine(base: np.ndarray, residual: np.ndarray, scale: Any = 1.0) -> np.ndar
     if not np.all(np.isfinite(residual)):
         raise ValueError(f"residual action must be finite, got {residual.tolist()}")
     scale = np.asarray(scale, dtype=np.float64)
-    out = np.asarray(base, dtype=np.float64) + (scale[..., None] if scale.ndim else scale) * (
-        residual)
+    if scale.ndim:
+        scale = scale[:, None]  # one per row
+    out = np.asarray(base, dtype=np.float64) + scale * residual
     return np.clip(out, -1.0, 1.0).astype(np.float32)
 
 
@@ -58,8 +60,6 @@ def residual_gain(states: np.ndarray, target_theta: np.ndarray,
     """``g (B,)``: ``min(1, (|theta - theta*|_2 / fade)^2)`` for states ``(B, nx)`` (joint
     angles first) and targets ``(B, 2)``, the errors wrapped to ``[-pi, pi)`` as the LQR
     wraps them; ones without a `fade` radius."""
-    from flexarm_env.envs.physics import wrap_angle
-
     states = np.atleast_2d(states)
     if fade is None:
         return np.ones(states.shape[0])
@@ -138,7 +138,6 @@ class ResidualLQR(gym.ActionWrapper):
                 raise TypeError("ResidualLQR needs env_id (the env has no spec) or lqr")
             lqr = baseline_lqr(env, env_id)
         self.law = ResidualLaw(lqr, scale, fade)
-        self.lqr, self.scale, self.fade = lqr, self.law.scale, self.law.fade
 
     def action(self, action: Any) -> np.ndarray:
         return self.law(action).reshape(self.action_space.shape)
@@ -175,7 +174,6 @@ def _vec_env_wrapper_class() -> type:
                                     "entry) or lqr")
                 lqr = baseline_lqr(batched, env_id)
             self.law = ResidualLaw(lqr, scale, fade)
-            self.lqr, self.scale, self.fade = lqr, self.law.scale, self.law.fade
 
         def reset(self) -> np.ndarray:
             return self.venv.reset()
