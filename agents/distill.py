@@ -23,13 +23,22 @@ and refits the student's mean action to all the data so far (mean squared error,
 learning-rate decay over ``--epochs``; the last iteration fits ``3 x --epochs``). Iteration
 ``i`` uses episode seeds ``seed + 1000 i + arm``; keep them away from the evaluation seeds.
 
+With ``--residual lqr`` the student is a residual on the full-state LQR baseline, the policy
+``python -m agents.train --residual lqr`` trains (:mod:`agents.residual`, scale 1, no fade):
+it is fitted to ``clip(a_MPC - a_LQR, -1, 1)``, the residual that makes
+``clip(a_LQR + r, -1, 1)`` MPC's action (exactly, unless the two differ by more than the
+action range), and its own rollouts apply ``clip(a_LQR + r, -1, 1)``. Its run folder records
+the residual (``config.yaml``; zoo's ``env_wrapper``), so ``agents.evaluate`` and rl_zoo3's
+``enjoy`` run it on LQR.
+
 Outputs in ``--out``: ``model.zip`` (an SB3 PPO model), ``vecnormalize.pkl`` (its observation
 statistics), ``<env id>/config.yml`` (``frame_stack`` and ``normalize``, the hyperparameters
-rl_zoo3 saves beside a model) and ``distill.json`` (settings, the data set size, loss, rollout
-success and wall times of each iteration). ``python -m agents.evaluate --policy ppo:DIR`` runs
-the student like any trained agent (it applies the statistics and the frame stack), and it is a
-starting point for RL fine-tuning: ``PPO.load(DIR/model.zip)`` on the env wrapped in the loaded
-``VecNormalize`` and a ``VecFrameStack``.
+rl_zoo3 saves beside a model; with ``--residual``, its ``env_wrapper`` too), ``config.yaml``
+with ``--residual`` (the residual as :mod:`agents.train` records it) and ``distill.json``
+(settings, the data set size, loss, rollout success and wall times of each iteration).
+``python -m agents.evaluate --policy ppo:DIR`` runs the student like any trained agent (it
+applies the statistics and the frame stack), and ``python -m agents.train --init-from DIR``
+fine-tunes it by RL (with ``--residual lqr`` for a residual student).
 
 Written by hand because the libraries that offer DAgger (the ``imitation`` package) wrap
 Gymnasium envs one step at a time, while the expert here reads the batched env's privileged
@@ -52,7 +61,7 @@ from agents.cliutils import OneLineErrorParser
 
 __all__ = ["build_parser", "collect", "distill", "main", "save_student", "stacked_inputs"]
 
-OUTPUT_FILES = ("model.zip", "vecnormalize.pkl", "distill.json")
+OUTPUT_FILES = ("model.zip", "vecnormalize.pkl", "distill.json", "config.yaml")
 #: Floor of the observation variance of the normalisation: entries the expert's episodes
 #: barely move (the scaled observation is O(1)) are not blown up into noise.
 MIN_OBS_VARIANCE = 1e-4
@@ -115,13 +124,14 @@ def stacked_inputs(observations: np.ndarray, normalizer: Any, frame_stack: int) 
 
 
 def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
-            rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                               dict[str, float]]:
+            rng: np.random.Generator, apply: Any = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
     """One episode on every arm of `venv`: executed actions from the expert with probability
     `beta`, else from `student` (a ``predict`` policy on the raw observations, or None when
-    `beta` is 1). Returns the observations ``(T, n, d)``, the expert's labels ``(T, n, 2)``, the
-    mask of the steps each arm was still in its episode ``(T, n)`` and episode statistics
-    (success and termination rates)."""
+    `beta` is 1), each passed through `apply` (actions ``(n, 2)`` -> the env's actions; the
+    residual law for a residual student, by default the identity). Returns the observations
+    ``(T, n, d)``, the expert's labels ``(T, n, 2)``, the mask of the steps each arm was still
+    in its episode ``(T, n)`` and episode statistics (success and termination rates)."""
     n = venv.num_envs
     obs, _ = venv.reset(seed=seed)
     active = np.ones(n, dtype=bool)
@@ -140,6 +150,8 @@ def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
         else:
             own, _ = student.predict(obs, None, start)
             act = np.where((rng.random(n) < beta)[:, None], label, own)
+        if apply is not None:
+            act = apply(act)
         start = np.zeros(n, dtype=bool)
         obs, _, terminated, truncated, info = venv.step(np.asarray(act, dtype=np.float32))
         success[active] = np.asarray(info["is_success"], dtype=bool)[active]
@@ -150,6 +162,21 @@ def collect(expert: Any, student: Any, venv: Any, seed: int, beta: float,
     stats = {"success_rate": float(np.mean(success & ~terminated_any)),
              "terminated_rate": float(np.mean(terminated_any))}
     return np.array(observations), np.array(labels), np.array(masks), stats
+
+
+class ResidualLabels:
+    """The expert's action as a residual on LQR: ``predict`` returns
+    ``clip(a_expert - a_LQR, -1, 1)`` for the arms' current states (the label of a residual
+    student, see the module docstring)."""
+
+    def __init__(self, expert: Any, law: Any):
+        self.expert, self.law = expert, law
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        action, state = self.expert.predict(observation, state, episode_start)
+        base = self.law.lqr.act(*self.law.lqr.state_source())
+        return np.clip(np.asarray(action, dtype=np.float64) - base, -1.0, 1.0), state
 
 
 def _fit(model: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch: int, lr: float,
@@ -182,9 +209,10 @@ def _fit(model: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch: int, lr: 
 def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms: int = 32,
             seed: int = 0, beta: float = 0.5, epochs: int = 20, batch: int = 256,
             lr: float = 1e-3, net_arch: Sequence[int] = (256, 256), frame_stack: int = 4,
+            residual: str | None = None,
             verbose: bool = True) -> tuple[Any, Any, dict[str, Any]]:
     """Run DAgger; returns the student (an SB3 PPO model), its ``VecNormalize`` and the
-    record of the run."""
+    record of the run. `residual` ``"lqr"``: the student is a residual on LQR."""
     import gymnasium as gym
     import torch
     from tqdm.auto import tqdm
@@ -199,6 +227,14 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
     venv = gym.make_vec(env_id, num_envs=arms, vectorization_mode="vector_entry_point",
                         task=task)
     expert = MPCPolicy.from_env(venv, load_controller_config(env_id), load_mpc_config(env_id))
+    mpc, apply = expert, None
+    if residual is not None:
+        from agents.residual import RESIDUALS, ResidualLaw, baseline_lqr
+
+        if residual not in RESIDUALS:
+            raise ValueError(f"residual must be one of {RESIDUALS}, got {residual!r}")
+        apply = ResidualLaw(baseline_lqr(venv, env_id))
+        expert = ResidualLabels(mpc, apply)
     student = _student(task, env_id, seed, net_arch, frame_stack)
     normalizer, agent = None, None
     X = np.zeros((0, student.observation_space.shape[0]), dtype=np.float32)
@@ -206,11 +242,12 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
     record: dict[str, Any] = {
         "env_id": env_id, "task": task, "iterations": iterations, "arms": arms, "seed": seed,
         "beta": beta, "epochs": epochs, "batch": batch, "lr": lr, "net_arch": list(net_arch),
-        "frame_stack": frame_stack, "history": []}
+        "frame_stack": frame_stack, "residual": residual, "history": []}
     started = time.perf_counter()
     for i in tqdm(range(iterations), desc=f"DAgger {task}", disable=not verbose):
         t0 = time.perf_counter()
-        obs, labels, mask, stats = collect(expert, agent, venv, seed + 1000 * i, beta**i, rng)
+        obs, labels, mask, stats = collect(expert, agent, venv, seed + 1000 * i, beta**i, rng,
+                                         apply)
         t1 = time.perf_counter()
         if normalizer is None:  # fixed from the expert's own episodes on
             normalizer = _normalizer(task, env_id, obs[mask])
@@ -220,13 +257,15 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
         loss = _fit(student, X, Y, epochs * (3 if i == iterations - 1 else 1), batch, lr, rng)
         entry = {"iteration": i, "beta": beta**i, "samples": int(len(X)), "loss": loss,
                  "collect_s": t1 - t0, "fit_s": time.perf_counter() - t1, **stats}
+        if residual is not None:  # labels at the clip: MPC and LQR differ by the full range
+            entry["clipped_labels"] = float(np.mean(np.abs(labels[mask]) >= 1.0))
         record["history"].append(entry)
         if verbose:
             tqdm.write(f"iteration {i}: beta {beta**i:.3f}, rollout success "
                        f"{stats['success_rate']:.2f}, terminated {stats['terminated_rate']:.2f}, "
                        f"{len(X)} samples, loss {loss:.2e}")
     record["wall_time_s"] = time.perf_counter() - started
-    record["expert_fallbacks"] = int(expert.law.fallbacks)
+    record["expert_fallbacks"] = int(mpc.law.fallbacks)
     venv.close()
     return student, normalizer, record
 
@@ -242,8 +281,17 @@ def save_student(out: str, env_id: str, student: Any, normalizer: Any,
     os.makedirs(paths.zoo_params, exist_ok=True)
     student.save(os.path.join(out, "model.zip"))
     normalizer.save(os.path.join(out, "vecnormalize.pkl"))
-    hyperparams = {"frame_stack": int(record["frame_stack"]),
-                   "normalize": "{'norm_obs': True, 'norm_reward': False}"}
+    hyperparams: dict[str, Any] = {"frame_stack": int(record["frame_stack"]),
+                                   "normalize": "{'norm_obs': True, 'norm_reward': False}"}
+    if record.get("residual"):
+        hyperparams["env_wrapper"] = [{"agents.residual.ResidualLQR": {"scale": 1.0}}]
+        run = {"algo": "ppo", "env_id": env_id, "seed": int(record["seed"]),
+               "residual": record["residual"], "residual_scale": 1.0, "residual_fade": None,
+               "env_kwargs": {"task": record["task"]}, "made_by": "agents.distill"}
+        with open(paths.config, "w", encoding="utf-8") as stream:
+            yaml.safe_dump(run, stream, sort_keys=False)
+    elif os.path.exists(paths.config):  # a residual distilled into `out` before (--force)
+        os.remove(paths.config)
     with open(paths.zoo_config, "w", encoding="utf-8") as stream:
         yaml.safe_dump(hyperparams, stream)
     with open(os.path.join(out, "distill.json"), "w", encoding="utf-8") as stream:
@@ -271,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--net-arch", type=int, nargs="+", default=[256, 256],
                         help="hidden layer sizes of the actor")
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate")
+    parser.add_argument("--residual", choices=("lqr",),
+                        help="distil a residual on this controller's action (scale 1, no fade)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--force", action="store_true", help="overwrite an existing model")
     parser.add_argument("--torch-threads", type=int, default=1,
@@ -303,7 +353,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         student, normalizer, record = distill(
             args.task, args.env, args.iterations, args.arms, args.seed, args.beta, args.epochs,
-            lr=args.lr, net_arch=args.net_arch, frame_stack=args.frame_stack)
+            lr=args.lr, net_arch=args.net_arch, frame_stack=args.frame_stack,
+            residual=args.residual)
     except ValueError as exc:
         print(f"python -m agents.distill: error: {exc}", file=sys.stderr)
         return 2

@@ -58,7 +58,9 @@ every other policy the wall time of each batched ``predict`` call divided by the
 counts its QP solves and the solves that fell back to LQR.
 
 Outputs in ``--out``: ``results.json`` (configuration, per-policy summary and per-episode
-rows), ``results.md`` (the summary table and the return by reward term), ``episode.png`` (one
+rows; with two policies or more, each one's paired differences from the first:
+:func:`agents.report.paired_differences`), ``results.md`` (the summary table, the return by
+reward term and the paired differences), ``episode.png`` (one
 shared episode: tip error, tip deflection, twist and torques of every policy) and
 ``metrics.png`` (bar charts). Existing outputs are not overwritten without ``--force``.
 Errors (unknown policy, missing model, unknown env id, ...) print one line and exit with
@@ -607,6 +609,11 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
                   f"{timing['action_time_median_ms']:.3f} ms/action  ({elapsed:.1f} s)",
                   flush=True)
     venv.close()
+    if len(results["policies"]) > 1:
+        from agents.report import paired_differences
+
+        results["paired"] = paired_differences(results)
+        results["paired_confidence"] = 0.95
     return results, traces
 
 
@@ -741,6 +748,12 @@ def _run(args: argparse.Namespace) -> int:
         plot_episode(traces, os.path.join(out, "episode.png"), title)
         plot_metrics(results, os.path.join(out, "metrics.png"))
     print(markdown_table(results))
+    if results.get("paired"):
+        from agents.report import paired_table
+
+        print("\nminus the first policy, episode by episode (95 % bootstrap interval; "
+              "better/worse episodes and the sign test's p):")
+        print(paired_table(results, results["paired"]))
     print(f"wrote {os.path.join(out, 'results.json')}")
     return 0
 

@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["METRICS", "markdown_table", "plot_episode", "plot_metrics", "return_terms_table",
+__all__ = ["METRICS", "PAIRED_METRICS", "markdown_table", "paired_differences",
+           "paired_table", "plot_episode", "plot_metrics", "return_terms_table",
            "write_markdown"]
 
 #: Per-episode metrics summarised as mean and std: (key, label, unit, scale for the table).
@@ -22,6 +23,76 @@ METRICS = (
     ("rms_torque", "RMS torque", "N m", 1.0),
 )
 
+
+
+#: Metrics compared episode by episode against the first policy: (key, label, scale).
+PAIRED_METRICS = (("success", "Success", 1.0), ("return", "Return", 1.0),
+                  ("rms_tip_deflection", "RMS tip deflection [mm]", 1e3))
+
+
+def paired_differences(results: dict[str, Any], confidence: float = 0.95,
+                       n_resamples: int = 9999) -> dict[str, dict[str, dict[str, float]]]:
+    """Every policy after the first minus the first, episode by episode (the episodes are the
+    same seeds): ``{label: {metric: {"mean", "low", "high", "wins", "losses", "p"}}}`` with
+    the mean difference, its `confidence` interval (``scipy.stats.bootstrap``, BCa,
+    resampling episodes; a point when every episode's difference is the same), the episodes
+    where the policy is better / worse than the first (for the RMS tip deflection: lower /
+    higher) and the two-sided p-value of the exact sign test on those episodes
+    (``scipy.stats.binomtest``; for success, the exact McNemar test).
+
+    A paired interval is much narrower than the two unpaired ones: both policies meet the
+    same hard and easy episodes, so the episode-to-episode spread cancels. Read the sign
+    test where few episodes differ: 3 wins and 0 losses in success give a bootstrap
+    interval above zero but p = 0.25."""
+    from scipy.stats import binomtest, bootstrap
+
+    entries = list(results["policies"].items())
+    if len(entries) < 2:
+        return {}
+    _, first = entries[0]
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for label, entry in entries[1:]:
+        out[label] = {}
+        for key, _, _ in PAIRED_METRICS:
+            diff = np.array([float(b[key]) - float(a[key]) for a, b in
+                             zip(first["episodes"], entry["episodes"], strict=True)])
+            mean = float(diff.mean())
+            if np.ptp(diff) == 0.0:
+                low = high = mean
+            else:
+                ci = bootstrap((diff,), np.mean, confidence_level=confidence,
+                               n_resamples=n_resamples, method="BCa",
+                               random_state=np.random.default_rng(0)).confidence_interval
+                low, high = float(ci.low), float(ci.high)
+                if not (np.isfinite(low) and np.isfinite(high)):  # BCa undefined: percentile
+                    ci = bootstrap((diff,), np.mean, confidence_level=confidence,
+                                   n_resamples=n_resamples, method="percentile",
+                                   random_state=np.random.default_rng(0)).confidence_interval
+                    low, high = float(ci.low), float(ci.high)
+            better = -diff if key == "rms_tip_deflection" else diff
+            wins, losses = int(np.sum(better > 0)), int(np.sum(better < 0))
+            p = binomtest(wins, wins + losses).pvalue if wins + losses else 1.0
+            out[label][key] = {"mean": mean, "low": low, "high": high, "wins": wins,
+                               "losses": losses, "p": float(p)}
+    return out
+
+
+def paired_table(results: dict[str, Any], paired: dict[str, Any]) -> str:
+    """:func:`paired_differences` as a Markdown table: mean [interval] (better/worse
+    episodes, sign-test p)."""
+    reference = next(iter(results["policies"]))
+    head = ["Policy"] + [f"{label} - `{reference}`" for _, label, _ in PAIRED_METRICS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, metrics in paired.items():
+        cells = [f"`{label}`"]
+        for key, _, scale in PAIRED_METRICS:
+            d = metrics[key]
+            digits = 3 if key != "return" else 2
+            cells.append(f"{scale * d['mean']:+.{digits}f} [{scale * d['low']:+.{digits}f}, "
+                         f"{scale * d['high']:+.{digits}f}] ({d['wins']}/{d['losses']}, "
+                         f"p {d['p']:.2g})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def _cell(summary: dict[str, Any], key: str, scale: float) -> str:
@@ -85,6 +156,13 @@ def write_markdown(results: dict[str, Any], path: str) -> None:
             + markdown_table(results) + "\n\n"
             "Mean return by reward term (`info[\"reward_<term>\"]` summed over the episode):\n\n"
             + return_terms_table(results) + "\n")
+    if results.get("paired"):
+        text += ("\nEach policy minus the first, episode by episode: mean difference, "
+                 f"{100 * results.get('paired_confidence', 0.95):.0f} % bootstrap interval "
+                 "over episodes (BCa), the episodes it is better / worse on (for the RMS "
+                 "tip deflection, lower is better) and the exact sign test's p-value on "
+                 "them:\n\n"
+                 + paired_table(results, results["paired"]) + "\n")
     with open(path, "w", encoding="utf-8") as stream:
         stream.write(text)
 

@@ -151,6 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--resume", action="store_true", help="continue the run in --out")
     group.add_argument("--force", action="store_true", help="overwrite a run in --out")
+    add("--init-from", metavar="DIR",
+                       help="start a new run from the policy (and normalisation, frame stack "
+                            "and residual) of the model in DIR, e.g. agents.distill's; its "
+                            "step count starts at 0")
     add("--hyperparams", nargs="+", metavar="KEY=VALUE",
         help="override hyperparameters (YAML values: 1e-3, [64, 64], 'dict(net_arch=[64])')")
     add("--env-kwargs", nargs="+", metavar="KEY=VALUE",
@@ -218,6 +222,7 @@ def _run_settings(args: argparse.Namespace, paths: RunPaths) -> dict[str, Any]:
     if args.residual_fade is not None and not args.residual:
         raise TrainingError("--residual-fade needs --residual")
     custom = parse_assignments(args.hyperparams, "--hyperparams")
+    init = _initial_model(args, custom) if args.init_from else {}
     if args.n_envs is not None:
         custom["n_envs"] = args.n_envs
     seed = args.seed if args.seed is not None else int(
@@ -230,7 +235,50 @@ def _run_settings(args: argparse.Namespace, paths: RunPaths) -> dict[str, Any]:
             "save_replay_buffer": args.save_replay_buffer,
             "hyperparams_file": args.hyperparams_file or config_file(args.algo),
             "custom": custom or None,
-            "env_kwargs": parse_assignments(args.env_kwargs, "--env-kwargs")}
+            "env_kwargs": parse_assignments(args.env_kwargs, "--env-kwargs"), **init}
+
+
+def _initial_model(args: argparse.Namespace, custom: dict[str, Any]) -> dict[str, Any]:
+    """``--init-from``: the model and statistics to start from, checked against the run (same
+    residual; its frame stack, which goes into `custom`)."""
+    from rl_zoo3.utils import ALGOS
+
+    from agents.evaluate import (
+        PolicySpec,
+        UserError,
+        resolve_model,
+        saved_frame_stack,
+        saved_residual,
+    )
+
+    try:
+        model, statistics = resolve_model(PolicySpec(args.algo, args.init_from,
+                                                     f"--init-from {args.init_from}"))
+        frame_stack = saved_frame_stack(model, args.env)
+        residual = saved_residual(model)
+    except UserError as exc:
+        raise TrainingError(str(exc)) from None
+    try:
+        ALGOS[args.algo].load(model, device="cpu")
+    except Exception as exc:  # a zip of another algorithm, or not a model at all
+        raise TrainingError(f"--init-from {args.init_from}: {model} is not a "
+                            f"{args.algo.upper()} model ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+    ours = (args.residual, args.residual_scale if args.residual else 1.0, args.residual_fade)
+    if residual != ours:
+        def says(r: tuple) -> str:
+            return "no residual" if r[0] is None else (
+                f"--residual {r[0]} --residual-scale {r[1]}"
+                + (f" --residual-fade {r[2]}" if r[2] is not None else ""))
+        raise TrainingError(f"--init-from {args.init_from} was trained with {says(residual)}; "
+                            f"this run has {says(ours)}")
+    if custom.setdefault("frame_stack", frame_stack) != frame_stack:
+        raise TrainingError(f"--init-from {args.init_from} sees {frame_stack} stacked "
+                            f"observations, not frame_stack={custom['frame_stack']}")
+    if frame_stack == 1:
+        del custom["frame_stack"]
+    return {"init_from": os.path.abspath(args.init_from), "init_model": model,
+            "init_vecnormalize": statistics}
 
 
 def _main(args: argparse.Namespace, argv: list[str]) -> int:
@@ -247,9 +295,13 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.env not in gym.registry:
         raise TrainingError(f"unknown env id {args.env!r} (FlexArm ids: "
                             f"{', '.join(flexarm_env.ENV_IDS)})")
+    if args.resume and args.init_from:
+        raise TrainingError("--init-from starts a new run; --resume continues the run in --out")
     run = _run_settings(args, RunPaths(args.out, args.env))
     paths = RunPaths(args.out, run["env_id"])
     optimize = args.optimize_hyperparameters
+    if optimize and args.init_from:
+        raise TrainingError("--init-from starts one run; it does not combine with -optimize")
     if not (args.resume or optimize or args.force) and paths.holds_run():
         raise TrainingError(f"{args.out} already holds a run; pass --resume to continue it "
                             "or --force to overwrite it")
@@ -261,8 +313,10 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     done = int(ALGOS[run["algo"]].load(paths.model, device="cpu").num_timesteps
                ) if args.resume else 0
     timesteps = args.timesteps or (run["n_timesteps"] if args.resume else 0)
+    warm = bool(run.get("init_model")) and not args.resume
     experiment = _experiment_class()(
         args, out=args.out, vec_env=run["vec_env"], residual=run["residual"],
+        warm_start=warm, start_vecnormalize=run.get("init_vecnormalize") if warm else None,
         residual_scale=run["residual_scale"], residual_fade=run.get("residual_fade"),
         seed_shift=done,
         saved_hyperparams=run["hyperparams"] if args.resume else None,
@@ -271,7 +325,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
         eval_freq=run["eval_freq"], n_eval_episodes=run["eval_episodes"],
         n_eval_envs=run["eval_episodes"], save_freq=run["checkpoint_freq"],
         hyperparams=None if args.resume else run["custom"], env_kwargs=run["env_kwargs"],
-        trained_agent=paths.model if args.resume else "", optimize_hyperparameters=optimize,
+        trained_agent=paths.model if args.resume else (run.get("init_model") or ""),
+        optimize_hyperparameters=optimize,
         seed=run["seed"], save_replay_buffer=run["save_replay_buffer"], device=args.device,
         config=run["hyperparams_file"], show_progress=not args.no_progress,
         **{name: getattr(args, name) for name in _ZOO_PASSED})
@@ -283,7 +338,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     record = {key: run.get(key) for key in (
         "algo", "env_id", "seed", "vec_env", "residual", "residual_scale", "residual_fade",
         "eval_freq",
-        "eval_episodes", "checkpoint_freq", "save_replay_buffer", "hyperparams_file")}
+        "eval_episodes", "checkpoint_freq", "save_replay_buffer", "hyperparams_file",
+        "init_from")}
     record.update(residual_scale=experiment.residual_scale,  # a --trial-id may set it
                   env_kwargs=dict(experiment.env_kwargs), n_envs=experiment.n_envs,
                   n_timesteps=experiment.n_timesteps, hyperparams=dict(saved_hyperparams),

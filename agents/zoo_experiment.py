@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import pickle
 import shutil
 import time
 from typing import Any
@@ -28,6 +29,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import (
     DummyVecEnv,
     VecEnvWrapper,
+    VecFrameStack,
     VecMonitor,
     VecNormalize,
 )
@@ -170,6 +172,11 @@ class FlexArmExperiment(ExperimentManager):
         A resumed run's hyperparameters, used instead of the zoo file.
     seed_shift : int
         Added to the training envs' seed (the steps a resumed run has done).
+    start_vecnormalize : str, optional
+        The ``VecNormalize`` statistics of the model training starts from (``trained_agent``):
+        by default the run folder's own (a resumed run).
+    warm_start : bool
+        ``trained_agent`` starts a new run (``--init-from``): its step count starts at zero.
     clear : bool
         Remove a previous run's files from `out` once the hyperparameters are read.
     **kwargs
@@ -180,7 +187,8 @@ class FlexArmExperiment(ExperimentManager):
                  residual: str | None = None, residual_scale: float = 1.0,
                  residual_fade: float | None = None,
                  saved_hyperparams: dict[str, Any] | None = None, seed_shift: int = 0,
-                 clear: bool = False, **kwargs: Any):
+                 clear: bool = False, start_vecnormalize: str | None = None,
+                 warm_start: bool = False, **kwargs: Any):
         super().__init__(args, log_folder=out, **kwargs)
         self.paths = RunPaths(out, self.env_name.gym_id)
         self.save_path, self.params_path = out, self.paths.zoo_params
@@ -188,6 +196,8 @@ class FlexArmExperiment(ExperimentManager):
             vec_env == "native", residual, residual_scale, residual_fade)
         self.saved_hyperparams, self.seed_shift, self.clear = (
             saved_hyperparams, seed_shift, clear)
+        self.start_vecnormalize = start_vecnormalize or self.paths.vecnormalize
+        self.warm_start = warm_start
         self.monitor_kwargs = {"info_keywords": ("is_success",)}
         self.interrupted = False
         #: The last evaluation env built (scores the Optuna trial it evaluates).
@@ -213,6 +223,13 @@ class FlexArmExperiment(ExperimentManager):
         # zoo's record as rl_zoo3.enjoy reads it: env kwargs as a dict, and the residual
         # as the single-env wrapper that reproduces it.
         saved = dict(saved_hyperparams)
+        if self.warm_start:  # the network and statistics are the starting model's
+            saved.pop("policy_kwargs", None)
+            if os.path.isfile(self.start_vecnormalize):
+                with open(self.start_vecnormalize, "rb") as stream:
+                    stats = pickle.load(stream)
+                saved["normalize"] = repr({"norm_obs": bool(stats.norm_obs),
+                                           "norm_reward": bool(stats.norm_reward)})
         if self.residual and "env_wrapper" not in saved:
             law = {"scale": self.residual_scale}
             if self.residual_fade is not None:
@@ -321,12 +338,16 @@ class FlexArmExperiment(ExperimentManager):
             env = self.vec_env_wrapper(env)
         if eval_env:
             env = self.evaluation_env = SameEpisodesVecEnv(env, seed)
-        return self._maybe_normalize(env, eval_env)
+        env = self._maybe_normalize(env, eval_env)
+        if self.frame_stack is not None:  # as zoo stacks: the normalised observations
+            env = VecFrameStack(env, self.frame_stack)
+        return env
 
     def _maybe_normalize(self, env: Any, eval_env: bool) -> Any:
-        if not (self.continue_training and os.path.isfile(self.paths.vecnormalize)):
+        statistics = self.start_vecnormalize if self.continue_training else None
+        if statistics is None or not os.path.isfile(statistics):
             return super()._maybe_normalize(env, eval_env)
-        env = VecNormalize.load(self.paths.vecnormalize, env)
+        env = VecNormalize.load(statistics, env)
         env.training = not eval_env
         env.norm_reward = env.norm_reward and not eval_env
         return env
@@ -343,7 +364,8 @@ class FlexArmExperiment(ExperimentManager):
         self.callbacks.append(RewardTermsCallback())
 
     def learn(self, model: Any) -> None:
-        done = int(model.num_timesteps) if self.continue_training else 0
+        resumed = self.continue_training and not self.warm_start
+        done = int(model.num_timesteps) if resumed else 0
         if self.n_timesteps <= done:
             print(f"{self.save_path}: already at {done} timesteps (target "
                   f"{self.n_timesteps}); nothing to do", flush=True)
@@ -351,7 +373,7 @@ class FlexArmExperiment(ExperimentManager):
         started = time.perf_counter()
         try:
             model.learn(self.n_timesteps - done, callback=self.callbacks,
-                        reset_num_timesteps=not self.continue_training)
+                        reset_num_timesteps=not resumed)
         except KeyboardInterrupt:
             self.interrupted = True
             for callback in self.callbacks:

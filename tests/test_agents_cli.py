@@ -219,6 +219,11 @@ def test_evaluate_writes_every_field_for_every_policy_and_is_deterministic(ppo_r
     assert ra == rb
     table = (a / "results.md").read_text()
     assert "`lqr`" in table and "`ppo`" in table and "RMS tip deflection" in table
+    # each later policy against the first, episode by episode
+    assert set(ra["paired"]) == {"zero", "ppo"} and "Each policy minus the first" in table
+    lqr, zero = ra["policies"]["lqr"]["episodes"], ra["policies"]["zero"]["episodes"]
+    diff = [z["return"] - q["return"] for q, z in zip(lqr, zero, strict=True)]
+    assert ra["paired"]["zero"]["return"]["mean"] == pytest.approx(np.mean(diff))
 
 
 def test_evaluate_a_checkpoint_runs_with_the_statistics_saved_with_it(ppo_run, tmp_path):

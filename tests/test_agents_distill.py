@@ -16,6 +16,7 @@ import torch
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.controller_config import load_controller_config
 from agents.distill import (
+    ResidualLabels,
     _fit,
     _mean_action,
     _normalizer,
@@ -27,13 +28,17 @@ from agents.distill import (
 )
 from agents.evaluate import (
     PolicySpec,
+    ResidualAgent,
     SB3Agent,
     UserError,
+    build_policy,
     load_sb3_agent,
     run_episodes,
     saved_frame_stack,
+    saved_residual,
 )
 from agents.mpc import MPCPolicy, load_mpc_config
+from agents.residual import ResidualLaw, baseline_lqr
 
 ENV_ID = "FlexArm2BT-v0"
 
@@ -70,6 +75,28 @@ def test_expert_rollout_labels_are_the_mpc_episode(venv):
     run_episodes(Recorder(), venv, seed=7)
     np.testing.assert_array_equal(np.array(actions), Y)
     assert stats["terminated_rate"] == 0.0
+
+
+def test_residual_labels_on_lqr_replay_the_mpc_episode(venv):
+    """A residual student's labels are ``clip(a_MPC - a_LQR, -1, 1)``; applied on LQR by the
+    residual law they are MPC's actions, so a beta = 1 rollout through the law visits the
+    states of the plain MPC rollout (to 1e-6: the float32 actions of the two paths can round
+    one unit in the last place apart, which moves the observations by ~1e-8)."""
+    law = ResidualLaw(baseline_lqr(venv, ENV_ID))
+    obs_r, Y_r, _, _ = collect(ResidualLabels(_expert(venv), law), None, venv, seed=7,
+                               beta=1.0, rng=np.random.default_rng(0), apply=law)
+    obs, Y, _, _ = collect(_expert(venv), None, venv, seed=7, beta=1.0,
+                           rng=np.random.default_rng(0))
+    assert np.all(np.abs(Y_r) < 1.0)  # no label at the clip on these episodes
+    assert np.abs(Y_r - Y).max() > 1e-2  # the labels are residuals, not MPC's actions
+    np.testing.assert_allclose(obs_r, obs, rtol=1e-6, atol=1e-6)
+    # at one state: LQR's action plus the label is the expert's action
+    venv.reset(seed=11)
+    start = np.ones(2, dtype=bool)
+    label, _ = ResidualLabels(_expert(venv), law).predict(obs[0], None, start)
+    mpc_action, _ = _expert(venv).predict(obs[0], None, start)
+    base = law.lqr.act(*law.lqr.state_source())
+    np.testing.assert_allclose(np.clip(base + label, -1, 1), mpc_action, atol=1e-6)
 
 
 def test_training_inputs_are_what_the_agent_feeds_its_model(venv):
@@ -146,6 +173,31 @@ def test_distilled_student_loads_and_runs_as_an_sb3_agent(tmp_path, venv):
     (tmp_path / ENV_ID / "config.yml").write_text("frame_stack: -3\n")
     with pytest.raises(UserError, match="frame_stack must be a positive integer"):
         saved_frame_stack(str(tmp_path / "model.zip"), ENV_ID)
+
+
+def test_distilled_residual_is_evaluated_on_lqr(tmp_path, venv):
+    """A student distilled with ``residual="lqr"`` records the residual in its run folder, and
+    ``agents.evaluate`` runs it as LQR plus its action (scale 1, no fade)."""
+    student, norm, record = distill("suppress", ENV_ID, iterations=1, arms=2, seed=5,
+                                    epochs=1, net_arch=(16,), frame_stack=2,
+                                    residual="lqr", verbose=False)
+    assert record["residual"] == "lqr" and 0.0 <= record["history"][0]["clipped_labels"] < 1
+    save_student(str(tmp_path), ENV_ID, student, norm, record)
+    assert saved_residual(str(tmp_path / "model.zip")) == ("lqr", 1.0, None)
+    assert "agents.residual.ResidualLQR" in (tmp_path / ENV_ID / "config.yml").read_text()
+    policy = build_policy(PolicySpec("ppo", str(tmp_path), f"ppo:{tmp_path}"), venv, ENV_ID,
+                          {}, load_controller_config(ENV_ID))
+    assert isinstance(policy, ResidualAgent) and policy.residual_law.fade is None
+    obs, _ = venv.reset(seed=2)
+    start = np.ones(2, dtype=bool)
+    applied, _ = policy.predict(obs, None, start)
+    residual, _ = SB3Agent(student, norm, frame_stack=2).predict(obs, None, start)
+    base = policy.residual_law.lqr.act(*policy.residual_law.lqr.state_source())
+    np.testing.assert_allclose(applied, np.clip(base + residual, -1, 1), atol=1e-6)
+    # distilled again without the residual into the same folder: the record goes
+    record["residual"] = None
+    save_student(str(tmp_path), ENV_ID, student, norm, record)
+    assert saved_residual(str(tmp_path / "model.zip")) == (None, 1.0, None)
 
 
 def test_cli_rejects_bad_arguments_in_one_line(tmp_path):
