@@ -256,13 +256,14 @@ class SB3Agent:
 
 
 def saved_frame_stack(model_path: str, env_id: str) -> int:
-    """The ``frame_stack`` of rl_zoo3's saved hyperparameters beside `model_path`
-    (``<folder>/<env_id>/config.yml``, as zoo writes them for ``enjoy``), else 1."""
+    """The ``frame_stack`` of rl_zoo3's saved hyperparameters of the run holding `model_path`
+    (``<folder>/<env_id>/config.yml``, as zoo writes them for ``enjoy``; a model in
+    ``checkpoints/`` belongs to the folder above), else 1."""
     import yaml
 
-    from agents.run_folder import RunPaths
+    from agents.run_folder import RunPaths, run_folder_of
 
-    config = RunPaths(os.path.dirname(model_path) or ".", env_id).zoo_config
+    config = RunPaths(run_folder_of(model_path), env_id).zoo_config
     if not os.path.isfile(config):
         return 1
     try:
@@ -298,12 +299,9 @@ def saved_residual(model_path: str) -> tuple[str | None, float, float | None]:
     above), else ``(None, 1.0, None)``."""
     import yaml
 
-    from agents.run_folder import RunPaths
+    from agents.run_folder import RunPaths, run_folder_of
 
-    folder = os.path.dirname(os.path.abspath(model_path))
-    if os.path.basename(folder) == "checkpoints":
-        folder = os.path.dirname(folder)
-    config = RunPaths(folder, "").config
+    config = RunPaths(run_folder_of(model_path), "").config
     if not os.path.isfile(config):
         return None, 1.0, None
     try:

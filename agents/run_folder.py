@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 
 __all__ = ["DISCRETE_ONLY", "EVAL_SEED_OFFSET", "REWARD_TERMS", "VALIDATION_SEED", "ZOO_KEYS",
-           "RunPaths", "TrainingError"]
+           "RunPaths", "TrainingError", "run_folder_of"]
 
 #: Reward terms of the env's ``info`` logged to TensorBoard.
 REWARD_TERMS = ("reward_tip", "reward_deflection", "reward_rate", "reward_control")
@@ -59,3 +59,12 @@ class RunPaths:
 
     def holds_run(self) -> bool:
         return any(os.path.exists(p) for p in (self.config, self.model, self.best_model))
+
+
+def run_folder_of(model_path: str) -> str:
+    """The run folder a model file belongs to: the folder holding it, or for a checkpoint
+    (``<run>/checkpoints/rl_model_<N>_steps.zip``) the run above (its saved settings)."""
+    folder = os.path.dirname(os.path.abspath(model_path))
+    if os.path.basename(folder) == "checkpoints":
+        folder = os.path.dirname(folder)
+    return folder

@@ -348,7 +348,8 @@ class FlexArmExperiment(ExperimentManager):
         if statistics is None or not os.path.isfile(statistics):
             return super()._maybe_normalize(env, eval_env)
         env = VecNormalize.load(statistics, env)
-        env.training = not eval_env
+        # frozen statistics (agents.distill's) stay frozen; a run's go on updating
+        env.training = env.training and not eval_env
         env.norm_reward = env.norm_reward and not eval_env
         return env
 

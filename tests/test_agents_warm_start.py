@@ -18,7 +18,13 @@ import yaml
 import flexarm_env  # noqa: F401 - registers the ids
 from agents.controller_config import load_controller_config
 from agents.distill import distill, save_student
-from agents.evaluate import PolicySpec, ResidualAgent, build_policy
+from agents.evaluate import (
+    PolicySpec,
+    ResidualAgent,
+    build_policy,
+    saved_frame_stack,
+    saved_residual,
+)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV_ID = "FlexArm2BT-v0"
@@ -52,11 +58,12 @@ def _actor(path):
 
 def test_a_warm_started_run_begins_at_the_given_policy(student, tmp_path):
     """With learning rate 0 the run's actor is the student's, weight for weight; the run
-    counts its own steps from 0, stacks 2 observations, starts from the student's
+    counts its own steps from 0, stacks 2 observations, keeps the student's frozen
     normalisation (norm_reward off) and is evaluated as a residual on LQR."""
     out = tmp_path / "ft"
     proc = train("--algo", "ppo", "--residual", "lqr", "--init-from", student, *TINY,
-                 "--timesteps", 128, "--out", out, "--hyperparams", "n_steps=64",
+                 "--timesteps", 128, "--checkpoint-freq", 64, "--out", out,
+                 "--hyperparams", "n_steps=64",
                  "batch_size=64", "n_epochs=1", "learning_rate=0.0")
     assert proc.returncode == 0, proc.stderr
     assert "trained 128 timesteps" in proc.stdout
@@ -69,9 +76,20 @@ def test_a_warm_started_run_begins_at_the_given_policy(student, tmp_path):
     zoo = yaml.safe_load((out / ENV_ID / "config.yml").read_text())
     assert zoo["frame_stack"] == 2 and "policy_kwargs" not in zoo
     assert "'norm_reward': False" in zoo["normalize"]
+    # the student's statistics were frozen (agents.distill's): they stay as they were
+    import pickle
+
+    with open(student / "vecnormalize.pkl", "rb") as a, open(out / "vecnormalize.pkl", "rb") as b:
+        start, end = pickle.load(a), pickle.load(b)
+    assert not end.training and end.obs_rms.count == start.obs_rms.count
+    np.testing.assert_array_equal(end.obs_rms.mean, start.obs_rms.mean)
     from stable_baselines3 import PPO
 
     assert PPO.load(out / "model.zip", device="cpu").num_timesteps == 128
+    # a checkpoint belongs to the run: its frame stack and residual are the run's
+    checkpoint = str(out / "checkpoints" / "rl_model_128_steps.zip")
+    assert saved_frame_stack(checkpoint, ENV_ID) == 2
+    assert saved_residual(checkpoint) == ("lqr", 1.0, None)
     venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
                         task="reach")
     policy = build_policy(PolicySpec("ppo", str(out), f"ppo:{out}"), venv, ENV_ID, {},
