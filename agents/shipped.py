@@ -20,13 +20,16 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from agents.cliutils import OneLineErrorParser
 
-__all__ = ["SHIPPED_DIR", "ShippedAgent", "add_agent", "main", "shipped_agents"]
+__all__ = ["SHIPPED_DIR", "ShippedAgent", "add_agent", "main", "save_without_optimizer_state",
+           "shipped_agents"]
 
 #: Where the shipped agents live (inside the package, so wheels carry them).
 SHIPPED_DIR = Path(__file__).resolve().parent / "trained"
@@ -76,11 +79,30 @@ def shipped_agents() -> dict[str, ShippedAgent]:
     return {name: ShippedAgent(name=name, **entry) for name, entry in entries.items()}
 
 
+def save_without_optimizer_state(zip_path: str, algo: str, dest: str) -> None:
+    """Save the `algo` model in `zip_path` to `dest` with every optimizer's state (Adam's
+    moment estimates) emptied. The policy acts exactly as before; training it further
+    restarts the moments. A trained PPO zip shrinks to about a third (the moments are two
+    more copies of the weights)."""
+    import torch
+    from rl_zoo3.utils import ALGOS
+
+    model = ALGOS[algo].load(zip_path, device="cpu")
+    for name in model._get_torch_save_params()[0]:
+        part: Any = model
+        for attribute in name.split("."):
+            part = getattr(part, attribute)
+        if isinstance(part, torch.optim.Optimizer):
+            part.state.clear()
+    model.save(dest)
+
+
 def add_agent(name: str, run: str | os.PathLike[str], algo: str, task: str, made_by: str,
               env_id: str = "FlexArm2BT-v0", model: str | None = None) -> ShippedAgent:
     """Copy a run folder's model (``best_model.zip`` if there is one, else ``model.zip``, or
-    `model`), its normalisation and zoo's saved settings into a new experiment folder and
-    index it. Raises ``ValueError`` for a taken name, a missing file or a model over
+    `model`; saved again without its optimizer state, :func:`save_without_optimizer_state`),
+    its normalisation and zoo's saved settings into a new experiment folder and index it.
+    Raises ``ValueError`` for a taken name, a missing file or a model over
     :data:`MAX_BYTES`."""
     import yaml
 
@@ -94,14 +116,20 @@ def add_agent(name: str, run: str | os.PathLike[str], algo: str, task: str, made
         zip_path, norm_path = resolve_model(PolicySpec(algo, str(model or run), name))
     except UserError as exc:
         raise ValueError(str(exc)) from None
-    if os.path.getsize(zip_path) > MAX_BYTES:
-        raise ValueError(f"{zip_path} is {os.path.getsize(zip_path)} bytes, over {MAX_BYTES}")
     paths = RunPaths(str(run), env_id)
     exp = 1 + sum(a.algo == algo and a.env_id == env_id for a in agents.values())
     folder = f"{algo}/{env_id}_{exp}"
     target = SHIPPED_DIR / folder
-    (target / env_id).mkdir(parents=True, exist_ok=False)
-    shutil.copyfile(zip_path, target / f"{env_id}.zip")
+    SHIPPED_DIR.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=SHIPPED_DIR) as scratch:
+        stripped = os.path.join(scratch, f"{env_id}.zip")
+        save_without_optimizer_state(zip_path, algo, stripped)
+        size = os.path.getsize(stripped)
+        if size > MAX_BYTES:
+            raise ValueError(f"{zip_path} is {size} bytes without its optimizer state, over "
+                             f"{MAX_BYTES}")
+        (target / env_id).mkdir(parents=True, exist_ok=False)
+        shutil.move(stripped, target / f"{env_id}.zip")
     if norm_path is not None:
         shutil.copyfile(norm_path, target / env_id / "vecnormalize.pkl")
     for source, dest in ((paths.zoo_config, "config.yml"),

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import flexarm_env  # noqa: F401 - registers the ids
@@ -22,8 +23,9 @@ def _run_folder(path, residual=None):
     import yaml
     from stable_baselines3 import PPO
 
-    model = PPO("MlpPolicy", gym.make("FlexArm2BT-v0"), n_steps=64, batch_size=64,
-                device="cpu", seed=0)
+    model = PPO("MlpPolicy", gym.make("FlexArm2BT-v0", max_episode_steps=20), n_steps=64,
+                batch_size=64, n_epochs=1, device="cpu", seed=0)
+    model.learn(64)  # Adam has moments to save
     (path / "FlexArm2BT-v0").mkdir(parents=True)
     model.save(path / "model.zip")
     (path / "FlexArm2BT-v0" / "config.yml").write_text("frame_stack: 1\n")
@@ -59,6 +61,15 @@ def test_add_copies_a_run_into_zoo_layout_and_indexes_it(tmp_path, monkeypatch):
     agent = shipped.add_agent("tiny-reach", run, "ppo", "reach", "a test")
     assert agent.folder == "ppo/FlexArm2BT-v0_1" and agent.exp_id == 1
     assert agent.model.is_file()
+    # shipped without the optimizer's moments: smaller, and acting the same
+    from stable_baselines3 import PPO
+
+    assert agent.model.stat().st_size < 0.5 * (run / "model.zip").stat().st_size
+    source, shipped_model = PPO.load(run / "model.zip"), PPO.load(agent.model)
+    assert len(source.policy.optimizer.state) > 0 and not shipped_model.policy.optimizer.state
+    obs = np.random.default_rng(0).normal(size=(5, 27)).astype(np.float32)
+    np.testing.assert_array_equal(source.predict(obs, deterministic=True)[0],
+                                  shipped_model.predict(obs, deterministic=True)[0])
     assert (agent.path / "FlexArm2BT-v0" / "config.yml").is_file()
     assert (agent.path / "config.yaml").is_file()
     assert shipped.shipped_agents() == {"tiny-reach": agent}
