@@ -14,7 +14,7 @@ distilled-suppress:
     8 --arms 32 --seed 50000), 4 stacked normalised observations, 256-256 ReLU; 2026-12-17
     dynamics
   task: suppress
-residual-reach:
+residual-fade-reach:
   algo: ppo
   env_id: FlexArm2BT-v0
   folder: ppo/FlexArm2BT-v0_3
@@ -24,4 +24,16 @@ residual-reach:
     -2.0), checkpoint at 125k steps, the best of five seeds' checkpoints on validation
     seeds 5000-5049 (agents.select_checkpoint); trained on commit f9ca3f9 dynamics
     (unchanged since 7ea05e8), 2026-12-17
+  task: reach
+residual-reach:
+  algo: ppo
+  env_id: FlexArm2BT-v0
+  folder: ppo/FlexArm2BT-v0_4
+  made_by: 'residual on full-state LQR: DAgger from MPC (python -m agents.distill
+    --task reach --residual lqr --iterations 8 --arms 32 --seed 70000), then PPO from
+    it (python -m agents.train --algo ppo --residual lqr --init-from DIR --seed 3
+    --timesteps 150000, learning_rate lin_3e-5, target_kl 0.01, n_epochs 5, gamma
+    0.995), checkpoint at 150k steps, the best of five seeds'' chosen checkpoints
+    on validation seeds 5000-5049; 4 stacked normalised observations, 256-256 ReLU;
+    trained on the dynamics of commit 440e67c (unchanged since 7ea05e8), 2026-12-18'
   task: reach

@@ -1,0 +1,76 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - ppo
+  - - checkpoint_freq
+    - 25000
+  - - device
+    - cpu
+  - - env
+    - FlexArm2BT-v0
+  - - env_kwargs
+    - task: reach
+  - - eval_episodes
+    - 8
+  - - eval_freq
+    - 0
+  - - force
+    - true
+  - - hyperparams
+    - - learning_rate=lin_3e-5
+      - target_kl=0.01
+      - n_epochs=5
+      - gamma=0.995
+  - - hyperparams_file
+    - null
+  - - init_from
+    - runs/distill_res_reach_70000
+  - - max_total_trials
+    - null
+  - - n_envs
+    - null
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - no_progress
+    - true
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - out
+    - runs/ftres-70000
+  - - pruner
+    - median
+  - - residual
+    - lqr
+  - - residual_fade
+    - null
+  - - residual_scale
+    - 1.0
+  - - resume
+    - false
+  - - sampler
+    - tpe
+  - - save_replay_buffer
+    - true
+  - - seed
+    - 3
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - timesteps
+    - 150000
+  - - torch_threads
+    - 1
+  - - trial_id
+    - null
+  - - vec_env
+    - native
