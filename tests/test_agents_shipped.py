@@ -95,3 +95,45 @@ def test_an_unknown_name_lists_the_shipped_agents():
 
 def test_a_reference_agent_is_shipped_for_every_task():
     assert {agent.task for agent in AGENTS.values()} == {"reach", "suppress"}
+
+
+def _documented_rows(task):
+    """``{policy: (return, success, RMS tip deflection [mm])}`` of the first table under
+    ``### <Task> (50 episodes, seeds 1000-1049)`` in docs/results.md."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "results.md").read_text()
+    section = text.split(f"### {task.capitalize()} (50 episodes, seeds 1000-1049)", 1)[1]
+    rows = {}
+    for line in section.splitlines()[2:]:
+        if not line.startswith("|"):
+            if rows:
+                break
+            continue
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        match = re.fullmatch(r"`([^`]+)`", cells[0])
+        if match:
+            rows[match.group(1)] = (float(cells[1].split()[0]), float(cells[2]),
+                                    float(cells[4].split()[0]))
+    return rows
+
+
+@pytest.mark.parametrize("task", ["reach", "suppress"])
+def test_the_shipped_agents_reproduce_the_documented_tables(task):
+    """docs/results.md's headline rows come from exactly these files: LQR and every shipped
+    agent of the task, rerun on the 50 evaluation episodes, give the printed return (2
+    decimals), success rate and RMS tip deflection (to the printed digits)."""
+    documented = _documented_rows(task)
+    names = ["lqr"] + sorted(a.name for a in AGENTS.values() if a.task == task)
+    assert set(names) <= set(documented), sorted(documented)
+    results, _ = evaluate([parse_policy(n) for n in names], task=task,
+                          episodes=shipped.EPISODES, seed=shipped.SEED, verbose=False)
+    for name in names:
+        summary = results["policies"][name]["summary"]
+        ret, success, rms_mm = documented[name]
+        assert summary["return_mean"] == pytest.approx(ret, abs=0.006), name
+        assert summary["success_rate"] == pytest.approx(success, abs=1e-9), name
+        digits = 3 if rms_mm < 1 else 2
+        assert 1e3 * summary["rms_tip_deflection_mean"] == pytest.approx(
+            rms_mm, abs=0.6 * 10**-digits), name
