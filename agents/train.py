@@ -152,9 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument("--resume", action="store_true", help="continue the run in --out")
     group.add_argument("--force", action="store_true", help="overwrite a run in --out")
     add("--init-from", metavar="DIR",
-                       help="start a new run from the policy (and normalisation, frame stack "
-                            "and residual) of the model in DIR, e.g. agents.distill's; its "
-                            "step count starts at 0")
+        help="start a new run from the model in DIR (a run's or agents.distill's) with its "
+             "normalisation, frame stack and residual; its step count starts at 0")
     add("--hyperparams", nargs="+", metavar="KEY=VALUE",
         help="override hyperparameters (YAML values: 1e-3, [64, 64], 'dict(net_arch=[64])')")
     add("--env-kwargs", nargs="+", metavar="KEY=VALUE",

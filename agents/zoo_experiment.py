@@ -174,7 +174,8 @@ class FlexArmExperiment(ExperimentManager):
         Added to the training envs' seed (the steps a resumed run has done).
     start_vecnormalize : str, optional
         The ``VecNormalize`` statistics of the model training starts from (``trained_agent``):
-        by default the run folder's own (a resumed run).
+        by default the run folder's own (a resumed run); for a warm start without them, the
+        config's normalisation starts afresh.
     warm_start : bool
         ``trained_agent`` starts a new run (``--init-from``): its step count starts at zero.
     clear : bool
@@ -196,7 +197,8 @@ class FlexArmExperiment(ExperimentManager):
             vec_env == "native", residual, residual_scale, residual_fade)
         self.saved_hyperparams, self.seed_shift, self.clear = (
             saved_hyperparams, seed_shift, clear)
-        self.start_vecnormalize = start_vecnormalize or self.paths.vecnormalize
+        self.start_vecnormalize = start_vecnormalize if warm_start else (
+            start_vecnormalize or self.paths.vecnormalize)
         self.warm_start = warm_start
         self.monitor_kwargs = {"info_keywords": ("is_success",)}
         self.interrupted = False
@@ -225,7 +227,7 @@ class FlexArmExperiment(ExperimentManager):
         saved = dict(saved_hyperparams)
         if self.warm_start:  # the network and statistics are the starting model's
             saved.pop("policy_kwargs", None)
-            if os.path.isfile(self.start_vecnormalize):
+            if self.start_vecnormalize and os.path.isfile(self.start_vecnormalize):
                 with open(self.start_vecnormalize, "rb") as stream:
                     stats = pickle.load(stream)
                 saved["normalize"] = repr({"norm_obs": bool(stats.norm_obs),
