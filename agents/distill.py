@@ -34,7 +34,8 @@ the residual (``config.yaml``; zoo's ``env_wrapper``), so ``agents.evaluate`` an
 Outputs in ``--out``: ``model.zip`` (an SB3 PPO model), ``vecnormalize.pkl`` (its observation
 statistics), ``<env id>/config.yml`` (``frame_stack`` and ``normalize``, the hyperparameters
 rl_zoo3 saves beside a model; with ``--residual``, its ``env_wrapper`` too), ``config.yaml``
-with ``--residual`` (the residual as :mod:`agents.train` records it) and ``distill.json``
+(algorithm, env id, task, seed and residual, as :mod:`agents.train` records them, so
+``agents.seeds`` aggregates distilled runs) and ``distill.json``
 (settings, the data set size, loss, rollout success and wall times of each iteration).
 ``python -m agents.evaluate --policy ppo:DIR`` runs the student like any trained agent (it
 applies the statistics and the frame stack), and ``python -m agents.train --init-from DIR``
@@ -285,13 +286,11 @@ def save_student(out: str, env_id: str, student: Any, normalizer: Any,
                                    "normalize": "{'norm_obs': True, 'norm_reward': False}"}
     if record.get("residual"):
         hyperparams["env_wrapper"] = [{"agents.residual.ResidualLQR": {"scale": 1.0}}]
-        run = {"algo": "ppo", "env_id": env_id, "seed": int(record["seed"]),
-               "residual": record["residual"], "residual_scale": 1.0, "residual_fade": None,
-               "env_kwargs": {"task": record["task"]}, "made_by": "agents.distill"}
-        with open(paths.config, "w", encoding="utf-8") as stream:
-            yaml.safe_dump(run, stream, sort_keys=False)
-    elif os.path.exists(paths.config):  # a residual distilled into `out` before (--force)
-        os.remove(paths.config)
+    run = {"algo": "ppo", "env_id": env_id, "seed": int(record["seed"]),
+           "residual": record.get("residual"), "residual_scale": 1.0, "residual_fade": None,
+           "env_kwargs": {"task": record["task"]}, "made_by": "agents.distill"}
+    with open(paths.config, "w", encoding="utf-8") as stream:
+        yaml.safe_dump(run, stream, sort_keys=False)
     with open(paths.zoo_config, "w", encoding="utf-8") as stream:
         yaml.safe_dump(hyperparams, stream)
     with open(os.path.join(out, "distill.json"), "w", encoding="utf-8") as stream:

@@ -194,7 +194,7 @@ def test_distilled_residual_is_evaluated_on_lqr(tmp_path, venv):
     residual, _ = SB3Agent(student, norm, frame_stack=2).predict(obs, None, start)
     base = policy.residual_law.lqr.act(*policy.residual_law.lqr.state_source())
     np.testing.assert_allclose(applied, np.clip(base + residual, -1, 1), atol=1e-6)
-    # distilled again without the residual into the same folder: the record goes
+    # distilled again without the residual into the same folder: the record says so
     record["residual"] = None
     save_student(str(tmp_path), ENV_ID, student, norm, record)
     assert saved_residual(str(tmp_path / "model.zip")) == (None, 1.0, None)
