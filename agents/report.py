@@ -57,18 +57,14 @@ def paired_differences(results: dict[str, Any], confidence: float = 0.95,
             diff = np.array([float(b[key]) - float(a[key]) for a, b in
                              zip(first["episodes"], entry["episodes"], strict=True)])
             mean = float(diff.mean())
-            if np.ptp(diff) == 0.0:
-                low = high = mean
-            else:
+            low = high = mean  # every episode's difference the same: a point
+            for method in ("BCa", "percentile") if np.ptp(diff) > 0.0 else ():
                 ci = bootstrap((diff,), np.mean, confidence_level=confidence,
-                               n_resamples=n_resamples, method="BCa",
+                               n_resamples=n_resamples, method=method,
                                random_state=np.random.default_rng(0)).confidence_interval
                 low, high = float(ci.low), float(ci.high)
-                if not (np.isfinite(low) and np.isfinite(high)):  # BCa undefined: percentile
-                    ci = bootstrap((diff,), np.mean, confidence_level=confidence,
-                                   n_resamples=n_resamples, method="percentile",
-                                   random_state=np.random.default_rng(0)).confidence_interval
-                    low, high = float(ci.low), float(ci.high)
+                if np.isfinite(low) and np.isfinite(high):
+                    break  # else BCa is undefined here: the percentile interval
             better = -diff if key == "rms_tip_deflection" else diff
             wins, losses = int(np.sum(better > 0)), int(np.sum(better < 0))
             p = binomtest(wins, wins + losses).pvalue if wins + losses else 1.0

@@ -296,11 +296,11 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
                             f"{', '.join(flexarm_env.ENV_IDS)})")
     if args.resume and args.init_from:
         raise TrainingError("--init-from starts a new run; --resume continues the run in --out")
+    if args.optimize_hyperparameters and args.init_from:
+        raise TrainingError("--init-from starts one run; it does not combine with -optimize")
     run = _run_settings(args, RunPaths(args.out, args.env))
     paths = RunPaths(args.out, run["env_id"])
     optimize = args.optimize_hyperparameters
-    if optimize and args.init_from:
-        raise TrainingError("--init-from starts one run; it does not combine with -optimize")
     if not (args.resume or optimize or args.force) and paths.holds_run():
         raise TrainingError(f"{args.out} already holds a run; pass --resume to continue it "
                             "or --force to overwrite it")
@@ -315,7 +315,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     warm = bool(run.get("init_model")) and not args.resume
     experiment = _experiment_class()(
         args, out=args.out, vec_env=run["vec_env"], residual=run["residual"],
-        warm_start=warm, start_vecnormalize=run.get("init_vecnormalize") if warm else None,
+        warm_start=warm, start_vecnormalize=run.get("init_vecnormalize"),
         residual_scale=run["residual_scale"], residual_fade=run.get("residual_fade"),
         seed_shift=done,
         saved_hyperparams=run["hyperparams"] if args.resume else None,

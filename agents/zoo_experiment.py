@@ -173,9 +173,8 @@ class FlexArmExperiment(ExperimentManager):
     seed_shift : int
         Added to the training envs' seed (the steps a resumed run has done).
     start_vecnormalize : str, optional
-        The ``VecNormalize`` statistics of the model training starts from (``trained_agent``):
-        by default the run folder's own (a resumed run); for a warm start without them, the
-        config's normalisation starts afresh.
+        With `warm_start`, the ``VecNormalize`` statistics of the model training starts from
+        (None: the config's normalisation starts afresh); a resumed run uses its own.
     warm_start : bool
         ``trained_agent`` starts a new run (``--init-from``): its step count starts at zero.
     clear : bool
@@ -198,7 +197,7 @@ class FlexArmExperiment(ExperimentManager):
         self.saved_hyperparams, self.seed_shift, self.clear = (
             saved_hyperparams, seed_shift, clear)
         self.start_vecnormalize = start_vecnormalize if warm_start else (
-            start_vecnormalize or self.paths.vecnormalize)
+            self.paths.vecnormalize)
         self.warm_start = warm_start
         self.monitor_kwargs = {"info_keywords": ("is_success",)}
         self.interrupted = False
