@@ -25,19 +25,27 @@ vectorisation.
 
 One entry point, :func:`_run`, computes a period, the right-hand side, the energies or the
 tip kinematics (a run-time ``mode``), so that each specialisation is one compilation, once
-(``cache=True``): about 100 s each for the scalar and the 8-lane one on a 2-core machine
-(the first period's compile with an empty cache; 61 s and 64 s from ``gym.make`` to the first
-step before the geometric stiffening's terms, ``benchmarks/cold_start.py``). An env uses one:
-a single env the scalar one, a batched env of 3-8 arms the 8-lane one, of more arms the
-run-time one (:func:`lanes_for`).
+(``cache=True``). What sets the compile time is measured (numba's per-function timers, a
+profile of the compile): numba re-optimises the whole call tree below a compiled function
+in LLVM at every level of separately compiled callees, and its ``inline="always"`` deep-copies
+the callee's IR once per block (quadratic in the callee's size), and a constant argument is
+typed as a literal, compiling its callee a second time. So the tree is kept three levels
+deep (:func:`_run` with the RK4 stages, the tip kinematics and the workspace inlined;
+:func:`_assemble`; :func:`_body` and its helpers), the large :func:`_assemble` is called,
+not inlined, every evaluation goes through one call site, and ``mode`` is passed as a
+run-time value. From
+``gym.make`` to the first step with an empty cache: 23.9 s for the scalar specialisation
+and 25.8 s for the 8-lane one (``benchmarks/cold_start.py``, 2-core machine; 46-47 s
+before). An env uses one: a single env the scalar one, a batched env of 3-8 arms the 8-lane
+one, of more arms the run-time one (:func:`lanes_for`).
 
 Speed notes: every array a non-inlined compiled call binds costs an atomic reference-count
-increment and decrement, so the assembly and the solve are inlined into :func:`_evaluate`,
-the one compiled call made per right-hand side; ``Sab`` is stored row-compressed
-(:func:`pack`) and the link-2 Jacobian's structural zeros are skipped. The scalar
-specialisation runs at about 0.75 of the speed of the hand-written scalar kernel it replaced
-(which kept 3-vectors in registers; the lane layout keeps them in the work arrays); the lane
-one's speed-ups over it are :data:`LANE_SPEEDUP` (``benchmarks/kernel_lanes_speed.py``).
+increment and decrement, so the solve is inlined into :func:`_evaluate` and the call tree
+is shallow; ``Sab`` is stored row-compressed (:func:`pack`) and the link-2 Jacobian's
+structural zeros are skipped. The scalar specialisation runs at about 0.75 of the speed of
+the hand-written scalar kernel it replaced (which kept 3-vectors in registers; the lane
+layout keeps them in the work arrays); the lane one's speed-ups over it are
+:data:`LANE_SPEEDUP` (``benchmarks/kernel_lanes_speed.py``).
 """
 
 from __future__ import annotations
@@ -115,7 +123,7 @@ _NVEC = 24
 _NSC = 23
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def workspace(n1, n2, tag):
     """Scratch arrays for one block of ``len(tag)`` arms (allocated once a call)."""
     L = len(tag)
@@ -538,7 +546,7 @@ def _link2_frame(q, qd, params, mat, vec, sc, tag, gq):
         mat[_Q, 2, 2, l] = q22
 
 
-@njit(inline="always", **_OPTS)
+@njit(**_OPTS)
 def _assemble(x, tau, params, ws):
     """Fill ``ws``'s ``M (nq, nq, L)`` and ``f (nq, L)`` so that ``M qdd = f`` for a block
     ``x (nx, L)``, ``tau (2, L)``; the gravity potential energy goes to ``sc[_VG]``."""
@@ -784,7 +792,7 @@ def _solve(ws, qdd):
                 qdd[i, l] = np.nan
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _evaluate(x, tau, params, out, ws, mode):
     """One block ``x (nx, L)``: the state derivative into ``out (nx, L)`` (``mode`` _STEP or
     _RHS), or the kinetic, elastic and gravity energies into ``out[:3]`` (_ENERGIES)."""
@@ -842,7 +850,7 @@ def _tip(q, params, ws, out, o):
         out[o + 2, l] = bz
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _tip_motion(x, params, ws, h, xs, out):
     """Tip B, its velocity (the central difference ``(tip(q + h qd) - tip(q - h qd)) / 2h``)
     and the rigid arm's tip at the same joint angles, of a block ``x (nx, L)``: ``out (9, L)``.
@@ -865,29 +873,35 @@ def _tip_motion(x, params, ws, h, xs, out):
         out[8, l] = 0.0
 
 
-@njit(**_OPTS)
-def _rk4_block(x, tau, dt, substeps, params, ws, k1, k2, k3, k4, xs):
-    """Advance a block ``x (nx, L)`` in place by ``dt`` in ``substeps`` RK4 steps."""
+@njit(inline="always", **_OPTS)
+def _process_block(x, tau, dt, substeps, params, ws, k, xs, mode):
+    """One block ``x (nx, L)`` by ``mode``: _STEP advances it in place by ``dt`` in
+    ``substeps`` RK4 steps (stages in ``k (4, nx, L)``); _RHS and _ENERGIES evaluate it once
+    into ``k[0]``. Every evaluation goes through one call site of the inlined
+    :func:`_evaluate`, so that its code is compiled once (cold start), and ``mode`` stays a
+    run-time value (a constant argument would be typed as a literal and compile a second
+    specialisation)."""
     nx = x.shape[0]
     L = len(ws[15])
     h = dt / substeps
-    for _ in range(substeps):
-        _evaluate(x, tau, params, k1, ws, _STEP)
-        for i in range(nx):
-            for l in range(L):
-                xs[i, l] = x[i, l] + 0.5 * h * k1[i, l]
-        _evaluate(xs, tau, params, k2, ws, _STEP)
-        for i in range(nx):
-            for l in range(L):
-                xs[i, l] = x[i, l] + 0.5 * h * k2[i, l]
-        _evaluate(xs, tau, params, k3, ws, _STEP)
-        for i in range(nx):
-            for l in range(L):
-                xs[i, l] = x[i, l] + h * k3[i, l]
-        _evaluate(xs, tau, params, k4, ws, _STEP)
-        for i in range(nx):
-            for l in range(L):
-                x[i, l] += (h / 6.0) * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
+    stages = 4 * substeps if mode == _STEP else 1
+    for j in range(stages):
+        s = j % 4
+        if s == 0:
+            for i in range(nx):
+                for l in range(L):
+                    xs[i, l] = x[i, l]
+        else:
+            c = h if s == 3 else 0.5 * h
+            for i in range(nx):
+                for l in range(L):
+                    xs[i, l] = x[i, l] + c * k[s - 1, i, l]
+        _evaluate(xs, tau, params, k[s], ws, mode)
+        if mode == _STEP and s == 3:
+            for i in range(nx):
+                for l in range(L):
+                    x[i, l] += (h / 6.0) * (k[0, i, l] + 2.0 * k[1, i, l] + 2.0 * k[2, i, l]
+                                            + k[3, i, l])
 
 
 @njit(nogil=True, **_OPTS)
@@ -909,8 +923,8 @@ def _run(mode, states, torques, dt, substeps, params, tag):
     ws = workspace(params[0], params[1], tag)
     x = np.empty((nx, L))
     tau = np.empty((2, L))
-    k1, k2, k3, k4, xs = (np.empty((nx, L)), np.empty((nx, L)), np.empty((nx, L)),
-                          np.empty((nx, L)), np.empty((nx, L)))
+    k = np.empty((4, nx, L))
+    xs = np.empty((nx, L))
     tips = np.empty((9, L))
     for b0 in range(0, batch, L):
         for l in range(L):
@@ -919,15 +933,12 @@ def _run(mode, states, torques, dt, substeps, params, tag):
                 x[i, l] = states[row, i]
             tau[0, l] = torques[row, 0]
             tau[1, l] = torques[row, 1]
-        if mode == _STEP:
-            _rk4_block(x, tau, dt, substeps, params, ws, k1, k2, k3, k4, xs)
-            result = x
-        elif mode == _TIPS:
+        if mode == _TIPS:
             _tip_motion(x, params, ws, dt, xs, tips)
             result = tips
         else:
-            _evaluate(x, tau, params, k1, ws, mode)
-            result = k1
+            _process_block(x, tau, dt, substeps, params, ws, k, xs, mode)
+            result = x if mode == _STEP else k[0]
         for l in range(min(L, batch - b0)):
             for i in range(out.shape[1]):
                 out[b0 + l, i] = result[i, l]
