@@ -4,13 +4,15 @@ Prints, for the Table 3 arm (space frame, bending-torsion, as the paper states i
 Table 5 arm (plane frame): the full FE model at 5 and 10 elements a link on the reference path
 (``solve_ivp``; DOP853 by default, which beats Radau on these undamped models because their
 kHz element modes are excited and must be resolved by any method), and two modally reduced
-models on the fixed-step RK4 path the environments use (one arm, 10 ms control periods): the
+models on the fixed-step path the environments use (one arm, 10 ms control periods; each
+scheme of ``--schemes``, default RK8 and RK4): the
 accuracy default ``ModalReduction()`` (5 in-plane, 5 out-of-plane, 1 torsion mode a link) and
 the fast ``flexarm simulate --modes reduced`` model (2, 2, 1); and the default env arm
 (``configs/flexarm2bt_v0.yaml``, its own 2, 1, 1 modes, damped) on the same path.
 Medians of ``--repeats`` runs; the real-time factor is simulated seconds per wall second.
 
     python benchmarks/dynamics_speed.py [--duration 0.5] [--repeats 3] [--method Radau]
+        [--schemes rk8 rk4] [--no-full]
 """
 
 from __future__ import annotations
@@ -36,10 +38,12 @@ def time_reference(model, duration: float, repeats: int, method: str) -> tuple[f
     return statistics.median(walls) / duration, nfev
 
 
-def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, float, int, float]]:
-    """Time the fixed-step path at the library's substeps (``omega h <= 0.5`` at rest) and at
-    the environments' rule (:func:`flexarm_env.envs.physics.auto_substeps`: ``omega h <= 1.8``
-    for the fastest mode over elbow angles, at least the former), each with its accuracy.
+def fixed_step_cases(model, duration: float, repeats: int, scheme_name: str
+                     ) -> list[tuple[str, float, int, float]]:
+    """Time the fixed-step path of `scheme_name` at the library's substeps (the scheme's
+    ``omega h`` bound at rest) and, for the environments' scheme, at their rule
+    (:func:`flexarm_env.envs.physics.auto_substeps`, which also bounds the fastest mode over
+    elbow angles), each with its accuracy.
 
     Returns ``(label, wall s per simulated s, substeps, error)`` rows, the error being the
     largest tip-deflection difference from a DOP853 run of the same model (rtol 1e-11) over
@@ -48,6 +52,7 @@ def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, fl
     import numpy as np
 
     from flexarm_env.dynamics.integrate import (
+        DEFAULT_SCHEME,
         FixedStepper,
         initial_state,
         simulate,
@@ -74,9 +79,11 @@ def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, fl
     d_ref = deflections(ref.states)
     omega_max = max_frequency_over_elbow_angles(model, QuasiStaticShape(model))
     rows = []
-    for label, substeps in (("library substeps", stable_substeps(model, dt)),
-                            ("env substeps", auto_substeps(model, dt, omega_max))):
-        stepper = FixedStepper(model, dt, substeps=substeps)
+    cases = [("library substeps", stable_substeps(model, dt, scheme_name=scheme_name))]
+    if scheme_name == DEFAULT_SCHEME:
+        cases.append(("env substeps", auto_substeps(model, dt, omega_max)))
+    for label, substeps in cases:
+        stepper = FixedStepper(model, dt, substeps=substeps, scheme_name=scheme_name)
         stepper.step(x0, torque)  # compile / warm up
         walls = []
         for _ in range(repeats):
@@ -93,11 +100,13 @@ def fixed_step_cases(model, duration: float, repeats: int) -> list[tuple[str, fl
 
 def print_fixed_step(name: str, model, args) -> None:
     """One row per substep rule of :func:`fixed_step_cases`."""
-    for label, per_s, substeps, error in fixed_step_cases(model, args.duration, args.repeats):
-        case = f"{name}, RK4, {label}"
-        print(f"{case:60s} {per_s:15.4g} {1 / per_s:12.3g}"
-              f"  nq={model.nq}, {substeps} substeps / 10 ms, deflection error"
-              f" {error:.1e} of peak")
+    for scheme_name in args.schemes:
+        for label, per_s, substeps, error in fixed_step_cases(model, args.duration,
+                                                              args.repeats, scheme_name):
+            case = f"{name}, {scheme_name}, {label}"
+            print(f"{case:60s} {per_s:15.4g} {1 / per_s:12.3g}"
+                  f"  nq={model.nq}, {substeps} substeps / 10 ms, deflection error"
+                  f" {error:.1e} of peak")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -105,9 +114,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--duration", type=float, default=0.5, help="simulated seconds a run")
     parser.add_argument("--repeats", type=int, default=3, help="runs a case (median)")
     parser.add_argument("--method", default="DOP853", help="solve_ivp method of the reference")
+    parser.add_argument("--schemes", nargs="+", default=["rk8", "rk4"],
+                        help="fixed-step schemes (flexarm_env.dynamics.integrate.SCHEMES)")
+    parser.add_argument("--no-full", action="store_true",
+                        help="skip the full FE models on the reference path")
     add_threads_option(parser)
     args = parser.parse_args(argv)
     apply_threads(parser, args.threads)
+    from flexarm_env.dynamics.integrate import SCHEMES
+
+    unknown = [name for name in args.schemes if name not in SCHEMES]
+    if unknown:
+        parser.error(f"--schemes: unknown {', '.join(unknown)}; known: {', '.join(SCHEMES)}")
 
     from flexarm_env.analysis.run import REDUCED
     from flexarm_env.config import ModalReduction, load_config
@@ -119,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'case':60s} {'wall s / sim s':>15s} {'x real time':>12s}  notes")
     for name in ("paper_table3", "paper_table5"):
         cfg = load_config(CONFIGS / f"{name}.yaml")
-        for n in (5, 10):
+        for n in () if args.no_full else (5, 10):
             model = FlexArmModel(cfg, elements_per_link=n, modes=None)
             per_s, nfev = time_reference(model, args.duration, args.repeats, args.method)
             label = f"{name} full, {n} el/link, {args.method}"

@@ -1,6 +1,6 @@
 """Arm-periods per second of the kernel by lanes a block.
 
-Times :func:`flexarm_env.dynamics.kernel.rk4_period` with one lane (its scalar
+Times :meth:`flexarm_env.dynamics.integrate.FixedStepper.period` with one lane (its scalar
 specialisation, one arm at a time) and with blocks of ``L`` arms (SIMD across arms) on one
 control period of a batch of ``B`` arms of an environment (realistic states: reset states
 advanced by a few random-action steps), single thread. Prints the median of ``--repeats``
@@ -40,7 +40,7 @@ def realistic_states(env_id: str, batch: int, seed: int = 0):
     torques = rng.uniform(-1.0, 1.0, (batch, 2)) * core.torque_limits
     stepper = core.stepper
     venv.close()
-    return states, torques, stepper.dt, stepper.substeps, stepper._params
+    return states, torques, stepper.dt, stepper.substeps, stepper
 
 
 def rates_interleaved(fns, args_list, repeats: int, min_time: float) -> list[list[float]]:
@@ -77,22 +77,20 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     apply_threads(parser, args.threads)
 
-    from flexarm_env.dynamics import kernel
-
-    states, torques, dt, substeps, params = realistic_states(args.env, 1)
+    states, torques, dt, substeps, stepper = realistic_states(args.env, 1)
     for lanes, name in ((1, "one lane"), (args.lanes[0], "many lanes")):
         t0 = time.perf_counter()
-        kernel.rk4_period(states, torques, dt, substeps, params, lanes)
+        stepper.period(states, torques, lanes)
         print(f"# {args.env}: first call, {name} (compile or cache load) "
               f"{time.perf_counter() - t0:.1f} s")
-    print(f"# {args.env}, dt {dt}, {substeps} substeps; arm-periods/s and ratio to one lane, "
-          f"medians of {args.repeats} runs")
+    print(f"# {args.env}, dt {dt}, {substeps} {stepper.scheme.name} substeps; arm-periods/s "
+          f"and ratio to one lane, medians of {args.repeats} runs")
     print(f"{'B':>5} {'L=1':>10} " + " ".join(f"{'L=' + str(L):>10} {'ratio':>6}"
                                                for L in args.lanes))
     for batch in args.batches:
-        states, torques, dt, substeps, params = realistic_states(args.env, batch)
-        common = (states, torques, dt, substeps, params)
-        rates = rates_interleaved([kernel.rk4_period] * (1 + len(args.lanes)),
+        states, torques, dt, substeps, stepper = realistic_states(args.env, batch)
+        common = (states, torques)
+        rates = rates_interleaved([stepper.period] * (1 + len(args.lanes)),
                                   [common + (L,) for L in [1, *args.lanes]],
                                   args.repeats, args.min_time)
         row = f"{batch:>5} {statistics.median(rates[0]):>10.0f} "

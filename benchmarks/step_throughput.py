@@ -12,8 +12,8 @@ Measures in one run, each as the median of ``--repeats`` timed runs (after a war
 then the ratios, and where one FlexArm step's time goes: the compiled physics
 (``FixedStepper.step``), the observation/reward/termination arithmetic, the energies of
 ``info`` (``energy_info``), the rest of ``info`` and the wrappers; and the floor that the
-physics sets: its measured cost a substep times the fewest RK4 substeps that keep the fastest
-mode stable, against a whole Acrobot-v1 step. Usage::
+physics sets: its measured cost a substep times the fewest substeps of its scheme that keep
+the fastest mode stable, against a whole Acrobot-v1 step. Usage::
 
     python benchmarks/step_throughput.py [--repeats 5] [--steps 300] [--batch 16 256]
         [--batch-steps 8] [--env-id FlexArm2BT-v0] [--no-energy-info] [--threads 1]
@@ -166,8 +166,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{f'{args.env_id} batched N={n} (arm-steps)':<40} {rate:12.0f} "
               f"{rate / acrobot_rate:11.4f} {rate / single_rate:10.2f}")
 
-    print(f"\none {args.env_id} step ({substeps} RK4 substeps, "
-          f"{4 * substeps} right-hand sides), median microseconds:")
+    stages = len(env.unwrapped.core.stepper.scheme.b)
+    print(f"\none {args.env_id} step ({substeps} {env.unwrapped.core.stepper.scheme.name} "
+          f"substeps, {stages * substeps} right-hand sides), median microseconds:")
     parts = _breakdown(env, args.repeats)
     for name, micros in parts.items():
         print(f"  {name:<32} {micros:10.1f}")
@@ -176,23 +177,21 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-#: The largest ``omega h`` at which classical RK4 is stable on an undamped mode (2 sqrt 2).
-RK4_LIMIT = 2.0 * 2.0 ** 0.5
-
-
 def _print_floor(env, parts: dict[str, float], acrobot_rate: float) -> None:
-    """What the physics alone costs at the fewest RK4 substeps that stay stable, against one
+    """What the physics alone costs at the fewest substeps of the env's scheme that stay stable
+    (its ``Tableau.stability`` bound on ``omega h``), against one
     whole Acrobot-v1 step: the part of the gap that no Python-side work can close."""
     import math
 
     core = env.unwrapped.core
     substeps = core.stepper.substeps
     per_substep = parts["physics (FixedStepper.step)"] / substeps
-    fewest = math.ceil(core.omega_max * env.unwrapped.dt / RK4_LIMIT)
+    tab = core.stepper.scheme
+    fewest = math.ceil(core.omega_max * env.unwrapped.dt / tab.stability)
     acrobot = 1e6 / acrobot_rate
     floor = fewest * per_substep
     print(f"\nfloor: fastest mode {core.omega_max / (2 * math.pi):.0f} Hz needs >= {fewest} "
-          f"RK4 substeps to stay stable (omega h <= {RK4_LIMIT:.2f}); at the measured "
+          f"{tab.name} substeps to stay stable (omega h <= {tab.stability:.2f}); at the measured "
           f"{per_substep:.1f} us a substep that is {floor:.0f} us of physics a step, "
           f"{floor / acrobot:.1f}x a whole Acrobot-v1 step ({acrobot:.0f} us)")
 

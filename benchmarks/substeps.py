@@ -1,14 +1,14 @@
-"""The env's fixed-step RK4 against the exact solution of the same reduced model, by substeps.
+"""The env's fixed-step schemes against the exact solution of the same reduced model.
 
 For each registered env arm: a 3 s ``reach`` episode under full-state LQR and a 3 s
 ``suppress`` episode (``tests/full_model_reference.py`` records the torques) are replayed
-(torque held a period) with ``FixedStepper`` at several substep counts and with DOP853 at
+(torque held a period) with ``FixedStepper`` (scheme and substeps a period) and with DOP853 at
 rtol 1e-11 on the same reduced model, which isolates the integrator's error from the model's.
 Printed: the largest joint-angle error and each tip quantity's largest error over its peak.
 Then the energy drift with damping and gravity off and no input, from the released
 ``suppress`` start, over 5 s, relative to the initial elastic energy.
 
-    python benchmarks/substeps.py [--env FlexArm2BT-v0] [--substeps 36 18 12 9 6]
+    python benchmarks/substeps.py [--env FlexArm2BT-v0] [--runs rk8:2 rk8:3 rk8:4 rk4:18 rk4:12]
 """
 
 from __future__ import annotations
@@ -40,10 +40,10 @@ def exact_run(model, x0, torques, dt):
     return np.array(states)
 
 
-def fixed_run(model, x0, torques, dt, substeps):
+def fixed_run(model, x0, torques, dt, substeps, scheme_name):
     from flexarm_env.dynamics.integrate import FixedStepper
 
-    stepper = FixedStepper(model, dt, substeps=substeps)
+    stepper = FixedStepper(model, dt, substeps=substeps, scheme_name=scheme_name)
     x = np.asarray(x0, dtype=float)[None].copy()
     states = [x[0]]
     start = time.perf_counter()
@@ -53,14 +53,14 @@ def fixed_run(model, x0, torques, dt, substeps):
     return np.array(states), (time.perf_counter() - start) / len(torques)
 
 
-def energy_drift(model, x0, dt, substeps, duration=5.0):
+def energy_drift(model, x0, dt, substeps, scheme_name, duration=5.0):
     """``max |E(t) - E(0)| / E_elastic(0)`` of the undamped, unforced, gravity-free arm."""
     from flexarm_env.dynamics.integrate import FixedStepper
     from flexarm_env.dynamics.model import FlexArmModel
 
     cfg = model.config.replace(gravity=(0.0, 0.0, 0.0), damping={})
     free = FlexArmModel(cfg)
-    stepper = FixedStepper(free, dt, substeps=substeps)
+    stepper = FixedStepper(free, dt, substeps=substeps, scheme_name=scheme_name)
     x = np.asarray(x0, dtype=float)[None].copy()
     e0 = free.energies(x)
     elastic0 = float(e0.elastic[0])
@@ -74,8 +74,20 @@ def energy_drift(model, x0, dt, substeps, duration=5.0):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="FlexArm2BT-v0")
-    parser.add_argument("--substeps", type=int, nargs="+", default=[36, 18, 12, 9, 6])
+    parser.add_argument("--runs", nargs="+", default=["rk8:2", "rk8:3", "rk8:4", "rk4:18",
+                                                      "rk4:12"],
+                        help="SCHEME:SUBSTEPS pairs (schemes: flexarm_env.dynamics.integrate."
+                             "SCHEMES)")
     args = parser.parse_args(argv)
+    from flexarm_env.dynamics.integrate import SCHEMES
+
+    runs = []
+    for run in args.runs:
+        name, _, n = run.partition(":")
+        if name not in SCHEMES or not n.isdigit() or int(n) < 1:
+            parser.error(f"--runs takes SCHEME:SUBSTEPS with a scheme of {', '.join(SCHEMES)} "
+                         f"and a positive count, got {run!r}")
+        runs.append((name, int(n)))
 
     import gymnasium as gym
     from full_model_reference import outputs, record_episode
@@ -83,7 +95,8 @@ def main(argv=None) -> int:
     import flexarm_env  # noqa: F401
 
     env = gym.make(args.env).unwrapped
-    print(f"{args.env}: default substeps {env.core.stepper.substeps}, fastest mode "
+    print(f"{args.env}: default {env.core.stepper.substeps} {env.core.stepper.scheme.name} "
+          f"substeps, fastest mode "
           f"{env.core.omega_max / (2 * np.pi):.1f} Hz")
     for task, seed in (("reach", 3), ("suppress", 4)):
         torques, _, _ = record_episode(args.env, task, seed, 3.0)
@@ -93,21 +106,23 @@ def main(argv=None) -> int:
         ref = outputs(model, exact_run(model, x0, torques, dt))
         peak = np.abs(ref[:, 2:]).max(axis=0)
         shown = peak > 0
-        print(f"\n{task} (seed {seed}), error of fixed-step RK4 against DOP853 on the same "
-              "model [joint: rad; others: % of peak]")
-        print(f"{'substeps':>8} {'us/period':>9} {'joint':>8} "
+        print(f"\n{task} (seed {seed}), error of the fixed-step scheme against DOP853 on the "
+              "same model [joint: rad; others: % of peak]")
+        print(f"{'scheme':>6} {'substeps':>8} {'rhs':>4} {'us/period':>9} {'joint':>8} "
               + " ".join(f"{name:>10}" for name, s in zip(LABELS, shown, strict=True) if s))
-        for n in args.substeps:
-            states, seconds = fixed_run(model, x0, torques, dt, n)
+        for name, n in runs:
+            states, seconds = fixed_run(model, x0, torques, dt, n, name)
             err = np.abs(outputs(model, states) - ref).max(axis=0)
             rel = 100 * err[2:][shown] / peak[shown]
-            print(f"{n:>8} {1e6 * seconds:>9.0f} {err[:2].max():>8.1e} "
+            rhs = n * len(SCHEMES[name].b)
+            print(f"{name:>6} {n:>8} {rhs:>4} {1e6 * seconds:>9.0f} {err[:2].max():>8.1e} "
                   + " ".join(f"{r:>10.3f}" for r in rel))
         if task == "suppress":
             print("\nundamped, unforced, no gravity, 5 s from the released start: "
                   "max |E - E0| / E_elastic(0)")
-            for n in args.substeps:
-                print(f"{n:>8} substeps: {energy_drift(model, x0, dt, n):.2e}")
+            for name, n in runs:
+                print(f"{name:>6} {n:>3} substeps: "
+                      f"{energy_drift(model, x0, dt, n, name):.2e}")
     return 0
 
 

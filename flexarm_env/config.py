@@ -358,7 +358,7 @@ class ModalReduction(Validated):
     The defaults (5 bending modes of each kind, 1 torsion mode, no axial mode) are the fewest
     bending modes with which the Table 5 case tracks the full FE model's tip deflections within
     1 % of their peak over 5 s; ``docs/model_reduction.md`` gives the measured errors by count
-    and the cost of each count in RK4 substeps. Configs that need speed state fewer modes.
+    and the cost of each count in fixed-step substeps. Configs that need speed state fewer modes.
     """
 
     inplane: int = non_negative(default=5)

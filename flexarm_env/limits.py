@@ -32,7 +32,7 @@ __all__ = [
 #: at 29 for the full model's linearisation.
 MAX_ARRAY_BYTES = 4 * 2**30
 
-#: Most RK4 substeps a fixed-step control period may take (the default arm needs 24 for
+#: Most fixed-step substeps a control period may take (the default arm needs 4 RK8 steps for
 #: 10 ms; a control period that needs more is refused rather than left to run for hours).
 MAX_SUBSTEPS = 100_000
 

@@ -95,19 +95,20 @@ def test_refuses_existing_output_and_force_overwrites(run_dir, capsys) -> None:
     assert (run_dir / "summary.json").read_bytes() == before
 
 
-def test_force_and_no_plots(tmp_path, capsys) -> None:
+@pytest.mark.parametrize("method", ["rk4", "rk8"])
+def test_force_and_no_plots(tmp_path, capsys, method) -> None:
     out = tmp_path / "o"
     out.mkdir()
     (out / "keep.txt").write_text("x")
     assert main(["simulate", TABLE5, "--duration", "0.005", "--elements", "1", "--modes",
                  "reduced", "--out", str(out), "--force", "--no-plots",
-                 "--method", "rk4"]) == 0
+                 "--method", method]) == 0
     stdout = capsys.readouterr().out
-    assert "energy balance error" in stdout and "rk4" in stdout
+    assert "energy balance error" in stdout and method in stdout
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "summary.json",
                                                      "timeseries.csv"]
     s = json.loads((out / "summary.json").read_text())
-    assert s["settings"]["method"] == "rk4" and s["settings"]["integrator"]["substeps"] >= 1
+    assert s["settings"]["method"] == method and s["settings"]["integrator"]["substeps"] >= 1
 
 
 @pytest.mark.parametrize(

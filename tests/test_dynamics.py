@@ -432,13 +432,22 @@ def test_modal_reduction_converges_with_the_number_of_modes(table5_full_deflecti
 
 
 # ----------------------------------------------------------------------------- fixed step
-def test_fixed_step_rk4_matches_the_reference_path():
-    """The env's path: RK4, 10 ms periods, torque held, vs DOP853 at 1e-12.
+#: Per scheme: its default substeps on the arm below, bounds on the joint-angle error [rad]
+#: and the tip-deflection error (of its peak) at them, and the least factor by which doubling
+#: the substeps cuts both (asymptotically 16 for RK4, 256 for RK8).
+FIXED_STEP_CASES = {"rk4": (11, 1e-4, 1.2e-4, 6.0), "rk8": (3, 2.4e-5, 4.4e-5, 25.0)}
 
-    Measured on this arm (fastest mode 81 Hz, 11 default substeps): 2.7e-5 rad and 3e-5 of the
-    peak deflection over 1 s; asserted with 4x margin. Halving the step cuts the error about
-    tenfold (asymptotically 16 for a 4th-order scheme).
+
+@pytest.mark.parametrize("scheme_name", sorted(FIXED_STEP_CASES))
+def test_fixed_step_schemes_match_the_reference_path(scheme_name):
+    """The env's path: 10 ms periods, torque held, at each scheme's default substeps, vs
+    DOP853 at 1e-12.
+
+    Measured on this arm (fastest mode 81 Hz): RK4 at 11 substeps 2.7e-5 rad and 3.9e-5 of the
+    peak deflection over 1 s, 3.8e-6 and 3.4e-6 at 22 (7x and 12x); RK8 at 3 substeps 6.0e-6 and
+    1.1e-5, 1.5e-7 and 8.9e-8 at 6 (40x and 123x). Asserted with 3-4x margins.
     """
+    substeps, angle_bound, deflection_bound, cut = FIXED_STEP_CASES[scheme_name]
     cfg = arm("paper_table3_consistent", hubs=HUBS, payload=PAYLOAD,
               gravity=[0.0, 0.0, -9.81])
     model = FlexArmModel(cfg, elements_per_link=4,
@@ -450,8 +459,8 @@ def test_fixed_step_rk4_matches_the_reference_path():
                    rtol=1e-12, atol=1e-14, dt_out=0.01)
     defl_ref = tip_deflections(model, ref.states[:, : model.nq]).inplane[0]
 
-    def errors(substeps):
-        stepper = FixedStepper(model, 0.01, substeps=substeps)
+    def errors(n):
+        stepper = FixedStepper(model, 0.01, substeps=n, scheme_name=scheme_name)
         x, states = x0, [x0[0]]
         for _ in range(100):
             x = stepper.step(x, tau)
@@ -461,11 +470,11 @@ def test_fixed_step_rk4_matches_the_reference_path():
         return (np.abs(states[:, :2] - ref.states[:, :2]).max(),
                 np.abs(defl - defl_ref).max() / np.abs(defl_ref).max())
 
-    default = FixedStepper(model, 0.01).substeps
-    angle_err, defl_err = errors(default)
-    assert angle_err < 1e-4 and defl_err < 1.2e-4
-    finer = errors(2 * default)
-    assert finer[0] < angle_err / 6 and finer[1] < defl_err / 6
+    assert FixedStepper(model, 0.01, scheme_name=scheme_name).substeps == substeps
+    angle_err, defl_err = errors(substeps)
+    assert angle_err < angle_bound and defl_err < deflection_bound
+    finer = errors(2 * substeps)
+    assert finer[0] < angle_err / cut and finer[1] < defl_err / cut
 
 
 def test_batched_threaded_stepping_is_bit_identical_to_one_arm_at_a_time():

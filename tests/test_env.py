@@ -490,7 +490,7 @@ def test_default_arm_numbers():
                                [2.2, 6.14, 24.28, 30.91, 37.3, 74.32, 75.15, 140.12], atol=0.06)
     np.testing.assert_allclose(-100 * eig.real / np.abs(eig),  # damping ratios [%]
                                [1.78, 4.19, 0.95, 0.6, 2.99, 1.63, 1.52, 2.71], atol=0.06)
-    assert env.core.stepper.substeps == 18
+    assert env.core.stepper.substeps == 4 and env.core.stepper.scheme.name == "rk8"
     assert env.core.omega_max / (2 * np.pi) == pytest.approx(140.1, abs=0.5)
     sizing = default_torque_limits(model)
     np.testing.assert_allclose(sizing, [1.25, 0.307], atol=0.005)

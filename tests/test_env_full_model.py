@@ -1,5 +1,5 @@
 """The env's own stepping path (default settings: reduced coupled basis, 5 elements a link,
-RK4 at the automatic substeps) against the full finite-element model of the same arm (8
+RK8 at the automatic substeps) against the full finite-element model of the same arm (8
 elements a link, no reduction, Radau at rtol 1e-9), driven by the same recorded joint
 torques from the same physical start: a 3 s ``reach`` episode under full-state LQR and a 2 s
 ``suppress`` episode (``tests/full_model_reference.py`` records and regenerates them).

@@ -51,8 +51,8 @@ def test_agrees_with_one_lane(case, lanes):
     states, torques, st = case
     for batch in sorted({1, 3, lanes, BATCH}):
         X, T = states[:batch], torques[:batch]
-        ref = kernel.rk4_period(X, T, st.dt, st.substeps, st._params, 1)
-        out = kernel.rk4_period(X, T, st.dt, st.substeps, st._params, lanes)
+        ref = st.period(X, T, 1)
+        out = st.period(X, T, lanes)
         assert out.shape == ref.shape
         assert np.all(np.isfinite(out))
         assert _rel(out, ref) <= TOL, (batch, _rel(out, ref))
@@ -61,8 +61,8 @@ def test_agrees_with_one_lane(case, lanes):
 def test_inputs_untouched(case):
     states, torques, st = case
     X0, T0 = states.copy(), torques.copy()
-    ref = kernel.rk4_period(states, torques, st.dt, st.substeps, st._params, 1)
-    out = kernel.rk4_period(states, torques, st.dt, st.substeps, st._params, 16)
+    ref = st.period(states, torques, 1)
+    out = st.period(states, torques, 16)
     assert _rel(out, ref) <= TOL
     np.testing.assert_array_equal(states, X0)
     np.testing.assert_array_equal(torques, T0)
@@ -71,10 +71,10 @@ def test_inputs_untouched(case):
 def test_empty_batch():
     states, torques, st = _states("FlexArm2B-v0", "suppress", 0)
     for lanes in (1, 4):
-        out = kernel.rk4_period(states[:0], torques[:0], st.dt, st.substeps, st._params, lanes)
+        out = st.period(states[:0], torques[:0], lanes)
         assert out.shape == (0, states.shape[1])
     with pytest.raises(ValueError, match="lanes"):
-        kernel.rk4_period(states, torques, st.dt, st.substeps, st._params, 0)
+        st.period(states, torques, 0)
     assert out.shape == (0, states.shape[1])
 
 
@@ -97,12 +97,12 @@ def test_nan_path_per_lane():
     X[:, :2] = rng.uniform(-3.0, 3.0, (BATCH, 2))
     X[:, 2:nq] = 0.3 * rng.standard_normal((BATCH, nq - 2))
     dt, substeps = 1e-6, 1
-    ref = kernel.rk4_period(X, torques, dt, substeps, params, 1)
+    ref = kernel.rk_period(X, torques, dt, substeps, st.scheme.a, st.scheme.b, params, 1)
     bad = np.isnan(ref).any(axis=1)
     if not (bad.any() and not bad.all()):
         pytest.skip(f"no mixed batch: {bad.sum()} of {BATCH} rows fail")
     for lanes in (4, 8):
-        out = kernel.rk4_period(X, torques, dt, substeps, params, lanes)
+        out = kernel.rk_period(X, torques, dt, substeps, st.scheme.a, st.scheme.b, params, lanes)
         np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
         ok = ~bad
         assert _rel(out[ok], ref[ok]) <= TOL
@@ -112,8 +112,8 @@ def test_nan_state_stays_in_its_lane():
     states, torques, st = _states("FlexArm2BT-v0", "suppress", 0)
     X2 = states.copy()
     X2[5, 3] = np.nan
-    ref = kernel.rk4_period(X2, torques, st.dt, st.substeps, st._params, 1)
-    out = kernel.rk4_period(X2, torques, st.dt, st.substeps, st._params, 8)
+    ref = st.period(X2, torques, 1)
+    out = st.period(X2, torques, 8)
     np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
     assert np.isnan(out[5]).all() and np.isfinite(np.delete(out, 5, axis=0)).all()
     assert _rel(np.delete(out, 5, axis=0), np.delete(ref, 5, axis=0)) <= TOL
@@ -128,11 +128,10 @@ def test_fixed_stepper_runs_batches_on_lanes_bit_identically(case):
     for batch in (1, 6, 8, 37, 70):
         out = st.step(X[:batch], T[:batch])
         for row in (0, batch - 1):
-            ref = kernel.rk4_period(X[row:row + 1], T[row:row + 1], st.dt, st.substeps,
-                                    st._params)
+            ref = st.period(X[row:row + 1], T[row:row + 1])
             np.testing.assert_array_equal(out[row:row + 1], ref)
         np.testing.assert_array_equal(
-            out, kernel.rk4_period(X[:batch], T[:batch], st.dt, st.substeps, st._params, 1))
+            out, st.period(X[:batch], T[:batch], 1))
 
 
 @pytest.mark.parametrize("lanes", [8, 16])
@@ -141,8 +140,9 @@ def test_fixed_stepper_runs_batches_on_lanes_bit_identically(case):
 def test_other_outputs_agree_across_lanes(case, mode, width, lanes):
     """The right-hand side, energies and tip kinematics share the blocks and the source."""
     states, torques, st = case
-    ref = kernel._run(mode, states, torques, 1e-6, 1, st._params, kernel.lane_tag(1))
-    out = kernel._run(mode, states, torques, 1e-6, 1, st._params, kernel.lane_tag(lanes))
+    common = (mode, states, torques, 1e-6, 1, *kernel._NO_STEP, st._params)
+    ref = kernel._run(*common, kernel.lane_tag(1))
+    out = kernel._run(*common, kernel.lane_tag(lanes))
     assert out.shape == (BATCH, width or states.shape[1])
     assert np.all(np.isfinite(out))
     np.testing.assert_array_equal(out, ref)

@@ -31,6 +31,7 @@ from flexarm_env.config import ArmConfig, ConfigError, ModalReduction, config_to
 from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics import kinematics as kin
 from flexarm_env.dynamics.integrate import (
+    SCHEMES,
     Trajectory,
     check_linearisable,
     initial_state,
@@ -59,7 +60,7 @@ __all__ = [
 ]
 
 #: Integration methods of :func:`flexarm_env.dynamics.integrate.simulate`.
-METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA", "rk4")
+METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4")
 
 #: ``--modes`` choices: the config's discretization.modes, the full FE model, or the fast
 #: reduced model :data:`REDUCED`.
@@ -67,8 +68,8 @@ MODES = ("config", "full", "reduced")
 
 #: ``--modes reduced``: 2 in-plane, 2 out-of-plane, 1 torsion mode a link. Fewer than the
 #: accuracy default ``ModalReduction()`` (5, 5, 1), whose docstring gives the cost of both on
-#: Table 5 (this one: 3.6 % and 20 % tip-deflection error, 28 rather than 149 RK4 substeps a
-#: 10 ms period); it also fits a 1-element mesh.
+#: Table 5 (this one: 3.6 % and 20 % tip-deflection error, 7 rather than 38 RK8 substeps a
+#: 10 ms period; RK4 took 28 and 149); it also fits a 1-element mesh.
 REDUCED = ModalReduction(inplane=2, outplane=2, torsion=1, axial=0)
 
 #: Columns of :func:`output_table`: name, unit, description. SI units, angles in rad.
@@ -350,8 +351,8 @@ def run_scenario(cfg: ArmConfig, duration: float, *, elements: int | None = None
         "name": cfg.name,
         "duration_s": float(duration),
         "method": method,
-        "rtol": rtol if method != "rk4" else None,
-        "atol": atol if method != "rk4" else None,
+        "rtol": rtol if method not in SCHEMES else None,
+        "atol": atol if method not in SCHEMES else None,
         "dt_out_s": dt_out,
         "element": model.element,
         "elements_per_link": model.elements_per_link,

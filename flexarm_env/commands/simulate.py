@@ -29,7 +29,7 @@ The full FE model is stiff (kHz torsion modes): the default method is Radau for 
 a modally reduced model (--modes reduced, or a config with discretization.modes).
 """
 
-METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk4")
+METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4")
 
 #: Smallest ``--rtol``: what :func:`scipy.integrate.solve_ivp` raises smaller ones to.
 MIN_RTOL = 100 * sys.float_info.epsilon

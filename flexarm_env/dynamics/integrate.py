@@ -7,13 +7,39 @@ Three paths:
   model (with the exact complex-step Jacobian), tolerances configurable. The state is augmented
   with the input work and the damping dissipation, so the energy balance
   ``E(t) - E(0) - W_in(t) + W_damp(t)`` is available for any run.
-* :class:`FixedStepper` — the environments' path: classical fixed-step Runge-Kutta that
-  advances a batch of arms by one control period with the torque held constant (zero-order
-  hold), in ``substeps`` equal steps sized by :func:`stable_substeps` from the model's highest
-  frequency, on the compiled kernel (:func:`kernel.rk4_period`, in blocks of
-  :func:`kernel.lanes_for` arms).
-* :func:`rk4_step` — the same scheme on the numpy model, uncompiled: :class:`FixedStepper`
+* :class:`FixedStepper` — the environments' path: a fixed-step explicit Runge-Kutta scheme
+  (:data:`SCHEMES`; by default :data:`RK8`) that advances a batch of arms by one control
+  period with the torque held constant (zero-order hold), in ``substeps`` equal steps sized by
+  :func:`stable_substeps` from the model's highest frequency, on the compiled kernel
+  (:func:`kernel.rk_period`, in blocks of :func:`kernel.lanes_for` arms).
+* :func:`rk_step` — the same scheme on the numpy model, uncompiled: :class:`FixedStepper`
   falls back to it when numba is unavailable (or ``FLEXARM_NO_NUMBA=1``).
+
+**The fixed-step scheme: RK8**, the 12-stage eighth-order tableau of Dormand and Prince's
+DOP853 (Hairer, Norsett and Wanner, *Solving ODEs I*; the coefficients are scipy's,
+``scipy.integrate._ivp.dop853_coefficients``) taken at a fixed step, chosen by measurement
+against classical RK4 (``benchmarks/substeps.py``, DOP853 at rtol 1e-11 on the same model as
+the reference, 3 s LQR ``reach`` and ``suppress`` episodes of FlexArm2BT-v0, fastest mode
+140 Hz; energy drift undamped, unforced and without gravity over 5 s, relative to the initial
+elastic energy; the tip quantity's error is that of the ``reach`` and the ``suppress``
+episode):
+
+| scheme, steps a period | right-hand sides | worst tip quantity [% of peak] | energy drift |
+|---|---|---|---|
+| RK4, 18 (the old default) | 72 | 0.17, 0.45 | 1.5e-4 |
+| RK4, 12 | 48 | 0.82, 2.2 | 1.1e-3 |
+| RK8, 4 (the default) | 48 | 0.006, 0.019 | 3.6e-6 |
+| RK8, 3 | 36 | 0.061, 0.20 | 4.9e-5 |
+| RK8, 2 | 24 | 1.7, 5.2 | 1.3e-3 |
+
+Its stability interval on the imaginary axis is 5.96 against RK4's 2.83, and its
+amplification factor is below 1 on all of it, so unresolved fast modes lose energy slowly
+rather than gain it. At the environments' bound ``omega h <= 2.5`` (2.2 on the env arm; the
+library default for undamped arms is 2.0, :data:`RK8`) its phase error on the fastest mode is
+5.8e-5 rad a step, 18 times less per simulated second than RK4's at 0.5. Three steps a
+period would be 1.3 times faster again and still more accurate than RK4
+at 18, but spun far outside small deformation (link 2 whirling at 98 rad/s with the limits
+lifted) it leaves its stability interval, where four steps stay finite.
 """
 
 from __future__ import annotations
@@ -38,12 +64,66 @@ from flexarm_env.limits import (
 
 TorqueFunction = Callable[[float], np.ndarray]
 
-#: Default ``omega_max * h`` of the fixed-step scheme (RK4 is stable up to 2.83). At 0.5 its
-#: per-step errors on the fastest mode are 1.1e-4 in amplitude and 2.4e-4 rad in phase (from
-#: RK4's amplification factor), so an undamped, strongly excited fastest mode drifts in phase
-#: over long runs: ``benchmarks/dynamics_speed.py`` prints the resulting tip-deflection error.
-#: Halving ``omega_h`` cuts it about 16-fold.
-DEFAULT_OMEGA_H = 0.5
+
+@dataclass(frozen=True, eq=False)
+class Tableau:
+    """An explicit Runge-Kutta scheme: stage coefficients ``a (S, S)`` (strictly lower
+    triangular), weights ``b (S,)``, nodes ``c (S,)``, its order, and the bounds on
+    ``omega h`` for the fastest mode ``omega``: ``omega_h``, the default accuracy bound of
+    :func:`stable_substeps` (the fastest mode at rest), sized for undamped arms, on which
+    errors accumulate; ``damped_omega_h``, the environments' (damped arms:
+    :func:`flexarm_env.envs.physics.auto_substeps`); ``max_omega_h``, kept for the fastest
+    mode over all elbow angles (about 0.64 of the stability bound); ``stability``, where the
+    amplification factor on the imaginary axis passes 1."""
+
+    name: str
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    order: int
+    omega_h: float
+    damped_omega_h: float
+    max_omega_h: float
+    stability: float
+
+
+def _dop853_tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from scipy.integrate._ivp import dop853_coefficients as d8
+
+    n = d8.N_STAGES
+    return (np.ascontiguousarray(d8.A[:n, :n], float), np.ascontiguousarray(d8.B, float),
+            np.ascontiguousarray(d8.C[:n], float))
+
+
+#: Classical RK4. At ``omega h = 0.5`` its per-step errors on the fastest mode are 1.1e-4 in
+#: amplitude and 2.4e-4 rad in phase; halving ``omega_h`` cuts them about 16-fold.
+RK4 = Tableau("rk4", np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0],
+                               [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]]),
+              np.array([1.0, 2.0, 2.0, 1.0]) / 6.0, np.array([0.0, 0.5, 0.5, 1.0]),
+              order=4, omega_h=0.5, damped_omega_h=0.5, max_omega_h=1.8, stability=2.83)
+
+#: DOP853's eighth-order tableau at a fixed step (module docstring). Its per-step errors on
+#: the fastest mode (amplitude, a loss, and phase): 2.5e-4 and 1.6e-4 rad at ``omega h =
+#: 2.5``, 7.1e-5 and 5.8e-5 at 2.2, 2.7e-5 and 2.7e-5 at 2.0; the error falls 256-fold per
+#: halving of the step. Undamped, on the paper's Table 5 arm (hubless elbow, every mode
+#: excited; ``benchmarks/dynamics_speed.py``, 0.5 s against DOP853 at rtol 1e-11), the
+#: largest tip-deflection error is 0.45 % of its peak at ``omega h <= 2.0`` (5, 5, 1 modes;
+#: 0.25 % with 2, 2, 1), 1.1 % at 2.2 and 2.8 % at 2.5 (RK4 at 0.5: 12 % and 7.6 %).
+RK8 = Tableau("rk8", *_dop853_tableau(), order=8, omega_h=2.0, damped_omega_h=2.5,
+              max_omega_h=3.8, stability=5.96)
+
+#: The fixed-step schemes by name; :data:`DEFAULT_SCHEME` is the environments'.
+SCHEMES = {t.name: t for t in (RK4, RK8)}
+DEFAULT_SCHEME = "rk8"
+
+
+def scheme(name: str) -> Tableau:
+    """The :class:`Tableau` called `name` (:data:`SCHEMES`)."""
+    try:
+        return SCHEMES[name]
+    except KeyError:
+        raise ValueError(f"unknown fixed-step scheme {name!r}; known: "
+                         f"{', '.join(SCHEMES)}") from None
 
 
 def config_torques(model: FlexArmModel) -> TorqueFunction:
@@ -107,37 +187,53 @@ def max_frequency(model: FlexArmModel, state: np.ndarray | None = None) -> float
     return float(np.max(np.abs(np.linalg.eigvals(A).imag)))
 
 
-def stable_substeps(model: FlexArmModel, dt: float, omega_h: float = DEFAULT_OMEGA_H) -> int:
-    """Number of RK4 substeps of a period ``dt`` so that ``omega_max * h <= omega_h``.
+def stable_substeps(model: FlexArmModel, dt: float, omega_h: float | None = None,
+                    scheme_name: str = DEFAULT_SCHEME) -> int:
+    """Number of substeps of a period ``dt`` of the scheme `scheme_name` so that
+    ``omega_max * h <= omega_h`` (default: the scheme's :attr:`Tableau.omega_h`), with
+    ``omega_max`` the model's fastest mode at rest.
 
     Raises a :class:`~flexarm_env.config.ConfigError` naming ``control_period`` when that is
     more than :data:`flexarm_env.limits.MAX_SUBSTEPS`.
     """
+    tab = scheme(scheme_name)
+    omega_h = tab.omega_h if omega_h is None else omega_h
     needed = dt * max_frequency(model) / omega_h
     if not needed <= MAX_SUBSTEPS:
-        raise ConfigError(f"needs {needed:.3g} RK4 substeps a period (omega h <= {omega_h:g}), "
+        raise ConfigError(f"needs {needed:.3g} {tab.name} substeps a period "
+                          f"(omega h <= {omega_h:g}), "
                           f"above the limit of {MAX_SUBSTEPS} "
                           "(flexarm_env.limits.MAX_SUBSTEPS)", "control_period", dt)
     return max(1, math.ceil(needed))
 
 
-def _rk4(f: Callable[[float, np.ndarray], np.ndarray], t: float, y: np.ndarray, h: float
-         ) -> np.ndarray:
-    """One classical Runge-Kutta step of ``y' = f(t, y)`` from ``t`` to ``t + h``."""
-    k1 = f(t, y)
-    k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
-    k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
-    k4 = f(t + h, y + h * k3)
-    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+def _rk_step(f: Callable[[float, np.ndarray], np.ndarray], t: float, y: np.ndarray, h: float,
+             tab: Tableau) -> np.ndarray:
+    """One step of the explicit Runge-Kutta scheme `tab` for ``y' = f(t, y)`` from ``t`` to
+    ``t + h``."""
+    k: list[np.ndarray] = []
+    for i in range(len(tab.b)):
+        yi = y
+        for j in range(i):
+            if tab.a[i, j] != 0.0:
+                yi = yi + (h * tab.a[i, j]) * k[j]
+        k.append(f(t + tab.c[i] * h, yi))
+    out = y
+    for j, w in enumerate(tab.b):
+        if w != 0.0:
+            out = out + (h * w) * k[j]
+    return out
 
 
-def rk4_step(model: FlexArmModel, state: np.ndarray, torque: np.ndarray, dt: float,
-             substeps: int = 1) -> np.ndarray:
-    """Advance ``state`` (nx,) or (B, nx) by ``dt`` with the torque held constant."""
+def rk_step(model: FlexArmModel, state: np.ndarray, torque: np.ndarray, dt: float,
+            substeps: int = 1, scheme_name: str = DEFAULT_SCHEME) -> np.ndarray:
+    """Advance ``state`` (nx,) or (B, nx) by ``dt`` with the torque held constant, in
+    `substeps` steps of the scheme `scheme_name` (numpy model)."""
+    tab = scheme(scheme_name)
     h = dt / substeps
     x = np.asarray(state, dtype=float)
     for _ in range(substeps):
-        x = _rk4(lambda t, y: model.rhs(y, torque), 0.0, x, h)
+        x = _rk_step(lambda t, y: model.rhs(y, torque), 0.0, x, h, tab)
     return x
 
 
@@ -150,8 +246,9 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
     Parameters
     ----------
     method : "RK45", "DOP853", "Radau", "BDF", "LSODA" (:func:`scipy.integrate.solve_ivp`) or
-        "rk4" (the fixed-step scheme, one sample interval ``dt_out`` split in ``substeps``,
-        default :func:`stable_substeps`; the torque is sampled at each RK stage).
+        a fixed-step scheme of :data:`SCHEMES` ("rk8", "rk4": one sample interval ``dt_out``
+        split in ``substeps``, default :func:`stable_substeps`; the torque is sampled at each
+        stage).
     torque : ``t -> (tau1, tau2)``; the config's profiles by default.
     progress : show a progress bar (tqdm) on stderr.
     """
@@ -182,8 +279,9 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
         return np.concatenate([dx, [tau @ x[nq: nq + 2], model.damping_power(x)]])
 
     y0 = np.concatenate([x0, [0.0, 0.0]])
-    if method == "rk4":
-        steps = substeps or stable_substeps(model, dt_out)
+    if method in SCHEMES:
+        tab = SCHEMES[method]
+        steps = substeps or stable_substeps(model, dt_out, scheme_name=method)
         h = dt_out / steps
         ys = np.empty((n_out, y0.size))
         ys[0] = y = y0
@@ -191,8 +289,8 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
         for i in range(1, n_out):
             t = t_eval[i - 1]
             for j in range(steps):
-                y = _rk4(aug_rhs, t + j * h, y, h)
-            nfev += 4 * steps
+                y = _rk_step(aug_rhs, t + j * h, y, h, tab)
+            nfev += len(tab.b) * steps
             ys[i] = y
             if not np.all(np.isfinite(y)):
                 raise FloatingPointError(
@@ -283,17 +381,18 @@ def _progress_bar(total: float, enabled: bool):
 class FixedStepper:
     """Advances batches of arms by one control period ``dt`` (torque held constant).
 
-    The environments' physics path: ``substeps`` RK4 steps a period, sized by
-    :func:`stable_substeps` unless given. ``step`` takes ``states (B, nx)`` and
+    The environments' physics path: ``substeps`` steps a period of the scheme `scheme_name`
+    (:data:`SCHEMES`, default :data:`DEFAULT_SCHEME`), sized by :func:`stable_substeps` unless
+    given. ``step`` takes ``states (B, nx)`` and
     ``torques (B, 2)`` and returns the new states (a new array; the input is not modified).
     Each arm is integrated independently, so a batch gives bit-identical results to stepping
-    its arms one by one, serial or threaded: :func:`kernel.rk4_period` runs a few arms on its
+    its arms one by one, serial or threaded: :func:`kernel.rk_period` runs a few arms on its
     scalar specialisation and larger batches in blocks of :func:`kernel.lanes_for` arms (SIMD
     across arms, the same arithmetic), each specialisation compiled on first use.
     """
 
     def __init__(self, model: FlexArmModel, dt: float, substeps: int | None = None,
-                 omega_h: float = DEFAULT_OMEGA_H):
+                 omega_h: float | None = None, scheme_name: str = DEFAULT_SCHEME):
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         self.model = model
@@ -301,7 +400,9 @@ class FixedStepper:
         if substeps and not 1 <= substeps <= MAX_SUBSTEPS:
             raise ConfigError(f"must be between 1 and {MAX_SUBSTEPS} "
                               "(flexarm_env.limits.MAX_SUBSTEPS)", "substeps", substeps)
-        self.substeps = int(substeps) if substeps else stable_substeps(model, dt, omega_h)
+        self.scheme = scheme(scheme_name)
+        self.substeps = (int(substeps) if substeps
+                         else stable_substeps(model, dt, omega_h, scheme_name))
         self._params = kernel.params(model) if kernel.available() else None
         #: Batches at least this large are split over ``threads`` threads.
         self.parallel_min_batch = 64
@@ -311,18 +412,21 @@ class FixedStepper:
     def step(self, states: np.ndarray, torques: np.ndarray) -> np.ndarray:
         """New states ``(B, nx)`` one period later (compiled kernel when available)."""
         if self._params is None:
-            return rk4_step(self.model, states, torques, self.dt, self.substeps)
+            return rk_step(self.model, states, torques, self.dt, self.substeps, self.scheme.name)
         X = np.ascontiguousarray(states, dtype=float)
         T = np.ascontiguousarray(np.broadcast_to(torques, (X.shape[0], 2)), dtype=float)
         if X.shape[0] < self.parallel_min_batch or self.threads < 2:
-            return self._period(X, T)
+            return self.period(X, T)
         # The compiled kernels release the GIL: split the batch over threads.
         chunks = np.array_split(np.arange(X.shape[0]), self.threads)
-        futures = [self._pool().submit(self._period, X[c], T[c]) for c in chunks]
+        futures = [self._pool().submit(self.period, X[c], T[c]) for c in chunks]
         return np.concatenate([f.result() for f in futures])
 
-    def _period(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
-        return kernel.rk4_period(X, T, self.dt, self.substeps, self._params)
+    def period(self, X: np.ndarray, T: np.ndarray, lanes: int | None = None) -> np.ndarray:
+        """The compiled period of ``X (B, nx)``, ``T (B, 2)`` (C-contiguous float64) in
+        blocks of `lanes` arms (default :func:`kernel.lanes_for`), in this thread."""
+        return kernel.rk_period(X, T, self.dt, self.substeps, self.scheme.a, self.scheme.b,
+                                self._params, lanes)
 
     def _pool(self):
         if self._executor is None:

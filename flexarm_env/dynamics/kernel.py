@@ -1,4 +1,4 @@
-"""Compiled (numba) right-hand side, energies and RK4 control-period stepper of the coupled model.
+"""Compiled (numba) right-hand side, energies and fixed-step Runge-Kutta period of the arm.
 
 The one compiled source of the equations of
 :class:`~flexarm_env.dynamics.model.FlexArmModel` (which stays the readable reference:
@@ -874,40 +874,44 @@ def _tip_motion(x, params, ws, h, xs, out):
 
 
 @njit(inline="always", **_OPTS)
-def _process_block(x, tau, dt, substeps, params, ws, k, xs, mode):
+def _process_block(x, tau, dt, substeps, a, b, params, ws, k, xs, mode):
     """One block ``x (nx, L)`` by ``mode``: _STEP advances it in place by ``dt`` in
-    ``substeps`` RK4 steps (stages in ``k (4, nx, L)``); _RHS and _ENERGIES evaluate it once
-    into ``k[0]``. Every evaluation goes through one call site of the inlined
-    :func:`_evaluate`, so that its code is compiled once (cold start), and ``mode`` stays a
-    run-time value (a constant argument would be typed as a literal and compile a second
-    specialisation)."""
+    ``substeps`` steps of the explicit Runge-Kutta tableau ``a (S, S)``, ``b (S,)`` (stages in
+    ``k (S, nx, L)``; zero coefficients skipped); _RHS and _ENERGIES evaluate it once into
+    ``k[0]``. Every evaluation goes through one call site of the inlined :func:`_evaluate`, so
+    that its code is compiled once (cold start), and ``mode`` stays a run-time value (a
+    constant argument would be typed as a literal and compile a second specialisation)."""
     nx = x.shape[0]
     L = len(ws[15])
+    S = b.shape[0]
     h = dt / substeps
-    stages = 4 * substeps if mode == _STEP else 1
+    stages = S * substeps if mode == _STEP else 1
     for j in range(stages):
-        s = j % 4
-        if s == 0:
-            for i in range(nx):
-                for l in range(L):
-                    xs[i, l] = x[i, l]
-        else:
-            c = h if s == 3 else 0.5 * h
-            for i in range(nx):
-                for l in range(L):
-                    xs[i, l] = x[i, l] + c * k[s - 1, i, l]
+        s = j % S
+        for i in range(nx):
+            for l in range(L):
+                xs[i, l] = x[i, l]
+        for r in range(s):
+            c = h * a[s, r]
+            if c != 0.0:
+                for i in range(nx):
+                    for l in range(L):
+                        xs[i, l] += c * k[r, i, l]
         _evaluate(xs, tau, params, k[s], ws, mode)
-        if mode == _STEP and s == 3:
-            for i in range(nx):
-                for l in range(L):
-                    x[i, l] += (h / 6.0) * (k[0, i, l] + 2.0 * k[1, i, l] + 2.0 * k[2, i, l]
-                                            + k[3, i, l])
+        if mode == _STEP and s == S - 1:
+            for r in range(S):
+                c = h * b[r]
+                if c != 0.0:
+                    for i in range(nx):
+                        for l in range(L):
+                            x[i, l] += c * k[r, i, l]
 
 
 @njit(nogil=True, **_OPTS)
-def _run(mode, states, torques, dt, substeps, params, tag):
+def _run(mode, states, torques, dt, substeps, a, b, params, tag):
     """Every row of ``states (B, nx)`` with ``torques (B, 2)`` held, in blocks of
-    ``len(tag)`` arms, by ``mode``: one RK4 period of ``dt`` (``(B, nx)`` new states), the state
+    ``len(tag)`` arms, by ``mode``: one period of ``dt`` in ``substeps`` steps of the tableau
+    ``a``, ``b`` (``(B, nx)`` new states), the state
     derivatives (``(B, nx)``), the energies (``(B, 3)``) or :func:`_tip_motion` with
     ``h = dt`` (``(B, 9)``)."""
     batch, nx = states.shape
@@ -923,7 +927,7 @@ def _run(mode, states, torques, dt, substeps, params, tag):
     ws = workspace(params[0], params[1], tag)
     x = np.empty((nx, L))
     tau = np.empty((2, L))
-    k = np.empty((4, nx, L))
+    k = np.empty((max(b.shape[0], 1), nx, L))
     xs = np.empty((nx, L))
     tips = np.empty((9, L))
     for b0 in range(0, batch, L):
@@ -937,7 +941,7 @@ def _run(mode, states, torques, dt, substeps, params, tag):
             _tip_motion(x, params, ws, dt, xs, tips)
             result = tips
         else:
-            _process_block(x, tau, dt, substeps, params, ws, k, xs, mode)
+            _process_block(x, tau, dt, substeps, a, b, params, ws, k, xs, mode)
             result = x if mode == _STEP else k[0]
         for l in range(min(L, batch - b0)):
             for i in range(out.shape[1]):
@@ -956,31 +960,41 @@ def _rows(a) -> np.ndarray:
     return a if a.flags.writeable else a.copy()
 
 
-def rk4_period(states, torques, dt, substeps, params, lanes=None):
-    """Every row of ``states (B, nx)`` advanced by ``dt`` in ``substeps`` RK4 steps with
-    ``torques (B, 2)`` held, in blocks of ``lanes`` arms (default :func:`lanes_for`); a new
-    array. Every ``lanes`` gives the same result bit for bit."""
-    return _run(_STEP, _rows(states), _rows(torques), float(dt), int(substeps), params,
+def rk_period(states, torques, dt, substeps, a, b, params, lanes=None):
+    """Every row of ``states (B, nx)`` advanced by ``dt`` in ``substeps`` steps of the explicit
+    Runge-Kutta tableau ``a (S, S)``, ``b (S,)`` with ``torques (B, 2)`` held, in blocks of
+    ``lanes`` arms (default :func:`lanes_for`); a new array. Every ``lanes`` gives the same
+    result bit for bit."""
+    a = np.ascontiguousarray(a, dtype=float)
+    b = np.ascontiguousarray(b, dtype=float)
+    if a.shape != (b.size, b.size) or b.ndim != 1 or b.size < 1:
+        raise ValueError(f"a Runge-Kutta tableau needs a (S, S) and b (S,), got {a.shape} "
+                         f"and {b.shape}")
+    return _run(_STEP, _rows(states), _rows(torques), float(dt), int(substeps), a, b, params,
                 _tag(states.shape[0], lanes))
+
+
+#: The tableau argument of the calls that take no step.
+_NO_STEP = (np.zeros((1, 1)), np.zeros(1))
 
 
 def rhs_batch(states, torques, params, lanes=None):
     """State derivatives of every row of ``states (B, nx)``."""
-    return _run(_RHS, _rows(states), _rows(torques), 0.0, 1, params,
+    return _run(_RHS, _rows(states), _rows(torques), 0.0, 1, *_NO_STEP, params,
                 _tag(states.shape[0], lanes))
 
 
 def energies_batch(states, params, lanes=None):
     """Kinetic, elastic and gravity energy of every row of ``states (B, nx)``: ``(B, 3)``."""
-    return _run(_ENERGIES, _rows(states), np.zeros((states.shape[0], 2)), 0.0, 1, params,
-                _tag(states.shape[0], lanes))
+    return _run(_ENERGIES, _rows(states), np.zeros((states.shape[0], 2)), 0.0, 1, *_NO_STEP,
+                params, _tag(states.shape[0], lanes))
 
 
 def tip_motion_batch(states, h, params, lanes=None):
     """Tip B, its velocity (central difference of step ``h`` along ``qd``) and the rigid-arm
     tip of every row of ``states (B, nx)``: ``(B, 9)``."""
-    return _run(_TIPS, _rows(states), np.zeros((states.shape[0], 2)), float(h), 1, params,
-                _tag(states.shape[0], lanes))
+    return _run(_TIPS, _rows(states), np.zeros((states.shape[0], 2)), float(h), 1, *_NO_STEP,
+                params, _tag(states.shape[0], lanes))
 
 
 _PARAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

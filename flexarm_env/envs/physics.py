@@ -18,13 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexarm_env.config import ArmConfig
-from flexarm_env.dynamics.integrate import FixedStepper, stable_substeps
+from flexarm_env.dynamics.integrate import DEFAULT_SCHEME, FixedStepper, scheme, stable_substeps
 from flexarm_env.dynamics.kernel import njit
 from flexarm_env.dynamics.kinematics import tip_deflections
 from flexarm_env.dynamics.model import FlexArmModel
 
 __all__ = [
-    "SUBSTEP_OMEGA_H",
     "QuasiStaticShape",
     "SharedPhysics",
     "auto_substeps",
@@ -35,8 +34,6 @@ __all__ = [
     "wrap_angle",
 ]
 
-#: ``omega_max h`` the automatic substep count keeps to (RK4 is stable up to 2.83).
-SUBSTEP_OMEGA_H = 1.8
 
 #: Elbow angles of the quasi-static table (1 degree apart over a full turn).
 _STATIC_POINTS = 361
@@ -182,20 +179,24 @@ def max_frequency_over_elbow_angles(model: FlexArmModel, static: QuasiStaticShap
 
 
 def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) -> int:
-    """RK4 substeps a control period: accurate at rest stretched out and stable everywhere.
+    """Substeps a control period of the default fixed-step scheme
+    (:data:`~flexarm_env.dynamics.integrate.DEFAULT_SCHEME`): accurate at rest stretched out
+    and stable everywhere.
 
-    The larger of :func:`~flexarm_env.dynamics.integrate.stable_substeps` (``omega h <= 0.5``
-    for the fastest mode at ``q = 0``: phase and amplitude errors 2.4e-4 and 1.1e-4 a step,
-    which the default arm's damping keeps from accumulating) and the count keeping
-    ``omega_max h <= 1.8`` (:data:`SUBSTEP_OMEGA_H`, inside RK4's stability limit 2.83)
-    for `omega_max`, the fastest mode over elbow angles
+    The larger of :func:`~flexarm_env.dynamics.integrate.stable_substeps` at the scheme's
+    bound for damped arms (``omega h <= Tableau.damped_omega_h`` for the fastest mode at
+    ``q = 0``: RK8's 2.5, phase and amplitude errors at most 1.6e-4 and 2.5e-4 a step, the
+    latter a loss, which the arm's damping keeps from accumulating) and the count
+    keeping ``omega_max h <= Tableau.max_omega_h`` (RK8's 3.8, inside its stability limit
+    5.96) for `omega_max`, the fastest mode over elbow angles
     (:func:`max_frequency_over_elbow_angles`). A reduced model can have a stiff mode at some
     elbow angles that the straight arm lacks (the default arm's clamped basis had one at
     689 Hz at ``theta2 = 90`` deg; its coupled basis has none); the second rule keeps such a
     model stable.
     """
-    return max(stable_substeps(model, control_period),
-               math.ceil(control_period * omega_max / SUBSTEP_OMEGA_H))
+    tab = scheme(DEFAULT_SCHEME)
+    return max(stable_substeps(model, control_period, tab.damped_omega_h, tab.name),
+               math.ceil(control_period * omega_max / tab.max_omega_h))
 
 
 @dataclass(frozen=True, eq=False)

@@ -153,10 +153,10 @@ class EnvSettings:
     control_period : float
         Time between actions [s], > 0.
     substeps : int or None
-        RK4 substeps a control period (1 to :data:`flexarm_env.limits.MAX_SUBSTEPS`). None:
-        automatic
-        (:func:`flexarm_env.envs.physics.auto_substeps`: ``omega h <= 0.5`` for the fastest mode
-        of the stretched-out arm and ``omega h <= 1.8`` for the fastest over elbow angles).
+        Fixed-step (RK8) substeps a control period (1 to
+        :data:`flexarm_env.limits.MAX_SUBSTEPS`). None: automatic
+        (:func:`flexarm_env.envs.physics.auto_substeps`: ``omega h <= 2.5`` for the fastest mode
+        of the stretched-out arm and ``omega h <= 3.8`` for the fastest over elbow angles).
     torque_limits : (float, float) or None
         Joint torques [N m] that actions of +-1 map to (> 0). The default ``(1.25, 0.3)`` is
         that sizing for the default arm (``configs/flexarm2bt_v0.yaml``), rounded: a 90 degree

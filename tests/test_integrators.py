@@ -1,0 +1,115 @@
+"""The fixed-step schemes (:data:`flexarm_env.dynamics.integrate.SCHEMES`) against what their
+docstrings claim: consistent tableaux, their order on a linear oscillator, the stability
+bounds stated, and the compiled period equal to the numpy one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flexarm_env.config import ConfigError
+from flexarm_env.dynamics import kernel
+from flexarm_env.dynamics.integrate import (
+    RK8,
+    SCHEMES,
+    FixedStepper,
+    _rk_step,
+    rk_step,
+    scheme,
+)
+from flexarm_env.dynamics.model import FlexArmModel
+from flexarm_env.envs.settings import load_env_config
+
+
+def amplification(tab, z: complex) -> complex:
+    """The scheme's stability function ``R(z) = 1 + z b^T (I - z A)^-1 1``."""
+    s = len(tab.b)
+    return 1.0 + z * tab.b @ np.linalg.solve(np.eye(s) - z * tab.a, np.ones(s))
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_tableau_is_explicit_and_consistent(name):
+    tab = SCHEMES[name]
+    assert np.allclose(np.triu(tab.a), 0.0)  # explicit
+    np.testing.assert_allclose(tab.a.sum(axis=1), tab.c, atol=1e-14)
+    assert tab.b.sum() == pytest.approx(1.0, abs=1e-14)
+    assert tab.omega_h <= tab.damped_omega_h <= tab.max_omega_h < tab.stability
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_stated_stability_bound_is_where_the_imaginary_axis_leaves_the_region(name):
+    """|R(iy)| <= 1 up to the stated bound (to 0.01), above 1 just past it; and below 1 on
+    the whole interval (the scheme dissipates unresolved modes, never amplifies them)."""
+    tab = SCHEMES[name]
+    inside = np.linspace(0.05, tab.stability - 0.01, 400)
+    assert max(abs(amplification(tab, 1j * y)) for y in inside) <= 1.0
+    assert abs(amplification(tab, 1j * (tab.stability + 0.01))) > 1.0
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_order_on_a_harmonic_oscillator(name):
+    """Global error at t = 1 of x'' = -x: halving the step divides it by about 2^order."""
+    tab = SCHEMES[name]
+
+    def f(t, y):
+        return np.array([y[1], -y[0]])
+
+    def error(steps):
+        y, h = np.array([1.0, 0.0]), 1.0 / steps
+        for k in range(steps):
+            y = _rk_step(f, k * h, y, h, tab)
+        return np.abs(y - [np.cos(1.0), -np.sin(1.0)]).max()
+
+    coarse = 2 if tab.order >= 8 else 8
+    ratio = error(coarse) / error(2 * coarse)
+    assert ratio == pytest.approx(2.0 ** tab.order, rel=0.2)
+
+
+def test_unknown_scheme_is_named():
+    with pytest.raises(ValueError, match="unknown fixed-step scheme 'rk5'; known: rk4, rk8"):
+        scheme("rk5")
+    model = FlexArmModel(load_env_config()[0])
+    with pytest.raises(ValueError, match="'rk5'"):
+        FixedStepper(model, 0.01, scheme_name="rk5")
+    with pytest.raises(ConfigError, match="substeps"):
+        FixedStepper(model, 0.01, substeps=10**9)
+
+
+def test_kernel_rejects_a_malformed_tableau():
+    model = FlexArmModel(load_env_config()[0])
+    x = np.zeros((1, model.nx))
+    with pytest.raises(ValueError, match="a \\(S, S\\) and b \\(S,\\)"):
+        kernel.rk_period(x, np.zeros((1, 2)), 0.01, 1, np.zeros((3, 3)), np.ones(4) / 4,
+                         kernel.params(model))
+
+
+@pytest.mark.skipif(not kernel.available(), reason="needs the compiled kernel")
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_compiled_period_equals_the_numpy_one(name):
+    """The env arm, two arms, one period: the kernel's tableau loop and the numpy model's
+    :func:`rk_step` agree to round-off (1e-11 of the state's scale)."""
+    model = FlexArmModel(load_env_config()[0])
+    rng = np.random.default_rng(3)
+    x = np.zeros((2, model.nx))
+    x[:, :2] = rng.uniform(-1.0, 1.0, (2, 2))
+    x[:, 2:model.nq] = 1e-3 * rng.standard_normal((2, model.nq - 2))
+    x[:, model.nq:model.nq + 2] = rng.uniform(-2.0, 2.0, (2, 2))
+    tau = rng.uniform(-0.3, 0.3, (2, 2))
+    stepper = FixedStepper(model, 0.01, scheme_name=name)
+    compiled = stepper.step(x, tau)
+    numpy = np.stack([rk_step(model, x[i], tau[i], 0.01, stepper.substeps, name)
+                      for i in range(2)])
+    scale = np.maximum(np.abs(numpy).max(axis=0), 1e-3)
+    assert np.abs((compiled - numpy) / scale).max() < 1e-11
+
+
+def test_env_arm_default_substeps():
+    """FlexArm2BT-v0's arm (fastest mode 140 Hz at rest): the library default for undamped
+    arms (RK8, omega h <= 2.0) gives 5 steps a 10 ms period, the environments' rule 4."""
+    from flexarm_env.envs.physics import shared_physics
+
+    arm = load_env_config()[0]
+    model = FlexArmModel(arm)
+    assert FixedStepper(model, 0.01).substeps == 5
+    assert FixedStepper(model, 0.01).scheme is RK8
+    assert shared_physics(arm, 0.01, None).stepper.substeps == 4
