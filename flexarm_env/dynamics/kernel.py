@@ -33,11 +33,11 @@ typed as a literal, compiling its callee a second time. So the tree is kept thre
 deep (:func:`_run` with the RK4 stages, the tip kinematics and the workspace inlined;
 :func:`_assemble`; :func:`_body` and its helpers), the large :func:`_assemble` is called,
 not inlined, every evaluation goes through one call site, and ``mode`` is passed as a
-run-time value. From
-``gym.make`` to the first step with an empty cache: 23.9 s for the scalar specialisation
-and 25.8 s for the 8-lane one (``benchmarks/cold_start.py``, 2-core machine; 46-47 s
-before). An env uses one: a single env the scalar one, a batched env of 3-8 arms the 8-lane
-one, of more arms the run-time one (:func:`lanes_for`).
+run-time value. From ``gym.make`` to the first step with an empty cache: 23.9-28.4 s for the
+scalar specialisation and 25.8-29.8 s for the 8-lane one (``benchmarks/cold_start.py``,
+2-core machine, two runs at different loads; 46-47 s before). An env uses one: a single env
+the scalar one, a batched env of 3-8 arms the 8-lane one, of more arms the run-time one
+(:func:`lanes_for`).
 
 Speed notes: every array a non-inlined compiled call binds costs an atomic reference-count
 increment and decrement, so the solve is inlined into :func:`_evaluate` and the call tree
