@@ -378,3 +378,26 @@ def test_agents_import_does_no_work():
                           text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["False", "False"]
+
+
+def test_throughput_cartpole_reference_uses_the_ppo_configs_settings():
+    """The CartPole-v1 reference of ``agents.throughput`` trains at the FlexArm2BT-v0 entry's
+    n_envs, n_steps, batch size, epochs, network and normalisation."""
+    import yaml
+    from stable_baselines3.common.vec_env import VecNormalize
+    from torch import nn
+
+    from agents.throughput import cartpole_model, measure_cartpole
+    from agents.train import config_file
+
+    with open(config_file("ppo"), encoding="utf-8") as stream:
+        hp = yaml.safe_load(stream)["FlexArm2BT-v0"]
+    model = cartpole_model(hp["n_envs"])
+    assert model.n_envs == hp["n_envs"] and model.n_steps == hp["n_steps"]
+    assert model.batch_size == hp["batch_size"] and model.n_epochs == hp["n_epochs"]
+    assert model.policy.net_arch == {"pi": [64, 64], "vf": [64, 64]}
+    assert model.policy.activation_fn is nn.Tanh
+    assert isinstance(model.get_env(), VecNormalize)
+    run = measure_cartpole(2, 512)
+    assert run["timesteps"] >= 512 and run["steps_per_second"] > 0
+    assert 0 < run["env_time_share"] < 1
