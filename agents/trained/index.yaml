@@ -37,3 +37,12 @@ residual-reach:
     on validation seeds 5000-5049; 4 stacked normalised observations, 256-256 ReLU;
     trained on the dynamics of commit 440e67c (unchanged since 7ea05e8), 2026-12-18'
   task: reach
+residual-suppress:
+  algo: ppo
+  env_id: FlexArm2BT-v0
+  folder: ppo/FlexArm2BT-v0_5
+  made_by: DAgger from full-state MPC into a residual on full-state LQR (python -m
+    agents.distill --task suppress --residual lqr --iterations 8 --arms 32 --seed
+    50000), 4 stacked normalised observations, 256-256 ReLU, one seed; trained on
+    the RK8 dynamics of 6c79ce1, 2026-12-18
+  task: suppress
