@@ -34,7 +34,6 @@ __all__ = [
     "wrap_angle",
 ]
 
-
 #: Elbow angles of the quasi-static table (1 degree apart over a full turn).
 _STATIC_POINTS = 361
 
