@@ -69,11 +69,17 @@ def measure(kind: str, n_envs: int, timesteps: int, seed: int = 0,
             eval_freq=0, save_freq=0, hyperparams={"n_envs": n_envs}, seed=seed, verbose=0,
             device="cpu", config=config_file("ppo"))
         model, _ = experiment.setup_experiment()
-        spent = _time_env(model.get_env())
-        start = time.perf_counter()
-        model.learn(timesteps)
-        wall = time.perf_counter() - start
-        model.get_env().close()
+        return _timed_learn(model, kind, n_envs, timesteps)
+
+
+def _timed_learn(model: Any, kind: str, n_envs: int, timesteps: int) -> dict[str, Any]:
+    """Train `model` for `timesteps`, timing the whole run and its env calls; the env is
+    closed after."""
+    spent = _time_env(model.get_env())
+    start = time.perf_counter()
+    model.learn(timesteps)
+    wall = time.perf_counter() - start
+    model.get_env().close()
     return {"vec_env": kind, "n_envs": n_envs, "timesteps": int(model.num_timesteps),
             "wall_time_s": wall, "steps_per_second": model.num_timesteps / wall,
             "env_time_share": spent["env"] / wall}
@@ -110,15 +116,7 @@ def cartpole_model(n_envs: int, seed: int = 0):
 
 def measure_cartpole(n_envs: int, timesteps: int, seed: int = 0) -> dict[str, Any]:
     """One timed run of :func:`cartpole_model`."""
-    model = cartpole_model(n_envs, seed)
-    spent = _time_env(model.get_env())
-    start = time.perf_counter()
-    model.learn(timesteps)
-    wall = time.perf_counter() - start
-    model.get_env().close()
-    return {"vec_env": "cartpole", "n_envs": n_envs, "timesteps": int(model.num_timesteps),
-            "wall_time_s": wall, "steps_per_second": model.num_timesteps / wall,
-            "env_time_share": spent["env"] / wall}
+    return _timed_learn(cartpole_model(n_envs, seed), "cartpole", n_envs, timesteps)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

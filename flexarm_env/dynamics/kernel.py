@@ -30,7 +30,7 @@ profile of the compile): numba re-optimises the whole call tree below a compiled
 in LLVM at every level of separately compiled callees, and its ``inline="always"`` deep-copies
 the callee's IR once per block (quadratic in the callee's size), and a constant argument is
 typed as a literal, compiling its callee a second time. So the tree is kept three levels
-deep (:func:`_run` with the RK4 stages, the tip kinematics and the workspace inlined;
+deep (:func:`_run` with the Runge-Kutta stages, the tip kinematics and the workspace inlined;
 :func:`_assemble`; :func:`_body` and its helpers), the large :func:`_assemble` is called,
 not inlined, every evaluation goes through one call site, and ``mode`` is passed as a
 run-time value. From ``gym.make`` to the first step with an empty cache: 23.9-28.4 s for the
