@@ -12,7 +12,10 @@ the fast ``flexarm simulate --modes reduced`` model (2, 2, 1); and the default e
 Medians of ``--repeats`` runs; the real-time factor is simulated seconds per wall second.
 
     python benchmarks/dynamics_speed.py [--duration 0.5] [--repeats 3] [--method Radau]
-        [--schemes rk8 rk4] [--no-full]
+        [--schemes rk8 rk4] [--no-full] [--analysis-only]
+
+Last, the analysis path (``simulate``, what ``flexarm simulate`` runs) on the Table 5 arm's
+full FE model against its own converged solution over at least 1 s, with Exudyn's figure.
 """
 
 from __future__ import annotations
@@ -109,6 +112,54 @@ def print_fixed_step(name: str, model, args) -> None:
                   f" {error:.1e} of peak")
 
 
+#: Exudyn's wall time a simulated second on the paper's Table 5 case (generalized-alpha,
+#: 16 elements a link, 0.1 ms steps, one core), at 0.1 % of the peak tip deflection against
+#: its own converged solution: the anchor the analysis path is measured against.
+EXUDYN_WALL_PER_S = 0.74
+
+
+def analysis_path(duration: float, repeats: int) -> None:
+    """``simulate`` on the paper's Table 5 arm as ``flexarm simulate configs/paper_table5.yaml``
+    builds it (full FE model, 4 elements a link, undamped), each method against the same
+    model's converged solution (DOP853 at rtol 1e-10): wall time a simulated second and the
+    largest in-plane tip deflection error over its peak, worst link."""
+    import numpy as np
+
+    from flexarm_env.analysis.run import default_method
+    from flexarm_env.config import load_config
+    from flexarm_env.dynamics.integrate import simulate
+    from flexarm_env.dynamics.kinematics import tip_deflections
+    from flexarm_env.dynamics.model import FlexArmModel
+
+    model = FlexArmModel(load_config(CONFIGS / "paper_table5.yaml"))
+
+    def inplane(traj):
+        d = tip_deflections(model, traj.states[:, : model.nq])
+        return np.stack([d.inplane[0], d.inplane[1]])
+
+    want = inplane(simulate(model, duration, method="DOP853", rtol=1e-10, atol=1e-12))
+    print(f"\nAnalysis path, paper_table5 (full FE, nq={model.nq}, {duration:g} s), against its "
+          f"converged solution; Exudyn: {EXUDYN_WALL_PER_S} s / sim s at 0.1 %")
+    cases = [("DOP853 rtol 1e-6", dict(method="DOP853", rtol=1e-6, atol=1e-9), 1),
+             ("Radau rtol 1e-6 (the old default)", dict(method="Radau", rtol=1e-6, atol=1e-9), 1),
+             (f"{default_method(model)} at its default substeps (the default)",
+              dict(method=default_method(model)), repeats),
+             ("rk8, 4 substeps / ms", dict(method="rk8", substeps=4), repeats),
+             ("rk8, 3 substeps / ms", dict(method="rk8", substeps=3), repeats),
+             ("rk4, 6 substeps / ms", dict(method="rk4", substeps=6), repeats)]
+    simulate(model, 0.01, method="rk8")  # compile
+    for label, kwargs, runs in cases:
+        walls = []
+        for _ in range(runs):
+            traj = simulate(model, duration, **kwargs)
+            walls.append(traj.wall_time)
+        got = inplane(traj)
+        error = float((np.abs(got - want).max(axis=1) / np.abs(want).max(axis=1)).max())
+        per_s = statistics.median(walls) / duration
+        print(f"  {label:58s} {per_s:15.4g} {1 / per_s:12.3g}  {100 * error:.4f} % of peak, "
+              f"{per_s / EXUDYN_WALL_PER_S:.2f}x Exudyn's time, {traj.nfev} rhs")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=0.5, help="simulated seconds a run")
@@ -118,6 +169,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="fixed-step schemes (flexarm_env.dynamics.integrate.SCHEMES)")
     parser.add_argument("--no-full", action="store_true",
                         help="skip the full FE models on the reference path")
+    parser.add_argument("--analysis-only", action="store_true",
+                        help="only the analysis path on the Table 5 arm against Exudyn")
     add_threads_option(parser)
     args = parser.parse_args(argv)
     apply_threads(parser, args.threads)
@@ -133,6 +186,9 @@ def main(argv: list[str] | None = None) -> None:
     from flexarm_env.envs.settings import load_env_config
 
     reductions = {"default 5,5,1 modes": ModalReduction(), "fast 2,2,1 modes": REDUCED}
+    if args.analysis_only:
+        analysis_path(max(args.duration, 1.0), args.repeats)
+        return
 
     print(f"{'case':60s} {'wall s / sim s':>15s} {'x real time':>12s}  notes")
     for name in ("paper_table3", "paper_table5"):
@@ -148,6 +204,7 @@ def main(argv: list[str] | None = None) -> None:
             print_fixed_step(f"{name} {reduction}", model, args)
     arm, _ = load_env_config()
     print_fixed_step("flexarm2bt_v0 (env arm, its modes)", FlexArmModel(arm), args)
+    analysis_path(max(args.duration, 1.0), args.repeats)
 
 
 if __name__ == "__main__":

@@ -111,6 +111,20 @@ def test_force_and_no_plots(tmp_path, capsys, method) -> None:
     assert s["settings"]["method"] == method and s["settings"]["integrator"]["substeps"] >= 1
 
 
+def test_full_model_defaults_to_rk8_and_takes_substeps(tmp_path, capsys) -> None:
+    """The Table 5 config (full FE model, undamped): auto is the compiled RK8; --substeps sets
+    its steps an output interval."""
+    for extra, method, substeps in (([], "rk8", 7), (["--method", "rk4", "--substeps", "9"],
+                                                     "rk4", 9)):
+        out = tmp_path / method
+        assert main(["simulate", TABLE5, "--duration", "0.005", "--out", str(out), "--quiet",
+                     "--no-plots", *extra]) == 0
+        s = json.loads((out / "summary.json").read_text())
+        assert s["settings"]["method"] == method
+        assert s["settings"]["integrator"]["substeps"] == substeps
+        assert s["settings"]["rtol"] is None
+
+
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
@@ -125,6 +139,8 @@ def test_force_and_no_plots(tmp_path, capsys, method) -> None:
         ([TABLE5, "--elements", "0"], "--elements must be an integer >= 1"),
         ([TABLE5, "--rtol=-1e-6"], "--rtol must be a positive number"),
         ([TABLE5, "--duration", "0.01", "--dt-out", "0.1"], "must not exceed --duration"),
+        ([TABLE5, "--substeps", "3"], "--substeps needs --method rk8 or rk4"),
+        ([TABLE5, "--method", "rk8", "--substeps", "0"], "--substeps must be an integer >= 1"),
     ],
 )
 def test_errors_are_one_line(argv, needle, tmp_path, capsys) -> None:

@@ -36,6 +36,7 @@ from flexarm_env.dynamics.integrate import (
     check_linearisable,
     initial_state,
     simulate,
+    stable_substeps,
 )
 from flexarm_env.dynamics.model import FlexArmModel
 from flexarm_env.limits import full_model_coordinates, linearisation_bytes, over_limit
@@ -199,9 +200,30 @@ def build_model(cfg: ArmConfig, *, elements: int | None = None, modes: str = "co
     return FlexArmModel(resolved), resolved
 
 
-def default_method(model: FlexArmModel) -> str:
-    """``"Radau"`` for the stiff full FE model, ``"RK45"`` for a modally reduced one."""
-    return "RK45" if model.modes is not None else "Radau"
+#: The most steps a simulated second for which :func:`default_method` takes the compiled
+#: fixed-step RK8 on a full FE model (about 10 s of wall time a simulated second at the
+#: kernel's cost for 4-8 elements a link); a stiffer model goes to Radau.
+MAX_FIXED_STEP_RATE = 20_000.0
+
+
+def default_method(model: FlexArmModel, dt_out: float = 1e-3) -> str:
+    """``"RK45"`` for a modally reduced model. For the full FE model, ``"rk8"`` (the compiled
+    fixed step at :func:`~flexarm_env.dynamics.integrate.stable_substeps`) when the kernel is
+    available and the model's fastest eigenvalue allows at most :data:`MAX_FIXED_STEP_RATE`
+    steps a second; else ``"Radau"``. On the paper's Table 5 arm (4 elements a link) RK8 is
+    2.0 s of wall time a simulated second at 0.005 % of the peak tip deflection, where Radau at
+    rtol 1e-6 took 43 s and DOP853 15 s (``benchmarks/dynamics_speed.py``); a Rayleigh- or
+    Kelvin-Voigt-damped full model has real eigenvalues in the 1e6-1e8 1/s, which only an
+    implicit method steps over."""
+    if model.modes is not None:
+        return "RK45"
+    if not kernel.available():
+        return "Radau"
+    try:
+        steps = stable_substeps(model, dt_out, scheme_name="rk8")
+    except ConfigError:
+        return "Radau"
+    return "rk8" if steps / dt_out <= MAX_FIXED_STEP_RATE else "Radau"
 
 
 # ---------------------------------------------------------------------------------- outputs
@@ -324,26 +346,31 @@ def run_scenario(cfg: ArmConfig, duration: float, *, elements: int | None = None
                  modes: str = "config", method: str | None = None, rtol: float = 1e-8,
                  atol: float = 1e-10, dt_out: float = 1e-3, progress: bool = False,
                  model: FlexArmModel | None = None, source: str | None = None,
-                 start: str = "config") -> Scenario:
+                 start: str = "config", substeps: int | None = None) -> Scenario:
     """Simulate the config's torque profiles from its initial state for ``duration`` seconds.
 
-    ``method`` defaults to :func:`default_method`. A prebuilt ``model`` (of ``cfg``) skips
+    ``method`` defaults to :func:`default_method`; ``substeps`` (a fixed-step method's steps an
+    output interval ``dt_out``) to :func:`~flexarm_env.dynamics.integrate.stable_substeps`.
+    A prebuilt ``model`` (of ``cfg``) skips
     :func:`build_model`. ``start="equilibrium"`` starts from the static equilibrium under
     gravity at the initial joint angles (joints held) instead of the undeformed arm, so that a
     run shows the motion rather than the arm settling under its own weight.
     """
     if model is None:
         model, cfg = build_model(cfg, elements=elements, modes=modes)
-    method = method or default_method(model)
+    method = method or default_method(model, dt_out)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if substeps is not None and method not in SCHEMES:
+        raise ValueError(f"substeps are a fixed-step method's ({', '.join(SCHEMES)}), not "
+                         f"{method}'s")
     if start not in ("config", "equilibrium"):
         raise ValueError(f"start must be 'config' or 'equilibrium', got {start!r}")
     x0 = initial_state(model)
     if start == "equilibrium":
         x0[: model.nq] = model.static_equilibrium(x0[:2])
     traj = simulate(model, duration, x0=x0, method=method, rtol=rtol, atol=atol,
-                    dt_out=dt_out, progress=progress)
+                    dt_out=dt_out, substeps=substeps, progress=progress)
     table = output_table(model, traj)
     modal = modal_frequencies(model, x0)
     settings = {

@@ -25,8 +25,10 @@ the config's initial state under its joint torque profiles, and write into DIR:
                    frequencies of the simulated model (linearised at the initial state, joints
                    free) marked
 
-The full FE model is stiff (kHz torsion modes): the default method is Radau for it and RK45 for
-a modally reduced model (--modes reduced, or a config with discretization.modes).
+The default method (auto) is RK45 for a modally reduced model (--modes reduced, or a config
+with discretization.modes). The full FE model is stiff (kHz element modes): for it auto is the
+compiled fixed-step RK8 (the torque held at each step's midpoint), sized by the fastest mode,
+or Radau where damping gives it real eigenvalues too fast for a fixed explicit step.
 """
 
 METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4")
@@ -56,8 +58,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                              "model; reduced: 2 in-plane, 2 out-of-plane, 1 torsion mode a "
                              "link (default: config)")
     parser.add_argument("--method", metavar="M", default="auto",
-                        help=f"integrator, one of {', '.join(METHODS)} (default: auto = Radau "
-                             "for the full FE model, RK45 for a reduced one)")
+                        help=f"integrator, one of {', '.join(METHODS)} (default: auto = RK45 "
+                             "for a reduced model; rk8, or Radau if too stiff, for the full FE "
+                             "model)")
+    parser.add_argument("--substeps", metavar="N",
+                        help="rk8/rk4 only: steps a --dt-out interval (default: the scheme's "
+                             "accuracy bound on the fastest mode)")
     parser.add_argument("--rtol", metavar="R", default="1e-8",
                         help="relative tolerance, 2.2e-14 to below 1 (default: 1e-8)")
     parser.add_argument("--atol", metavar="A", default="1e-10",
@@ -100,6 +106,9 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--dt-out ({args.dt_out} s) must not exceed --duration "
                          f"({args.duration} s)")
     opts["method"] = None if args.method == "auto" else args.method
+    opts["substeps"] = positive_int(args.substeps, "--substeps")
+    if opts["substeps"] is not None and args.method not in ("rk8", "rk4"):
+        raise UsageError(f"--substeps needs --method rk8 or rk4, got --method {args.method}")
     opts["modes"] = args.modes
     return opts
 
@@ -143,6 +152,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         sc = run_scenario(resolved, opts["duration"], model=model, method=opts["method"],
                           rtol=opts["rtol"], atol=opts["atol"], dt_out=opts["dt_out"],
+                          substeps=opts["substeps"],
                           progress=not args.quiet and _progress_available(),
                           source=str(args.config))
     except FloatingPointError as exc:
