@@ -1,6 +1,7 @@
 """The analysis path's fixed-step schemes on the compiled kernel (``simulate(method="rk8")``,
 ``flexarm simulate --method rk8``): accuracy against DOP853 on the same model, the order of
-the midpoint torque hold, the energy balance they report, and the default method they back.
+the midpoint torque hold, the energy balance they report, the default method they back, and
+the default reduced model on them against the full FE model.
 
 The arm is the paper's Table 5 case (full FE model, 4 elements a link, undamped): its
 element modes reach 14,000 rad/s, which any method has to resolve."""
@@ -113,3 +114,26 @@ def test_substeps_only_for_fixed_step_methods():
         run_scenario(cfg, 0.01, method="DOP853", substeps=3)
     with pytest.raises(ValueError, match="substeps must be between 1 and"):
         simulate(FlexArmModel(cfg), 0.01, method="rk8", substeps=0)
+
+
+def test_reduced_model_at_the_default_fixed_step_tracks_the_full_model(table5):
+    """The undamped Table 5 case as the criterion states it: the default reduced model (5
+    in-plane, 5 out-of-plane, 1 torsion mode a link of the config's 4-element mesh) on the
+    fixed-step RK8 at its default substeps (4 a millisecond) against the full FE model (DOP853,
+    rtol 1e-9) over 0.5 s, under the paper's torques: within 1 % of each link's peak tip
+    deflection. Measured: 0.034 % (link 1), 0.26 % (link 2); against an 8-element full model
+    0.13 % and 0.92 %, the difference being the mesh's."""
+    from flexarm_env.config import ModalReduction
+
+    reduced = FlexArmModel(table5.config.with_discretization(modes=ModalReduction()))
+    got = simulate(reduced, 0.5, method="rk8")
+    assert got.settings["substeps"] == 4
+    want = simulate(table5, 0.5, method="DOP853", rtol=1e-9, atol=1e-11)
+
+    def inplane(model, traj):
+        d = tip_deflections(model, traj.states[:, :model.nq])
+        return np.stack([d.inplane[0], d.inplane[1]])
+
+    ref = inplane(table5, want)
+    error = np.abs(inplane(reduced, got) - ref).max(axis=1) / np.abs(ref).max(axis=1)
+    assert np.all(error < 0.01), error
