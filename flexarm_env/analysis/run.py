@@ -211,8 +211,8 @@ def default_method(model: FlexArmModel, dt_out: float = 1e-3) -> str:
     fixed step at :func:`~flexarm_env.dynamics.integrate.stable_substeps`) when the kernel is
     available and the model's fastest eigenvalue allows at most :data:`MAX_FIXED_STEP_RATE`
     steps a second; else ``"Radau"``. On the paper's Table 5 arm (4 elements a link) RK8 is
-    2.0 s of wall time a simulated second at 0.005 % of the peak tip deflection, where Radau at
-    rtol 1e-6 took 43 s and DOP853 15 s (``benchmarks/dynamics_speed.py``); a Rayleigh- or
+    1.7 s of wall time a simulated second at 0.005 % of the peak tip deflection, where Radau
+    at rtol 1e-6 took 39 s and DOP853 12 s (``benchmarks/dynamics_speed.py``); a Rayleigh- or
     Kelvin-Voigt-damped full model has real eigenvalues in the 1e6-1e8 1/s, which only an
     implicit method steps over."""
     if model.modes is not None:
