@@ -6,9 +6,9 @@ Three paths:
   paper's ode45 counterpart, for the reduced model; ``Radau``/``BDF`` for a stiff full FE
   model, with a Jacobian of the compiled right-hand side; tolerances configurable) or a
   fixed-step scheme of :data:`SCHEMES` on the compiled kernel, one call a step (for the
-  undamped full FE model, whose kHz element modes any method must resolve: 7 times faster than
-  DOP853 and 23 times faster than Radau on the paper's Table 5 arm, both at rtol 1e-6, at
-  0.005 % of the peak tip deflection). The
+  undamped full FE model, whose kHz element modes any method must resolve; on the paper's
+  Table 5 arm RK8 at its default step, at 0.005 % of the peak tip deflection, is 7 times
+  faster than DOP853 and 23 times faster than Radau, both at rtol 1e-6). The
   input work and the damping dissipation are integrated along, so the energy balance
   ``E(t) - E(0) - W_in(t) + W_damp(t)`` is available for any run.
 * :class:`FixedStepper` — the environments' path: a fixed-step explicit Runge-Kutta scheme
