@@ -46,3 +46,39 @@ residual-suppress:
     50000), 4 stacked normalised observations, 256-256 ReLU, one seed; trained on
     the RK8 dynamics of 6c79ce1, 2026-12-18
   task: suppress
+sac-reach:
+  algo: sac
+  env_id: FlexArm2BT-v0
+  folder: sac/FlexArm2BT-v0_1
+  made_by: SAC from scratch (python -m agents.train --algo sac --env-kwargs task=reach
+    --timesteps 50000 --seed 3, configs/sac.yaml untuned), final model, the best of
+    three seeds on validation seeds 5000-5049 (agents.seeds); 0 % success; trained
+    on the RK4 dynamics of commit d460580, 2026-12-18
+  task: reach
+sac-suppress:
+  algo: sac
+  env_id: FlexArm2BT-v0
+  folder: sac/FlexArm2BT-v0_2
+  made_by: SAC from scratch (python -m agents.train --algo sac --env-kwargs task=suppress
+    --timesteps 50000 --seed 1, configs/sac.yaml untuned), final model, the best of
+    three seeds on validation seeds 5000-5049 (agents.seeds); worse than zero torque;
+    trained on the RK8 dynamics of commit 9eb6ff7, 2026-12-18
+  task: suppress
+tqc-reach:
+  algo: tqc
+  env_id: FlexArm2BT-v0
+  folder: tqc/FlexArm2BT-v0_1
+  made_by: TQC from scratch (python -m agents.train --algo tqc --env-kwargs task=reach
+    --timesteps 25000 --seed 1, configs/tqc.yaml untuned), checkpoint at 25k steps,
+    the best of three seeds on validation seeds 5000-5049 (agents.seeds); 0 % success;
+    trained on the RK4 dynamics of commit d460580, 2026-12-18
+  task: reach
+tqc-suppress:
+  algo: tqc
+  env_id: FlexArm2BT-v0
+  folder: tqc/FlexArm2BT-v0_2
+  made_by: TQC from scratch (python -m agents.train --algo tqc --env-kwargs task=suppress
+    --timesteps 25000 --seed 1, configs/tqc.yaml untuned), final model, the best of
+    three seeds on validation seeds 5000-5049 (agents.seeds); worse than zero torque;
+    trained on the RK8 dynamics of commit 9eb6ff7, 2026-12-18
+  task: suppress

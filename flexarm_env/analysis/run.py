@@ -201,8 +201,9 @@ def build_model(cfg: ArmConfig, *, elements: int | None = None, modes: str = "co
 
 
 #: The most steps a simulated second for which :func:`default_method` takes the compiled
-#: fixed-step RK8 on a full FE model (about 10 s of wall time a simulated second at the
-#: kernel's cost for 4-8 elements a link); a stiffer model goes to Radau.
+#: fixed-step RK8 on a full FE model (240,000 right-hand sides: 6-22 s of wall time a
+#: simulated second at the kernel's 23-90 us for the Table 5 arm at 4-8 elements a link); a
+#: stiffer model goes to Radau.
 MAX_FIXED_STEP_RATE = 20_000.0
 
 

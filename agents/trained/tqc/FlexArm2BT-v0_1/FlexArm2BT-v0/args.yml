@@ -1,0 +1,73 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - tqc
+  - - checkpoint_freq
+    - 25000
+  - - device
+    - cpu
+  - - env
+    - FlexArm2BT-v0
+  - - env_kwargs
+    - task: reach
+  - - eval_episodes
+    - 8
+  - - eval_freq
+    - 0
+  - - force
+    - true
+  - - hyperparams
+    - null
+  - - hyperparams_file
+    - null
+  - - init_from
+    - null
+  - - max_total_trials
+    - null
+  - - n_envs
+    - null
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - no_progress
+    - true
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - out
+    - runs/scratch-tqc-reach-s1
+  - - pruner
+    - median
+  - - residual
+    - null
+  - - residual_fade
+    - null
+  - - residual_scale
+    - 1.0
+  - - resume
+    - false
+  - - sampler
+    - tpe
+  - - save_replay_buffer
+    - false
+  - - seed
+    - 1
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - timesteps
+    - 100000
+  - - torch_threads
+    - 1
+  - - trial_id
+    - null
+  - - vec_env
+    - native

@@ -1,0 +1,45 @@
+algo: tqc
+env_id: FlexArm2BT-v0
+seed: 1
+vec_env: native
+residual: null
+residual_scale: 1.0
+residual_fade: null
+eval_freq: 0
+eval_episodes: 8
+checkpoint_freq: 12500
+save_replay_buffer: false
+hyperparams_file: /work/main/configs/tqc.yaml
+init_from: null
+env_kwargs:
+  task: suppress
+n_envs: 4
+n_timesteps: 25000
+hyperparams:
+  batch_size: 256
+  buffer_size: 200000
+  ent_coef: auto
+  gamma: 0.99
+  gradient_steps: -1
+  learning_rate: 0.00073
+  learning_starts: 2000
+  n_envs: 4
+  n_timesteps: 300000.0
+  normalize: '{''norm_obs'': True, ''norm_reward'': False}'
+  policy: MlpPolicy
+  policy_kwargs: dict(net_arch=[128, 128], n_critics=2, n_quantiles=25)
+  tau: 0.01
+  top_quantiles_to_drop_per_net: 2
+  train_freq: 1
+versions:
+  python: 3.11.7
+  flexarm_env: 0.1.0
+  rl_zoo3: 2.9.2
+  stable_baselines3: 2.9.2
+  sb3_contrib: 2.9.2
+  gymnasium: 1.4.0
+  torch: 2.13.0+cpu
+commands:
+- python -m agents.train --algo tqc --env-kwargs task=suppress --timesteps 25000 --seed
+  1 --out runs/scratch-tqc-suppress-25000-s1 --force --no-progress --eval-freq 0 --checkpoint-freq
+  12500 --no-save-replay-buffer
