@@ -117,8 +117,9 @@ def test_full_model_defaults_to_rk8_and_takes_substeps(tmp_path, capsys) -> None
     for extra, method, substeps in (([], "rk8", 7), (["--method", "rk4", "--substeps", "9"],
                                                      "rk4", 9)):
         out = tmp_path / method
-        assert main(["simulate", TABLE5, "--duration", "0.005", "--out", str(out), "--quiet",
+        assert main(["simulate", TABLE5, "--duration", "0.005", "--out", str(out),
                      "--no-plots", *extra]) == 0
+        assert f"{method} ({substeps} steps a 0.001 s sample)" in capsys.readouterr().out
         s = json.loads((out / "summary.json").read_text())
         assert s["settings"]["method"] == method
         assert s["settings"]["integrator"]["substeps"] == substeps

@@ -171,9 +171,11 @@ def run(args: argparse.Namespace) -> int:
         eb = energy_balance(sc.table)
         traj = sc.trajectory
         rel = "n/a" if eb["relative"] is None else f"{eb['relative']:.2e}"
+        steps = (f" ({traj.settings['substeps']} steps a {opts['dt_out']:g} s sample)"
+                 if "substeps" in traj.settings else "")
         print(f"{cfg.name}: {model.element} frame, {model.elements_per_link} element(s) a link, "
               f"{'reduced' if model.modes else 'full'} model ({model.nq} coordinates), "
-              f"{traj.method}, {traj.t[-1]:g} s simulated in {traj.wall_time:.2f} s "
+              f"{traj.method}{steps}, {traj.t[-1]:g} s simulated in {traj.wall_time:.2f} s "
               f"({traj.nfev} rhs calls)")
         print(f"energy balance error: {eb['max_abs_J']:.3e} J ({rel} of peak energy)")
         print(f"wrote {len(files)} files to {out_dir}")
