@@ -35,13 +35,21 @@ def reference(table5):
     return simulate(table5, DURATION, method="DOP853", rtol=1e-10, atol=1e-12)
 
 
+def inplane(model, traj) -> np.ndarray:
+    """Both links' in-plane tip deflections over a trajectory, ``(2, T)``."""
+    d = tip_deflections(model, traj.states[:, :model.nq])
+    return np.stack([d.inplane[0], d.inplane[1]])
+
+
+def link_errors(got_model, got, want_model, want) -> np.ndarray:
+    """Largest in-plane tip deflection difference over each link's peak, ``(2,)``."""
+    a, b = inplane(got_model, got), inplane(want_model, want)
+    return np.abs(a - b).max(axis=1) / np.abs(b).max(axis=1)
+
+
 def deflection_error(model, traj, ref) -> float:
-    """Largest in-plane tip deflection difference over each link's peak, worst link."""
-    def inplane(t):
-        d = tip_deflections(model, t.states[:, :model.nq])
-        return np.stack([d.inplane[0], d.inplane[1]])
-    got, want = inplane(traj), inplane(ref)
-    return float((np.abs(got - want).max(axis=1) / np.abs(want).max(axis=1)).max())
+    """:func:`link_errors` on one model, worst link."""
+    return float(link_errors(model, traj, model, ref).max())
 
 
 def test_rk8_at_its_default_substeps_tracks_dop853(table5, reference):
@@ -129,11 +137,5 @@ def test_reduced_model_at_the_default_fixed_step_tracks_the_full_model(table5):
     got = simulate(reduced, 0.5, method="rk8")
     assert got.settings["substeps"] == 4
     want = simulate(table5, 0.5, method="DOP853", rtol=1e-9, atol=1e-11)
-
-    def inplane(model, traj):
-        d = tip_deflections(model, traj.states[:, :model.nq])
-        return np.stack([d.inplane[0], d.inplane[1]])
-
-    ref = inplane(table5, want)
-    error = np.abs(inplane(reduced, got) - ref).max(axis=1) / np.abs(ref).max(axis=1)
+    error = link_errors(reduced, got, table5, want)
     assert np.all(error < 0.01), error

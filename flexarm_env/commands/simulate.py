@@ -82,7 +82,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _options(args: argparse.Namespace) -> dict[str, Any]:
-    from flexarm_env.analysis.run import MODES
+    from flexarm_env.analysis.run import MODES, SCHEMES
     from flexarm_env.cli import UsageError, positive_float, positive_int
 
     opts = {
@@ -107,7 +107,7 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
                          f"({args.duration} s)")
     opts["method"] = None if args.method == "auto" else args.method
     opts["substeps"] = positive_int(args.substeps, "--substeps")
-    if opts["substeps"] is not None and args.method not in ("rk8", "rk4"):
+    if opts["substeps"] is not None and args.method not in SCHEMES:
         raise UsageError(f"--substeps needs --method rk8 or rk4, got --method {args.method}")
     opts["modes"] = args.modes
     return opts

@@ -280,7 +280,7 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
         raise ValueError(f"duration / dt_out {too_large}")
     if method in ("Radau", "BDF", "LSODA"):
         check_linearisable(model)
-    torques_at = _torques_at(model, torque)
+    user_torque = torque
     torque = torque or config_torques(model)
     x0 = initial_state(model) if x0 is None else np.asarray(x0, dtype=float)
     n_out = int(round(duration / dt_out)) + 1
@@ -305,7 +305,8 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
                              f"(flexarm_env.limits.MAX_SUBSTEPS), got {substeps!r}")
         steps = substeps or stable_substeps(model, dt_out, scheme_name=method)
         if kernel.available():
-            ys, nfev = _fixed_step_compiled(model, x0, torques_at, t_eval, steps, tab, bar)
+            ys, nfev = _fixed_step_compiled(model, x0, _torques_at(model, user_torque), t_eval,
+                                             steps, tab, bar)
         else:
             ys, nfev = _fixed_step_numpy(aug_rhs, y0, t_eval, steps, tab, bar)
         success, message = True, "fixed step"

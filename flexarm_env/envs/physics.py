@@ -18,7 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexarm_env.config import ArmConfig
-from flexarm_env.dynamics.integrate import DEFAULT_SCHEME, FixedStepper, scheme, stable_substeps
+from flexarm_env.dynamics.integrate import (
+    DEFAULT_SCHEME,
+    FixedStepper,
+    max_frequency,
+    scheme,
+    stable_substeps,
+)
 from flexarm_env.dynamics.kernel import njit
 from flexarm_env.dynamics.kinematics import tip_deflections
 from flexarm_env.dynamics.model import FlexArmModel
@@ -166,15 +172,14 @@ class QuasiStaticShape:
 
 
 def max_frequency_over_elbow_angles(model: FlexArmModel, static: QuasiStaticShape) -> float:
-    """Highest natural angular frequency [rad/s] (eigenvalue modulus, as
-    :func:`~flexarm_env.dynamics.integrate.max_frequency`) of the model linearised at rest (free
-    joints) over elbow angles in ``[0, pi]``."""
+    """Highest natural angular frequency [rad/s] (:func:`~flexarm_env.dynamics.integrate.
+    max_frequency`) of the model linearised at rest (free joints) over elbow angles in
+    ``[0, pi]``."""
     omega = 0.0
     for th2 in np.linspace(0.0, np.pi, 9):
         x = np.zeros(model.nx)
         x[: model.nq] = static.coordinates(np.array([[0.0, th2]]))[0]
-        A, _ = model.linearize(x, np.zeros(2))
-        omega = max(omega, float(np.max(np.abs(np.linalg.eigvals(A)))))
+        omega = max(omega, max_frequency(model, x))
     return omega
 
 
