@@ -108,3 +108,59 @@ def ob_lengths(model: FlexArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarr
     flex = np.linalg.norm(tip_position(model, qb), axis=-1)
     rigid = np.linalg.norm(rigid_tip_position(model, qb[:, :2]), axis=-1)
     return (flex[0], rigid[0]) if single else (flex, rigid)
+
+
+def _fields(mesh, basis: np.ndarray | None, x: np.ndarray, h: float) -> np.ndarray:
+    """Rows ``(u, v, w, phi)`` and ``h (u', v', w', phi')`` at ``x`` of a link's coordinates
+    (through the reduced `basis` where there is one): ``(8 len(x), n)``."""
+    rows = np.concatenate([mesh.shape(x, 0), h * mesh.shape(x, 1)], axis=1)
+    rows = rows.reshape(-1, rows.shape[-1])
+    return rows if basis is None else rows @ basis
+
+
+def transfer_matrix(source: FlexArmModel, target: FlexArmModel,
+                    points_per_element: int = 8) -> np.ndarray:
+    """``T (target.nq, source.nq)``: generalised coordinates of `target` from those of
+    `source`, two discretisations of the same arm (another mesh, element or reduced basis).
+
+    The joint angles carry over; each link's elastic coordinates are the least-squares fit of
+    `target`'s displacement and slope fields ``(u, v, w, phi)`` and ``h (u', v', w', phi')``
+    (``h`` `target`'s element length) to `source`'s, at `points_per_element` Gauss points of
+    every `target` element. A field `target` can hold (a finer mesh of the same element) is
+    reproduced to the fit's accuracy; one it cannot is projected. The map is linear, so it
+    serves velocities too (:func:`transfer_state`).
+
+    Raises
+    ------
+    ValueError
+        If the links' lengths differ.
+    """
+    T = np.zeros((target.nq, source.nq))
+    T[:2, :2] = np.eye(2)
+    for link in (0, 1):
+        s_mesh, t_mesh = source.meshes[link], target.meshes[link]
+        if not np.isclose(s_mesh.length, t_mesh.length, rtol=1e-12, atol=0.0):
+            raise ValueError(f"link {link + 1} is {s_mesh.length} m long in the source model "
+                             f"and {t_mesh.length} m in the target: not the same arm")
+        x, _ = t_mesh.gauss_points(points_per_element)
+        h = t_mesh.element_length
+        fit = np.linalg.lstsq(_fields(t_mesh, target.bases[link], x, h),
+                              _fields(s_mesh, source.bases[link], x, h), rcond=None)[0]
+        t_slice = (target.layout.link1, target.layout.link2)[link]
+        s_slice = (source.layout.link1, source.layout.link2)[link]
+        T[t_slice, s_slice] = fit
+    return T
+
+
+def transfer_state(source: FlexArmModel, target: FlexArmModel, state: np.ndarray
+                   ) -> np.ndarray:
+    """`state` ``(nx,)`` or ``(B, nx)`` of `source` as a state of `target`: positions and
+    velocities through :func:`transfer_matrix` (the same arm's deformed shape and its rate on
+    the other discretisation)."""
+    x = np.asarray(state, dtype=float)
+    if x.shape[-1] != source.nx:
+        raise ValueError(f"state must have {source.nx} entries (the source model's nx), "
+                         f"got shape {x.shape}")
+    T = transfer_matrix(source, target)
+    nq = source.nq
+    return np.concatenate([x[..., :nq] @ T.T, x[..., nq:] @ T.T], axis=-1)
