@@ -192,6 +192,30 @@ def test_coupled_basis_columns_are_clamped_link_ritz_modes_of_one_kind(name):
                                        rtol=0, atol=1e-9 * (2 * np.pi * freqs[sel].max()) ** 2)
 
 
+#: Counts beyond the env arms' (both links alike), and how many of the lowest frequencies
+#: must then match the same mesh's full model over the sweep. Measured worst: 0.016 % (3,2,2,
+#: lowest 6) and 0.004 % (5,5,3, lowest 10); the coupled basis before ``COUPLED_DISCARD``
+#: missed the lowest 4 by 68 % and 58 % (it spread the counts over all 14 / 26 lowest arm
+#: modes, and link 2's in-plane directions went to its local high modes, not to its part of
+#: the arm's first). The bound, 0.1 %, is far below that failure and well above the
+#: eigensolver's precision.
+CONVERGED = (((3, 2, 2), 6), ((5, 5, 3), 10))
+
+
+@pytest.mark.parametrize("counts, lowest", CONVERGED)
+@pytest.mark.parametrize("joints", ["locked", "pinned"])
+def test_coupled_basis_converges_to_the_full_model_as_modes_are_added(counts, lowest, joints):
+    """A Ritz basis of the same mesh that holds more modes reproduces the full model's lowest
+    frequencies at every elbow angle (a Galerkin projection converges from above)."""
+    modes = dict(zip(("inplane", "outplane", "torsion"), counts, strict=True))
+    model = FlexArmModel(arm("flexarm2bt_v0"), modes=modes, basis="coupled")
+    for theta2 in THETA2:
+        red = rest_frequencies(model, theta2, joints == "pinned")[:lowest]
+        ref = full_frequencies("flexarm2bt_v0", theta2, joints)[:lowest]
+        assert np.all(red >= ref * (1 - 1e-9)), (theta2, red, ref)
+        np.testing.assert_allclose(red, ref, rtol=1e-3, err_msg=f"theta2 = {theta2}")
+
+
 def test_coupled_basis_with_no_modes_on_a_link_keeps_that_link_rigid():
     cfg = arm("flexarm2bt_v0")
     assert FlexArmModel(cfg, modes={"inplane": 0}, basis="coupled").nq == 2

@@ -28,6 +28,17 @@ BASES = ("clamped", "coupled")
 #: Elbow angles [rad] whose coupled arm modes span the ``"coupled"`` basis (``[0, pi]``; the
 #: span of each deformation kind is the same at ``-theta2``, the arm's mirror image).
 COUPLED_ANGLES = np.linspace(0.0, np.pi, 13)
+#: The largest fraction of its snapshots' strain energy a link's basis of one deformation kind
+#: may leave out: the ``"coupled"`` basis spans the arm's lowest ``m`` modes, ``m`` the largest
+#: (up to the number of coordinates) at which every kept kind's truncation stays within it.
+#: The env arms' bases leave out at most 5.7 % at ``m`` = their coordinates; requesting more
+#: modes of a kind than the arm's lowest modes need (5,5,3 a link on FlexArm2BT-v0: 44 % of
+#: link 2's in-plane snapshots at ``m`` = 26) would otherwise trade the lowest modes' shapes
+#: for a compromise over many high ones, and the basis would not converge.
+COUPLED_DISCARD = 0.1
+#: A direction of a link's snapshots whose singular value is below this fraction of their
+#: spread (Frobenius norm) counts as empty; the link's lowest clamped modes fill those.
+EMPTY_DIRECTION = 1e-6
 
 
 def modal_basis(K: np.ndarray, M: np.ndarray, dof_kinds: tuple[str, ...],
@@ -98,19 +109,22 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
     """Link bases spanning each link's share of the arm's lowest coupled modes.
 
     At each elbow angle of ``angles``, with joint 1 held and joint 2 held or free, the arm's
-    lowest ``n`` modes at rest (``n`` the total of ``counts``) are split into the links'
-    parts, each scaled by ``1 / omega`` (equal strain energies) and split by deformation kind.
-    A link's basis of a kind spans the dominant ``counts[link][kind]`` directions of those
-    parts in the link's stiffness norm (SVD); the link's own clamped modes fill directions the
-    parts leave empty. Its columns are the clamped link's Ritz modes in that span (link 1
-    loaded as in the ``"clamped"`` basis), mass-normalised and sorted by frequency.
+    lowest ``m`` modes at rest are split into the links' parts, each scaled by ``1 / omega``
+    (equal strain energies) and split by deformation kind. A link's basis of a kind spans the
+    dominant ``counts[link][kind]`` directions of those parts in the link's stiffness norm
+    (SVD); the link's own lowest clamped modes fill directions the parts leave empty. ``m`` is
+    the total of ``counts``, or fewer where a kind's directions would leave more than
+    :data:`COUPLED_DISCARD` of its parts' energy out (counts that do not match the arm's
+    lowest modes; the env arms' never do). Its columns are the clamped link's Ritz modes in
+    that span (link 1 loaded as in the ``"clamped"`` basis), mass-normalised and sorted by
+    frequency.
 
     Returns ``(bases, kinds, frequencies_hz)``, one entry a link, as :func:`modal_basis` does.
     Raises ``ValueError`` if a link's mesh has fewer DOFs of a kind than requested.
     """
     n1 = full[0].n
     total = sum(int(v) for c in counts for v in c.values())
-    parts = ([np.zeros((n1, 0))], [np.zeros((full[1].n, 0))])
+    modes = ([np.zeros((n1, 0))], [np.zeros((full[1].n, 0))])
     for joint2_free in (False, True) if total else ():
         off = 1 if joint2_free else 0
         K = scipy.linalg.block_diag(np.zeros((off, off)), full[0].K, full[1].K)
@@ -119,8 +133,12 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
             lam, V = scipy.linalg.eigh(K, arm_mass_at_rest(full, theta2, joint2_free),
                                        subset_by_index=(off, last))
             V = V[off:] / np.sqrt(lam)
-            parts[0].append(V[:n1])
-            parts[1].append(V[n1:])
+            modes[0].append(V[:n1])
+            modes[1].append(V[n1:])
+    # Each link's parts of the modes, ``(n_link, angles and joint conditions, modes)``.
+    snapshots = [np.stack(m[1:], axis=1) if len(m) > 1 else m[0][:, None, :] for m in modes]
+    m_kept = _coupled_mode_count(full, counts, snapshots)
+    parts = [[s[:, :, :m_kept].reshape(s.shape[0], -1)] for s in snapshots]
     masses = (loaded_link1_mass(full), full[1].M_uu)
     bases, kinds, freqs = [], [], []
     for link, body in enumerate(full):
@@ -130,7 +148,7 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
             want = int(counts[link].get(kind, 0))
             if want == 0:
                 continue
-            idx = np.array([i for i, k in enumerate(body.dof_kinds) if k == kind], dtype=int)
+            idx = _kind_rows(body, kind)
             if idx.size < want:
                 raise ValueError(f"link {link + 1}'s mesh has only {idx.size} {kind} DOFs, "
                                  f"{want} modes requested (use a finer mesh or fewer)")
@@ -138,9 +156,15 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
             lam_own, own = scipy.linalg.eigh(K_k, M_k)
             own = own / np.sqrt(lam_own)
             S = snaps[idx]
-            S = np.hstack([S, 1e-8 * max(np.abs(S).max(), 1e-300) / np.abs(own).max() * own])
             L = np.linalg.cholesky(K_k)
-            U = np.linalg.svd(L.T @ S, full_matrices=False)[0][:, :want]
+            spread = np.linalg.norm(L.T @ S)
+            S = np.hstack([S, 1e-8 * max(np.abs(S).max(), 1e-300) / np.abs(own).max() * own])
+            U, singular = np.linalg.svd(L.T @ S, full_matrices=False)[:2]
+            U = U[:, :want]
+            # Directions the parts leave empty: the link's lowest clamped modes, in order.
+            empty = (singular[:want] <= EMPTY_DIRECTION * spread) | (spread == 0.0)
+            if empty.any():
+                U = _extend_orthonormal(U[:, ~empty], L.T @ own, int(empty.sum()))
             B = scipy.linalg.solve_triangular(L.T, U, lower=False)
             lam, W = scipy.linalg.eigh(B.T @ K_k @ B, B.T @ M_k @ B)
             B = B @ W
@@ -156,6 +180,45 @@ def coupled_basis(full, counts: tuple[dict[str, int], dict[str, int]],
         kinds.append(tuple(labels[i] for i in order))
         freqs.append(f_all[order])
     return tuple(bases), tuple(kinds), tuple(freqs)
+
+
+def _kind_rows(body, kind: str) -> np.ndarray:
+    return np.array([i for i, k in enumerate(body.dof_kinds) if k == kind], dtype=int)
+
+
+def _extend_orthonormal(Q: np.ndarray, candidates: np.ndarray, n: int) -> np.ndarray:
+    """``Q`` (orthonormal columns) with ``n`` more: the first of ``candidates``' columns, in
+    order, that are independent of those before (Gram-Schmidt, reorthogonalised)."""
+    for z in candidates.T:
+        if n == 0:
+            break
+        r = z - Q @ (Q.T @ z)
+        r -= Q @ (Q.T @ r)
+        if np.linalg.norm(r) > 1e-8 * np.linalg.norm(z):
+            Q, n = np.column_stack([Q, r / np.linalg.norm(r)]), n - 1
+    return Q
+
+
+def _coupled_mode_count(full, counts, snapshots) -> int:
+    """The number ``m`` of lowest arm modes the coupled basis spans: the largest, up to the
+    snapshots' modes, at which every kept kind of every link leaves at most
+    :data:`COUPLED_DISCARD` of its snapshots' strain energy out of its ``counts`` directions."""
+    for m in range(snapshots[0].shape[2], 0, -1):
+        worst = 0.0
+        for link, body in enumerate(full):
+            S = snapshots[link][:, :, :m].reshape(body.n, -1)
+            for kind in DEFORMATION_KINDS:
+                want = int(counts[link].get(kind, 0))
+                idx = _kind_rows(body, kind)
+                if want == 0 or idx.size <= want:
+                    continue
+                L = np.linalg.cholesky(body.K[np.ix_(idx, idx)])
+                energy = np.linalg.svd(L.T @ S[idx], compute_uv=False) ** 2
+                if energy.sum() > 0.0:
+                    worst = max(worst, float(energy[want:].sum() / energy.sum()))
+        if worst <= COUPLED_DISCARD:
+            return m
+    return 1
 
 
 def rest_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = False
