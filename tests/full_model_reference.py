@@ -1,16 +1,24 @@
 """The env's stepping path against the full finite-element model: the reference trajectories.
 
 An episode of a registered env is run under a controller (full-state LQR by default) and its
-joint torques recorded. The same arm as a full FE model (no modal reduction, a finer mesh, the
-same physical start: the static shape at the start angles and, for ``suppress``, the same
-released tip displacements, each computed by that model) is then driven by the recorded
-torques (zero-order hold), one control period at a time with Radau at a tight tolerance (the
-damped full model is far too stiff for DOP853: ~1e6 right-hand sides a period). The compared
-outputs are the joint angles, tip B and the six tip deflections and twists.
+joint torques recorded. The same arm as a full FE model (no modal reduction, a finer mesh) is
+then driven by the recorded torques (zero-order hold) from the same physical start, one
+control period at a time with Radau at a tight tolerance (the damped full model is far too
+stiff for DOP853: ~1e6 right-hand sides a period). The compared outputs are the joint angles,
+tip B and the six tip deflections and twists.
+
+The start (:data:`EPISODES`): ``reach`` starts from the static shape at the start angles,
+which the full model computes itself. ``suppress`` starts from the env's own released shape,
+mapped onto the full mesh (:func:`~flexarm_env.dynamics.kinematics.transfer_state`; its tip
+deflections agree with the env's to 1e-9 m, its twist to 0.1 %): the release shape is the
+least-strain-energy shape within each model's own coordinates, and the reduced basis, which
+lacks the static tip-load shapes, releases a different one (link 1 out of plane -7.8e-4 m
+against the full model's -6.4e-4 m for the same tip displacements).
 
 ``python tests/full_model_reference.py`` regenerates ``tests/data/full_model_reference.npz``
-(about an hour an episode on a loaded 2-core machine with the geometric stiffening; the two
-episodes are independent and can run in parallel); ``tests/test_env_full_model.py`` compares
+(``--task suppress`` one episode: 18 min for the 3 s ``suppress`` episode on the 2-core machine
+beside another job, up to an hour an episode on a loaded one; the two are independent and can
+run in parallel); ``tests/test_env_full_model.py`` compares
 the env against it and checks that the stored file still matches a fresh run of the same
 integration over its first periods.
 """
@@ -25,10 +33,11 @@ import numpy as np
 
 DATA = Path(__file__).resolve().parent / "data" / "full_model_reference.npz"
 
-#: The recorded episodes: (env id, task, reset seed, duration [s]). ``suppress`` is shorter:
-#: its released vibration makes Radau take ~12 s a period on the full model with the geometric
-#: stiffening (measured on the loaded 2-core machine), against ~9 s for ``reach``.
-EPISODES = (("FlexArm2BT-v0", "reach", 3, 3.0), ("FlexArm2BT-v0", "suppress", 4, 2.0))
+#: The recorded episodes: (env id, task, reset seed, duration [s], start: ``"own"`` the
+#: full model's own draw of the episode's start, ``"env"`` the env's start mapped onto the
+#: full mesh).
+EPISODES = (("FlexArm2BT-v0", "reach", 3, 3.0, "own"),
+            ("FlexArm2BT-v0", "suppress", 4, 3.0, "env"))
 #: The reference: elements a link of the full FE model, Radau's rtol and atol.
 ELEMENTS, RTOL, ATOL = 8, 1e-9, 1e-11
 
@@ -42,9 +51,9 @@ def outputs(model, states: np.ndarray) -> np.ndarray:
     return np.hstack([q[:, :2], tip_position(model, q), q @ deflection_matrix(model).T])
 
 
-def record_episode(env_id: str, task: str, seed: int, duration: float
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Run the env under full-state LQR: ``(torques (T, 2), env outputs (T + 1, 11), target)``.
+def record_episode(env_id: str, task: str, seed: int, duration: float):
+    """Run the env under full-state LQR: ``(torques (T, 2), env outputs (T + 1, 11), target,
+    the env's model, its start state)``.
 
     The episode is not cut short by termination: the torques of a terminated episode would
     not be what the controller does next.
@@ -65,7 +74,8 @@ def record_episode(env_id: str, task: str, seed: int, duration: float
         torques.append(action * env.torque_limits)
         env.step(action)
         states.append(env.get_state().copy())
-    return np.array(torques), outputs(env.model, np.array(states)), np.asarray(env.target)
+    return (np.array(torques), outputs(env.model, np.array(states)), np.asarray(env.target),
+            env.model, states[0])
 
 
 def full_arm(env_id: str, task: str = "reach"):
@@ -78,12 +88,26 @@ def full_arm(env_id: str, task: str = "reach"):
     return env.core.arm.with_discretization(modes=None, elements_per_link=ELEMENTS), env.settings
 
 
-def full_model_start(env_id: str, task: str, seed: int):
+def full_model_start(env_id: str, task: str, seed: int, start: str = "own",
+                     env_model=None, env_state: np.ndarray | None = None):
     """``(model, state)``: the full FE model and its state at the start of the env's episode
-    `seed`, drawn as the env draws it (the env's core on the full arm)."""
+    `seed`: drawn as the env draws it, by the env's core on the full arm (`start` ``"own"``),
+    or the env's own start `env_state` of `env_model` mapped onto the full mesh (``"env"``)."""
+    import dataclasses
+
+    from flexarm_env.dynamics.kinematics import transfer_state
+    from flexarm_env.dynamics.model import FlexArmModel
     from flexarm_env.envs.core import FlexArmCore
 
-    core = FlexArmCore(*full_arm(env_id, task))
+    arm, settings = full_arm(env_id, task)
+    if start == "env":
+        model = FlexArmModel(arm)
+        return model, transfer_state(env_model, model, env_state)
+    if start != "own":
+        raise ValueError(f"start must be 'own' or 'env', got {start!r}")
+    # The core only draws the start here; one substep spares it sizing a fixed step for the
+    # damped full model (which would need ~2e5 a period).
+    core = FlexArmCore(arm, dataclasses.replace(settings, substeps=1))
     state, _ = core.sample(np.random.default_rng(seed), core.parse_options(None))
     return core.model, state
 
@@ -114,20 +138,26 @@ def full_model(env_id: str):
     return FlexArmModel(full_arm(env_id)[0])
 
 
-def generate(path: Path = DATA) -> None:
-    """Record every episode of :data:`EPISODES` and write the reference file."""
+def generate(path: Path = DATA, tasks: tuple[str, ...] | None = None) -> None:
+    """Record the episodes of :data:`EPISODES` (those of `tasks`, default all) and write the
+    reference file (keeping the other episodes of an existing one)."""
     data = {}
-    for env_id, task, seed, duration in EPISODES:
-        torques, _, target = record_episode(env_id, task, seed, duration)
-        model, x0 = full_model_start(env_id, task, seed)
-        start = time.perf_counter()
+    if tasks is not None and path.is_file():
+        with np.load(path) as old:
+            data = {key: old[key] for key in old.files}
+    for env_id, task, seed, duration, start in EPISODES:
+        if tasks is not None and task not in tasks:
+            continue
+        torques, _, target, env_model, env_state = record_episode(env_id, task, seed, duration)
+        model, x0 = full_model_start(env_id, task, seed, start, env_model, env_state)
+        began = time.perf_counter()
         states = full_model_run(model, x0, torques, duration / len(torques))
-        print(f"{task}: full model {time.perf_counter() - start:.0f} s", flush=True)
+        print(f"{task}: full model {time.perf_counter() - began:.0f} s", flush=True)
         data[f"{task}_torques"] = torques
         data[f"{task}_start"] = x0
         data[f"{task}_full"] = outputs(model, states)
         data[f"{task}_target"] = target
-    data["episodes"] = np.array([f"{e}:{t}:{s}:{d}" for e, t, s, d in EPISODES])
+    data["episodes"] = np.array([f"{e}:{t}:{s}:{d}:{start}" for e, t, s, d, start in EPISODES])
     data["reference"] = np.array([f"full FE model, {ELEMENTS} elements a link, Radau "
                                   f"rtol {RTOL:g} atol {ATOL:g}, torques held a period"])
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -138,8 +168,11 @@ def generate(path: Path = DATA) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DATA, help="the .npz to write")
+    parser.add_argument("--task", action="append", choices=sorted({e[1] for e in EPISODES}),
+                        help="regenerate only this episode (repeatable), keeping the others "
+                             "of --out")
     args = parser.parse_args(argv)
-    generate(args.out)
+    generate(args.out, None if args.task is None else tuple(args.task))
     return 0
 
 

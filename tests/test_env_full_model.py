@@ -1,13 +1,15 @@
 """The env's own stepping path (default settings: reduced coupled basis, 5 elements a link,
 RK8 at the automatic substeps) against the full finite-element model of the same arm (8
 elements a link, no reduction, Radau at rtol 1e-9), driven by the same recorded joint
-torques from the same physical start: a 3 s ``reach`` episode under full-state LQR and a 2 s
+torques from the same physical start: a 3 s ``reach`` episode under full-state LQR and a 3 s
 ``suppress`` episode (``tests/full_model_reference.py`` records and regenerates them).
 
 Criteria: tip B and the six tip deflections and twists within 2 % of each
 quantity's peak over the episode, joint angles within 1e-3 rad. Met on ``reach`` by the joint
 angles and the in-plane motion; the out-of-plane and torsion quantities and the ``suppress``
-episode are strict expected failures carrying the measured figures.
+episode are strict expected failures carrying the measured figures. Both are the basis's:
+the same replay on reduced models with more modes, integrated by DOP853 from the same start,
+meets them (``benchmarks/basis_tracking.py``; docs/model_reduction.md).
 """
 
 from __future__ import annotations
@@ -88,11 +90,12 @@ def test_reach_out_of_plane_motion_tracks_the_full_fe_model(reference):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the start is not the same shape: each model's least-strain-energy release "
-    "shape for the same tip displacements differs (link 1 out of plane -7.8e-4 m in the env, "
-    "-6.4e-4 m in the full model), and under the replayed (open-loop) torques the free joints "
-    "drift apart by 0.14 rad over 2 s; the comparison needs the env's own start mapped onto "
-    "the full mesh"))
+    "measured from the same start (the env's, mapped onto the full mesh): the free joints "
+    "drift 0.19 rad apart over 3 s under the replayed (open-loop) torques; tip y 12 %, "
+    "link 1 in-plane 7.3 %, and the out-of-plane and torsion quantities 79-114 % of their "
+    "peaks. The 8-coordinate basis's: the reduced model with 3,3,3 / 4,3,3 modes (19 "
+    "coordinates, DOP853) from the same start drifts 1.05e-3 rad, every output within "
+    "1.74 %"))
 def test_suppress_tracks_the_full_fe_model(reference):
     angle, relative = relative_errors(reference, "suppress", 4)
     assert angle < ANGLE_TOLERANCE
