@@ -1,0 +1,137 @@
+"""How reduced bases track the full FE model under the reference's recorded torques.
+
+The full-model reference of ``tests/test_env_full_model.py`` (``tests/full_model_reference.py``:
+the arm of FlexArm2BT-v0 as a full FE model, 8 elements a link, Radau at rtol 1e-9, driven by
+the joint torques full-state LQR gave in the env) is replayed on reduced models of the same arm:
+each starts from the reference's start mapped onto its coordinates
+(:func:`~flexarm_env.dynamics.kinematics.transfer_state`) and is integrated with DOP853 at the
+same tolerance, one control period at a time, so the error is the discretisation's alone (not
+the env's fixed step, not a different start). Printed per model: its elastic coordinates, the
+joint-angle error [rad], each output's error as a percentage of the reference's peak, and
+what it would cost the env: its fastest mode over elbow angles and the RK8 substeps that sets
+a control period (``auto_substeps``, the env's rule).
+
+A variant is ``ELEMENTS:IN,OUT,TORSION/IN,OUT,TORSION[:BASIS]`` (link 1 / link 2; one group
+for both links; ``BASIS`` ``coupled``, the default, or ``clamped``), e.g. ``5:2,1,1/3,0,1``
+(the env's) or ``8:5,5,3:clamped``. Usage::
+
+    python benchmarks/basis_tracking.py [--task suppress] [--variant 5:2,1,1/3,0,1 ...]
+        [--duration 1.0] [--reference tests/data/full_model_reference.npz]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from full_model_reference import ATOL, DATA, ELEMENTS, RTOL, outputs  # noqa: E402
+
+KINDS = ("inplane", "outplane", "torsion")
+LABELS = ("tip x", "tip y", "tip z", "inplane 1", "inplane 2", "outplane 1", "outplane 2",
+          "twist 1", "twist 2")
+#: The env's basis; it with link 2's out-of-plane mode; many clamped modes on the env's mesh
+#: (the basis's truncation), and on the reference's (the mesh). The coupled basis is not
+#: used at the larger counts: it does not converge there (docs/model_reduction.md).
+DEFAULT_VARIANTS = ("5:2,1,1/3,0,1", "5:2,1,1/3,1,1", "5:5,5,3:clamped", "8:5,5,3:clamped")
+
+
+def parse_variant(text: str) -> tuple[int, list[dict[str, int]], str]:
+    """``(elements a link, [modes of link 1, modes of link 2], basis)`` of a variant string."""
+    try:
+        elements, links, *rest = text.split(":")
+        basis = rest[0] if rest else "coupled"
+        if len(rest) > 1 or basis not in ("coupled", "clamped"):
+            raise ValueError
+        groups = [[int(v) for v in group.split(",")] for group in links.split("/")]
+        if len(groups) == 1:
+            groups *= 2
+        if len(groups) != 2 or any(len(g) != 3 or min(g) < 0 for g in groups):
+            raise ValueError
+        return (int(elements), [dict(zip(KINDS, g, strict=True), axial=0) for g in groups],
+                basis)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected ELEMENTS:IN,OUT,TORSION[/IN,OUT,TORSION][:coupled|clamped], got {text!r}"
+        ) from None
+
+
+def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float) -> np.ndarray:
+    """States ``(len(torques) + 1, nx)``: each torque held a period, DOP853 restarted each."""
+    from flexarm_env.dynamics.integrate import simulate
+
+    states = [np.asarray(x0, dtype=float)]
+    for tau in torques:
+        traj = simulate(model, dt, x0=states[-1], torque=lambda t, tau=tau: tau,
+                        method="DOP853", rtol=RTOL, atol=ATOL, dt_out=dt)
+        states.append(traj.states[-1])
+    return np.array(states)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reference", type=Path, default=DATA,
+                        help="the full-model reference .npz (tests/full_model_reference.py)")
+    parser.add_argument("--task", action="append", choices=("reach", "suppress"),
+                        help="the reference episode (repeatable; default both)")
+    parser.add_argument("--variant", action="append", type=parse_variant,
+                        help="ELEMENTS:IN,OUT,TORSION[/IN,OUT,TORSION][:BASIS] (repeatable; "
+                             "default " + " ".join(DEFAULT_VARIANTS) + ")")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="replay only the first seconds [s] (default: the whole episode)")
+    parser.add_argument("--dt", type=float, default=0.01, help="the control period [s]")
+    args = parser.parse_args(argv)
+
+    from flexarm_env.dynamics.kinematics import transfer_state
+    from flexarm_env.dynamics.model import FlexArmModel
+    from flexarm_env.envs.physics import (
+        QuasiStaticShape,
+        auto_substeps,
+        max_frequency_over_elbow_angles,
+    )
+    from flexarm_env.envs.settings import load_env_config
+
+    if not args.reference.is_file():
+        parser.error(f"{args.reference} is missing: run python tests/full_model_reference.py")
+    with np.load(args.reference) as data:
+        reference = {key: data[key] for key in data.files}
+    arm = load_env_config("flexarm2bt_v0")[0]
+    full = FlexArmModel(arm.with_discretization(modes=None, elements_per_link=ELEMENTS))
+    variants = args.variant or [parse_variant(v) for v in DEFAULT_VARIANTS]
+    for task in args.task or ("reach", "suppress"):
+        torques, expected = reference[f"{task}_torques"], reference[f"{task}_full"]
+        if args.duration is not None:
+            periods = int(round(args.duration / args.dt))
+            torques, expected = torques[:periods], expected[:periods + 1]
+        peak = np.abs(expected[:, 2:]).max(axis=0)
+        print(f"\n{task}: {len(torques) * args.dt:g} s; reference peaks "
+              + ", ".join(f"{k} {p:.3g}" for k, p in zip(LABELS, peak, strict=True)))
+        print("| model | coordinates | joint angles [rad] | "
+              + " | ".join(f"{k} [%]" for k in LABELS)
+              + " | fastest mode [Hz] | RK8 substeps | wall [s] |")
+        print("|---" * (len(LABELS) + 6) + "|")
+        for elements, modes, basis in variants:
+            model = FlexArmModel(arm.with_discretization(modes=modes, basis=basis,
+                                                         elements_per_link=elements))
+            start = time.perf_counter()
+            x0 = transfer_state(full, model, reference[f"{task}_start"])
+            got = outputs(model, replay(model, x0, torques, args.dt))
+            wall = time.perf_counter() - start
+            omega = max_frequency_over_elbow_angles(model, QuasiStaticShape(model))
+            substeps = auto_substeps(model, args.dt, omega)
+            angle = np.abs(got[:, :2] - expected[:, :2]).max()
+            error = 100 * np.abs(got[:, 2:] - expected[:, 2:]).max(axis=0) / peak
+            name = f"{elements} el, {basis} " + " / ".join(
+                ",".join(str(m[k]) for k in KINDS) for m in modes)
+            print(f"| {name} | {model.nq - 2} | {angle:.2e} | "
+                  + " | ".join(f"{e:.2f}" for e in error)
+                  + f" | {omega / (2 * np.pi):.1f} | {substeps} | {wall:.0f} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
