@@ -17,6 +17,13 @@ for both links; ``BASIS`` ``coupled``, the default, or ``clamped``), e.g. ``5:2,
 
     python benchmarks/basis_tracking.py [--task suppress] [--variant 5:2,1,1/3,0,1 ...]
         [--duration 1.0] [--reference tests/data/full_model_reference.npz]
+        [--integrator dop853 | ros34pw2:16 | lawson-rk4:8]
+
+``--integrator`` replaces DOP853 by a fixed-step candidate for the env's stepping of a
+larger basis, one whose stiff modes (0.7-4 kHz) an explicit step must resolve: ROS34PW2, a
+Rosenbrock-W method (linearly implicit, L-stable, order 3 with any Jacobian) with the linear
+elastic part as its ``W``, or Lawson's RK4 with that part propagated exactly. Both are numpy
+prototypes here (measurements, not the env's path).
 """
 
 from __future__ import annotations
@@ -60,15 +67,103 @@ def parse_variant(text: str) -> tuple[int, list[dict[str, int]], str]:
         ) from None
 
 
-def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float) -> np.ndarray:
-    """States ``(len(torques) + 1, nx)``: each torque held a period, DOP853 restarted each."""
-    from flexarm_env.dynamics.integrate import simulate
+#: ROS34PW2 (Rang and Angermann 2005): a Rosenbrock-W method of order 3, L-stable, 4 stages,
+#: exact order with any Jacobian approximation ``W``; ``A`` (alpha), ``GAMMA`` (below the
+#: diagonal), ``B``, and the diagonal ``GAMMA_II``.
+GAMMA_II = 0.435866521508459
+A = np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
+              [0.84457060015369423, -0.11299064236484185, 0.0], [0.0, 0.0, 1.0]])
+GAMMA = np.array([[0.0, 0.0, 0.0], [-0.87173304301691801, 0.0, 0.0],
+                  [-0.90338057013044082, 0.054180672388095326, 0.0],
+                  [0.24212380706095346, -1.2232505839045147, 0.54526025533510214]])
+B = np.array([0.24212380706095346, -1.2232505839045147, 1.5452602553351020, GAMMA_II])
 
+
+def linear_elastic_jacobian(model, x: np.ndarray) -> np.ndarray:
+    """``[[0, I], [-M^-1 K, -M^-1 D]]`` with ``M = M(q)`` at ``x``: the stiff linear part of
+    the right-hand side, the ``W`` of the Rosenbrock-W and Lawson candidates."""
+    nq = model.nq
+    M = model.mass_matrix(x[:nq])
+    W = np.zeros((2 * nq, 2 * nq))
+    W[:nq, nq:] = np.eye(nq)
+    W[nq:, :nq] = -np.linalg.solve(M, model.K)
+    W[nq:, nq:] = -np.linalg.solve(M, model.D)
+    return W
+
+
+def ros34pw2_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
+    """One period of ROS34PW2 with :func:`linear_elastic_jacobian` at each substep's start."""
+    import scipy.linalg
+
+    h = dt / substeps
+    for _ in range(substeps):
+        W = linear_elastic_jacobian(rhs.model, x)
+        lu = scipy.linalg.lu_factor(np.eye(x.size) - h * GAMMA_II * W)
+        k = np.zeros((4, x.size))
+        for i in range(4):
+            k[i] = scipy.linalg.lu_solve(lu, h * rhs(x + A[i] @ k[:3])
+                                         + h * W @ (GAMMA[i] @ k[:3]))
+        x = x + B @ k
+    return x
+
+
+def lawson_rk4_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
+    """One period of Lawson's integrating-factor RK4: :func:`linear_elastic_jacobian` at the
+    period's start propagated exactly (``expm``), the rest of the right-hand side by RK4."""
+    import scipy.linalg
+
+    h = dt / substeps
+    L = linear_elastic_jacobian(rhs.model, x)
+    half = scipy.linalg.expm(0.5 * h * L)
+    full = half @ half
+
+    def rest(y):
+        return rhs(y) - L @ y
+
+    for _ in range(substeps):
+        k1 = rest(x)
+        k2 = rest(half @ (x + 0.5 * h * k1))
+        k3 = rest(half @ x + 0.5 * h * k2)
+        k4 = rest(full @ x + h * (half @ k3))
+        x = full @ x + h / 6.0 * (full @ k1 + 2.0 * half @ (k2 + k3) + k4)
+    return x
+
+
+INTEGRATORS = {"ros34pw2": ros34pw2_period, "lawson-rk4": lawson_rk4_period}
+
+
+def parse_integrator(text: str) -> tuple[str, int]:
+    """``("dop853", 0)`` or ``(name, substeps)`` of ``NAME:SUBSTEPS``."""
+    name, _, count = text.partition(":")
+    if name == "dop853" and not count:
+        return name, 0
+    if name in INTEGRATORS and count.isdigit() and int(count) > 0:
+        return name, int(count)
+    raise argparse.ArgumentTypeError(
+        f"expected dop853 or one of {sorted(INTEGRATORS)} as NAME:SUBSTEPS, got {text!r}")
+
+
+def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float,
+           integrator: tuple[str, int] = ("dop853", 0)) -> np.ndarray:
+    """States ``(len(torques) + 1, nx)``, each torque held a period: DOP853 at the
+    reference's tolerance restarted each period, or a fixed-step candidate."""
+    from flexarm_env.dynamics.integrate import _single_rhs, simulate
+
+    name, substeps = integrator
     states = [np.asarray(x0, dtype=float)]
+    single = _single_rhs(model)
     for tau in torques:
-        traj = simulate(model, dt, x0=states[-1], torque=lambda t, tau=tau: tau,
-                        method="DOP853", rtol=RTOL, atol=ATOL, dt_out=dt)
-        states.append(traj.states[-1])
+        if name == "dop853":
+            traj = simulate(model, dt, x0=states[-1], torque=lambda t, tau=tau: tau,
+                            method="DOP853", rtol=RTOL, atol=ATOL, dt_out=dt)
+            states.append(traj.states[-1])
+            continue
+
+        def rhs(y, tau=tau):
+            return single(y, tau)
+
+        rhs.model = model
+        states.append(INTEGRATORS[name](rhs, states[-1], dt, substeps))
     return np.array(states)
 
 
@@ -84,6 +179,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None,
                         help="replay only the first seconds [s] (default: the whole episode)")
     parser.add_argument("--dt", type=float, default=0.01, help="the control period [s]")
+    parser.add_argument("--integrator", type=parse_integrator, default=("dop853", 0),
+                        help="dop853 (default, the reference's tolerance), or a fixed-step "
+                             "candidate with the stiff linear elastic part implicit or exact: "
+                             "ros34pw2:SUBSTEPS, lawson-rk4:SUBSTEPS")
     args = parser.parse_args(argv)
 
     from flexarm_env.dynamics.kinematics import transfer_state
@@ -108,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
             periods = int(round(args.duration / args.dt))
             torques, expected = torques[:periods], expected[:periods + 1]
         peak = np.abs(expected[:, 2:]).max(axis=0)
-        print(f"\n{task}: {len(torques) * args.dt:g} s; reference peaks "
+        print(f"\n{task}: {len(torques) * args.dt:g} s, {':'.join(map(str, args.integrator))}"
+              "; reference peaks "
               + ", ".join(f"{k} {p:.3g}" for k, p in zip(LABELS, peak, strict=True)))
         print("| model | coordinates | joint angles [rad] | "
               + " | ".join(f"{k} [%]" for k in LABELS)
@@ -119,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
                                                          elements_per_link=elements))
             start = time.perf_counter()
             x0 = transfer_state(full, model, reference[f"{task}_start"])
-            got = outputs(model, replay(model, x0, torques, args.dt))
+            with np.errstate(all="ignore"):
+                got = outputs(model, replay(model, x0, torques, args.dt, args.integrator))
             wall = time.perf_counter() - start
             omega = max_frequency_over_elbow_angles(model, QuasiStaticShape(model))
             substeps = auto_substeps(model, args.dt, omega)
