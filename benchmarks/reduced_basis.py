@@ -10,7 +10,7 @@ mesh and of a finer mesh (``flexarm_env.fem.modal.arm_modes``). Then the sweep's
   lacks);
 
 the number of elastic coordinates, and the fastest mode of the free-joint arm at rest over
-elbow angles with the RK4 substeps it sets at the control period
+elbow angles with the substeps it sets at the control period for the env's default scheme
 (``flexarm_env.envs.physics.auto_substeps``, the environments' rule). Usage::
 
     python benchmarks/reduced_basis.py [--config configs/flexarm2bt_v0.yaml]
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"worst {key}: {100 * value:.2f} % ({where})")
     print(f"mesh convergence of the reference: {100 * fine_gap:.2f} % (lowest {n + 1} modes, "
           f"{model.elements_per_link} vs {args.fine} elements)")
-    print(f"fastest free-joint mode over elbow angles: {omega / (2 * np.pi):.1f} Hz; RK4 "
+    print(f"fastest free-joint mode over elbow angles: {omega / (2 * np.pi):.1f} Hz; RK8 "
           f"substeps a {1000 * args.dt:g} ms period: {substeps}")
     return 0
 
