@@ -22,8 +22,8 @@ for both links; ``BASIS`` ``coupled``, the default, or ``clamped``), e.g. ``5:2,
 ``--integrator`` replaces DOP853 by a fixed-step candidate for the env's stepping of a
 larger basis, one whose stiff modes (0.7-4 kHz) an explicit step must resolve: ROS34PW2, a
 Rosenbrock-W method (linearly implicit, L-stable, order 3 with any Jacobian) with the linear
-elastic part as its ``W``, or Lawson's RK4 with that part propagated exactly. Both are numpy
-prototypes here (measurements, not the env's path).
+elastic part as its ``W`` (``integrate.ROS34PW2``, ``simulate(method="ros34pw2")``), or
+Lawson's RK4 with that part propagated exactly (a prototype here). Neither is the env's path.
 """
 
 from __future__ import annotations
@@ -67,21 +67,9 @@ def parse_variant(text: str) -> tuple[int, list[dict[str, int]], str]:
         ) from None
 
 
-#: ROS34PW2 (Rang and Angermann 2005): a Rosenbrock-W method of order 3, L-stable, 4 stages,
-#: exact order with any Jacobian approximation ``W``; ``A`` (alpha), ``GAMMA`` (below the
-#: diagonal), ``B``, and the diagonal ``GAMMA_II``.
-GAMMA_II = 0.435866521508459
-A = np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
-              [0.84457060015369423, -0.11299064236484185, 0.0], [0.0, 0.0, 1.0]])
-GAMMA = np.array([[0.0, 0.0, 0.0], [-0.87173304301691801, 0.0, 0.0],
-                  [-0.90338057013044082, 0.054180672388095326, 0.0],
-                  [0.24212380706095346, -1.2232505839045147, 0.54526025533510214]])
-B = np.array([0.24212380706095346, -1.2232505839045147, 1.5452602553351020, GAMMA_II])
-
-
 def linear_elastic_jacobian(model, x: np.ndarray) -> np.ndarray:
     """``[[0, I], [-M^-1 K, -M^-1 D]]`` with ``M = M(q)`` at ``x``: the stiff linear part of
-    the right-hand side, the ``W`` of the Rosenbrock-W and Lawson candidates."""
+    the right-hand side (the ``W`` of ``integrate.ROS34PW2`` too)."""
     nq = model.nq
     M = model.mass_matrix(x[:nq])
     W = np.zeros((2 * nq, 2 * nq))
@@ -89,22 +77,6 @@ def linear_elastic_jacobian(model, x: np.ndarray) -> np.ndarray:
     W[nq:, :nq] = -np.linalg.solve(M, model.K)
     W[nq:, nq:] = -np.linalg.solve(M, model.D)
     return W
-
-
-def ros34pw2_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
-    """One period of ROS34PW2 with :func:`linear_elastic_jacobian` at each substep's start."""
-    import scipy.linalg
-
-    h = dt / substeps
-    for _ in range(substeps):
-        W = linear_elastic_jacobian(rhs.model, x)
-        lu = scipy.linalg.lu_factor(np.eye(x.size) - h * GAMMA_II * W)
-        k = np.zeros((4, x.size))
-        for i in range(4):
-            k[i] = scipy.linalg.lu_solve(lu, h * rhs(x + A[i] @ k[:3])
-                                         + h * W @ (GAMMA[i] @ k[:3]))
-        x = x + B @ k
-    return x
 
 
 def lawson_rk4_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
@@ -129,7 +101,7 @@ def lawson_rk4_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarra
     return x
 
 
-INTEGRATORS = {"ros34pw2": ros34pw2_period, "lawson-rk4": lawson_rk4_period}
+INTEGRATORS = {"ros34pw2": None, "lawson-rk4": lawson_rk4_period}
 
 
 def parse_integrator(text: str) -> tuple[str, int]:
@@ -153,9 +125,11 @@ def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float,
     states = [np.asarray(x0, dtype=float)]
     single = _single_rhs(model)
     for tau in torques:
-        if name == "dop853":
+        if name in ("dop853", "ros34pw2"):
+            options = ({"method": "DOP853", "rtol": RTOL, "atol": ATOL} if name == "dop853"
+                       else {"method": name, "substeps": substeps})
             traj = simulate(model, dt, x0=states[-1], torque=lambda t, tau=tau: tau,
-                            method="DOP853", rtol=RTOL, atol=ATOL, dt_out=dt)
+                            dt_out=dt, **options)
             states.append(traj.states[-1])
             continue
 

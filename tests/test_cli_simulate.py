@@ -140,7 +140,8 @@ def test_full_model_defaults_to_rk8_and_takes_substeps(tmp_path, capsys) -> None
         ([TABLE5, "--elements", "0"], "--elements must be an integer >= 1"),
         ([TABLE5, "--rtol=-1e-6"], "--rtol must be a positive number"),
         ([TABLE5, "--duration", "0.01", "--dt-out", "0.1"], "must not exceed --duration"),
-        ([TABLE5, "--substeps", "3"], "--substeps needs --method rk8 or rk4"),
+        ([TABLE5, "--substeps", "3"], "--substeps needs --method rk4, rk8, ros34pw2"),
+        ([TABLE5, "--method", "ros34pw2"], "--method ros34pw2 needs --substeps"),
         ([TABLE5, "--method", "rk8", "--substeps", "0"], "--substeps must be an integer >= 1"),
     ],
 )

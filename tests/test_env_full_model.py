@@ -113,3 +113,24 @@ def test_stored_reference_is_what_its_integration_gives(reference):
     scale = np.abs(reference["reach_full"]).max(axis=0)
     scale[scale == 0] = 1.0
     np.testing.assert_allclose(outputs(model, states) / scale, stored / scale, atol=1e-6)
+
+
+@pytest.mark.parametrize("task", ["reach", "suppress"])
+def test_rosenbrock_w_steps_the_stiff_full_model_as_radau_does(reference, task):
+    """The reference path's linearly implicit option (``simulate(method="ros34pw2")``) on the
+    damped full FE model, whose real eigenvalues near -5e7 1/s no explicit step can take:
+    128 steps a period over the first 10 periods stay within 0.2 % of each output's peak
+    against the stored Radau (rtol 1e-9) trajectory (measured 0.082 % on ``suppress``,
+    0.004 % on ``reach``; 0.43 s a period against Radau's 2.9-4.9 s on this machine)."""
+    from flexarm_env.dynamics.integrate import simulate
+
+    model = full_model("FlexArm2BT-v0")
+    states = [reference[f"{task}_start"]]
+    for tau in reference[f"{task}_torques"][:10]:
+        states.append(simulate(model, 0.01, x0=states[-1], torque=lambda t, tau=tau: tau,
+                               method="ros34pw2", substeps=128, dt_out=0.01).states[-1])
+    got = outputs(model, np.array(states))
+    stored = reference[f"{task}_full"]
+    scale = np.abs(stored).max(axis=0)
+    scale[scale == 0] = 1.0
+    assert np.all(np.abs(got - stored[: len(got)]) / scale < 2e-3)

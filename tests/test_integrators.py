@@ -20,6 +20,9 @@ from flexarm_env.dynamics.integrate import (
 from flexarm_env.dynamics.model import FlexArmModel
 from flexarm_env.envs.settings import load_env_config
 
+#: The FlexArm2BT-v0 arm.
+ARM = load_env_config("flexarm2bt_v0")[0]
+
 
 def amplification(tab, z: complex) -> complex:
     """The scheme's stability function ``R(z) = 1 + z b^T (I - z A)^-1 1``."""
@@ -113,3 +116,52 @@ def test_env_arm_default_substeps():
     assert FixedStepper(model, 0.01).substeps == 5
     assert FixedStepper(model, 0.01).scheme is RK8
     assert shared_physics(arm, 0.01, None).stepper.substeps == 4
+
+
+# ------------------------------------------------------------------ ROS34PW2 (Rosenbrock-W)
+def test_ros34pw2_coefficients_meet_the_order_conditions():
+    """Rosenbrock order conditions up to the first of order 3 (Hairer and Wanner, Solving
+    ODEs II, IV.7): ``sum b = 1``, ``sum b_i beta_i = 1/2 - g`` and ``sum b_i alpha_i^2 =
+    1/3``; and stiffly accurate: ``b_j = alpha_sj + gamma_sj`` for the last stage ``s``, whose
+    result is the solution."""
+    from flexarm_env.dynamics.integrate import ROS34PW2 as ros
+
+    alpha = ros.a.sum(axis=1)
+    beta = (ros.a + ros.gamma).sum(axis=1)
+    assert ros.b.sum() == pytest.approx(1.0, abs=1e-14)
+    assert ros.b @ beta == pytest.approx(0.5 - ros.g, abs=1e-14)
+    assert ros.b @ alpha**2 == pytest.approx(1.0 / 3.0, abs=1e-14)
+    np.testing.assert_allclose(ros.b[:-1], ros.a[-1] + ros.gamma[-1], atol=1e-14)
+    assert ros.b[-1] == ros.g
+
+
+def test_ros34pw2_converges_at_third_order_on_the_env_arm():
+    """0.02 s of the FlexArm2BT-v0 arm moving (joint rates 1 and -2 rad/s, torques on)
+    against DOP853 at rtol 1e-13: halving the step divides the error by 2^3 (measured 9.2,
+    8.8 at 64 -> 128 -> 256 steps; order 3 with ``W`` only the linear elastic part, the
+    W-method property)."""
+    from flexarm_env.dynamics.integrate import simulate
+
+    model = FlexArmModel(ARM)
+    x0 = np.zeros(model.nx)
+    x0[:2], x0[2:model.nq], x0[model.nq:model.nq + 2] = [0.2, 1.0], 2e-3, [1.0, -2.0]
+
+    def torque(t):
+        return np.array([0.5, -0.1])
+
+    ref = simulate(model, 0.02, x0=x0, torque=torque, method="DOP853", rtol=1e-13,
+                   atol=1e-15, dt_out=0.02).states[-1]
+    errors = [np.abs(simulate(model, 0.02, x0=x0, torque=torque, method="ros34pw2",
+                              substeps=n, dt_out=0.02).states[-1] - ref).max()
+              for n in (64, 128, 256)]
+    for coarse, fine in zip(errors[:-1], errors[1:], strict=True):
+        assert coarse / fine == pytest.approx(8.0, rel=0.25)
+
+
+def test_ros34pw2_needs_its_substeps():
+    from flexarm_env.dynamics.integrate import simulate
+
+    with pytest.raises(ValueError, match="'ros34pw2' needs substeps"):
+        simulate(FlexArmModel(ARM), 0.01, method="ros34pw2", dt_out=0.01)
+    with pytest.raises(ValueError, match="substeps must be between 1"):
+        simulate(FlexArmModel(ARM), 0.01, method="ros34pw2", substeps=0, dt_out=0.01)

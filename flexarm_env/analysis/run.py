@@ -31,7 +31,7 @@ from flexarm_env.config import ArmConfig, ConfigError, ModalReduction, config_to
 from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics import kinematics as kin
 from flexarm_env.dynamics.integrate import (
-    SCHEMES,
+    FIXED_STEP_METHODS,
     Trajectory,
     check_linearisable,
     initial_state,
@@ -61,7 +61,7 @@ __all__ = [
 ]
 
 #: Integration methods of :func:`flexarm_env.dynamics.integrate.simulate`.
-METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4")
+METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4", "ros34pw2")
 
 #: ``--modes`` choices: the config's discretization.modes, the full FE model, or the fast
 #: reduced model :data:`REDUCED`.
@@ -362,9 +362,9 @@ def run_scenario(cfg: ArmConfig, duration: float, *, elements: int | None = None
     method = method or default_method(model, dt_out)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if substeps is not None and method not in SCHEMES:
-        raise ValueError(f"substeps are a fixed-step method's ({', '.join(SCHEMES)}), not "
-                         f"{method}'s")
+    if substeps is not None and method not in FIXED_STEP_METHODS:
+        raise ValueError(f"substeps are a fixed-step method's "
+                         f"({', '.join(FIXED_STEP_METHODS)}), not {method}'s")
     if start not in ("config", "equilibrium"):
         raise ValueError(f"start must be 'config' or 'equilibrium', got {start!r}")
     x0 = initial_state(model)
@@ -379,8 +379,8 @@ def run_scenario(cfg: ArmConfig, duration: float, *, elements: int | None = None
         "name": cfg.name,
         "duration_s": float(duration),
         "method": method,
-        "rtol": rtol if method not in SCHEMES else None,
-        "atol": atol if method not in SCHEMES else None,
+        "rtol": rtol if method not in FIXED_STEP_METHODS else None,
+        "atol": atol if method not in FIXED_STEP_METHODS else None,
         "dt_out_s": dt_out,
         "element": model.element,
         "elements_per_link": model.elements_per_link,

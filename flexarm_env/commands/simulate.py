@@ -29,9 +29,13 @@ The default method (auto) is RK45 for a modally reduced model (--modes reduced, 
 with discretization.modes). The full FE model is stiff (kHz element modes): for it auto is the
 compiled fixed-step RK8 (the torque held at each step's midpoint), sized by the fastest mode,
 or Radau where damping gives it real eigenvalues too fast for a fixed explicit step.
+--method ros34pw2 --substeps N is a linearly implicit fixed step (Rosenbrock-W) for such
+damped full models: on the FlexArm2BT-v0 arm at 8 elements a link, 1280 steps a simulated second
+stay within 0.08 % of the tip quantities' peaks against Radau at rtol 1e-9 at 7-11 times less
+wall time.
 """
 
-METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4")
+METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4", "ros34pw2")
 
 #: Smallest ``--rtol``: what :func:`scipy.integrate.solve_ivp` raises smaller ones to.
 MIN_RTOL = 100 * sys.float_info.epsilon
@@ -62,8 +66,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                              "for a reduced model; rk8, or Radau if too stiff, for the full FE "
                              "model)")
     parser.add_argument("--substeps", metavar="N",
-                        help="rk8/rk4 only: steps a --dt-out interval (default: the scheme's "
-                             "accuracy bound on the fastest mode)")
+                        help="rk8, rk4, ros34pw2 only: steps a --dt-out interval (rk8, rk4 "
+                             "default: the scheme's accuracy bound on the fastest mode; "
+                             "ros34pw2, linearly implicit for stiff damped full models: "
+                             "required)")
     parser.add_argument("--rtol", metavar="R", default="1e-8",
                         help="relative tolerance, 2.2e-14 to below 1 (default: 1e-8)")
     parser.add_argument("--atol", metavar="A", default="1e-10",
@@ -82,7 +88,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _options(args: argparse.Namespace) -> dict[str, Any]:
-    from flexarm_env.analysis.run import MODES, SCHEMES
+    from flexarm_env.analysis.run import FIXED_STEP_METHODS, MODES
     from flexarm_env.cli import UsageError, positive_float, positive_int
 
     opts = {
@@ -107,8 +113,12 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
                          f"({args.duration} s)")
     opts["method"] = None if args.method == "auto" else args.method
     opts["substeps"] = positive_int(args.substeps, "--substeps")
-    if opts["substeps"] is not None and args.method not in SCHEMES:
-        raise UsageError(f"--substeps needs --method rk8 or rk4, got --method {args.method}")
+    if opts["substeps"] is not None and args.method not in FIXED_STEP_METHODS:
+        raise UsageError(f"--substeps needs --method {', '.join(FIXED_STEP_METHODS)}, got "
+                         f"--method {args.method}")
+    if opts["substeps"] is None and args.method == "ros34pw2":
+        raise UsageError("--method ros34pw2 needs --substeps (its steps an output interval; "
+                         "being L-stable, no stability bound sizes them)")
     opts["modes"] = args.modes
     return opts
 

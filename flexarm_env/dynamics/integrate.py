@@ -8,7 +8,9 @@ Three paths:
   fixed-step scheme of :data:`SCHEMES` on the compiled kernel, one call a step (for the
   undamped full FE model, whose kHz element modes any method must resolve; on the paper's
   Table 5 arm RK8 at its default step, at 0.005 % of the peak tip deflection, is 7 times
-  faster than DOP853 and 23 times faster than Radau, both at rtol 1e-6). The
+  faster than DOP853 and 23 times faster than Radau, both at rtol 1e-6), or the linearly
+  implicit :data:`ROS34PW2` at a fixed step (for a damped full FE model, whose stiffness
+  damping's real eigenvalues rule out an explicit step and make Radau slow). The
   input work and the damping dissipation are integrated along, so the energy balance
   ``E(t) - E(0) - W_in(t) + W_damp(t)`` is available for any run.
 * :class:`FixedStepper` — the environments' path: a fixed-step explicit Runge-Kutta scheme
@@ -119,6 +121,45 @@ RK8 = Tableau("rk8", *_dop853_tableau(), order=8, omega_h=2.0, damped_omega_h=2.
 #: The fixed-step schemes by name; :data:`DEFAULT_SCHEME` is the environments'.
 SCHEMES = {t.name: t for t in (RK4, RK8)}
 DEFAULT_SCHEME = "rk8"
+
+
+@dataclass(frozen=True, eq=False)
+class RosenbrockW:
+    """A Rosenbrock-W method: ``(I - h g W) k_i = h f(y + sum_j a_ij k_j) + h W sum_j
+    gamma_ij k_j``, ``y_new = y + sum_i b_i k_i``, with ``a`` and ``gamma`` (``(S, S - 1)``,
+    the strictly lower parts), ``b (S,)`` and the diagonal ``g``; its order holds for any
+    matrix ``W``."""
+
+    name: str
+    a: np.ndarray
+    gamma: np.ndarray
+    b: np.ndarray
+    g: float
+    order: int
+
+
+#: ROS34PW2 (Rang and Angermann, BIT 45, 2005): 4 stages, order 3 for any ``W``, L-stable,
+#: stiffly accurate (the last stage is the solution). :func:`simulate` takes it with ``W``
+#: the linear elastic part ``[[0, I], [-M^-1 K, -M^-1 D]]`` (``M`` at each step's start), which
+#: holds the stiff element modes and the stiffness damping's fast real eigenvalues, so the step
+#: is set by the accuracy wanted on the resolved modes, not by the fastest one. On the damped
+#: full FE model of FlexArm2BT-v0 (8 elements a link, real eigenvalues down to -5e7 1/s), 128
+#: steps a 10 ms period stay within 0.08 % of each tip quantity's peak over 20 periods of the
+#: LQR episodes of ``tests/test_env_full_model.py`` against Radau at rtol 1e-9, at about a
+#: seventh of Radau's wall time (numpy, one step's factorisation ``M + h g D + (h g)^2 K``).
+ROS34PW2 = RosenbrockW(
+    "ros34pw2",
+    a=np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
+                [0.84457060015369423, -0.11299064236484185, 0.0], [0.0, 0.0, 1.0]]),
+    gamma=np.array([[0.0, 0.0, 0.0], [-0.87173304301691801, 0.0, 0.0],
+                    [-0.90338057013044082, 0.054180672388095326, 0.0],
+                    [0.24212380706095346, -1.2232505839045147, 0.54526025533510214]]),
+    b=np.array([0.24212380706095346, -1.2232505839045147, 1.5452602553351020,
+                0.43586652150845900]),
+    g=0.43586652150845900, order=3)
+
+#: The fixed-step methods of :func:`simulate` (``substeps`` applies to these).
+FIXED_STEP_METHODS = (*SCHEMES, ROS34PW2.name)
 
 
 def scheme(name: str) -> Tableau:
@@ -261,12 +302,14 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
 
     Parameters
     ----------
-    method : "RK45", "DOP853", "Radau", "BDF", "LSODA" (:func:`scipy.integrate.solve_ivp`) or
-        a fixed-step scheme of :data:`SCHEMES` ("rk8", "rk4": one sample interval ``dt_out``
-        split in ``substeps``, default :func:`stable_substeps`). On the compiled kernel a
-        fixed step holds the torque at its midpoint value (the input work is then exact, the
-        damping loss the trapezoidal rule over the steps); without it (numpy) the torque is
-        sampled at each stage.
+    method : "RK45", "DOP853", "Radau", "BDF", "LSODA" (:func:`scipy.integrate.solve_ivp`), a
+        fixed-step scheme of :data:`SCHEMES` ("rk8", "rk4": one sample interval ``dt_out``
+        split in ``substeps``, default :func:`stable_substeps`), or "ros34pw2"
+        (:data:`ROS34PW2`, linearly implicit; ``substeps`` required: being L-stable it has
+        no stability bound to size its step, only the accuracy wanted). On the compiled
+        kernel a fixed step holds the torque at its midpoint value (the input work is then
+        exact, the damping loss the trapezoidal rule over the steps), as "ros34pw2" does;
+        the explicit schemes without the kernel (numpy) sample it at each stage.
     torque : ``t -> (tau1, tau2)``; the config's profiles by default.
     progress : show a progress bar (tqdm) on stderr.
     """
@@ -298,11 +341,20 @@ def simulate(model: FlexArmModel, duration: float, *, x0: np.ndarray | None = No
         return np.concatenate([dx, [tau @ x[nq: nq + 2], model.damping_power(x)]])
 
     y0 = np.concatenate([x0, [0.0, 0.0]])
-    if method in SCHEMES:
+    if substeps is not None and method in FIXED_STEP_METHODS and not (
+            1 <= substeps <= MAX_SUBSTEPS):
+        raise ValueError(f"substeps must be between 1 and {MAX_SUBSTEPS} "
+                         f"(flexarm_env.limits.MAX_SUBSTEPS), got {substeps!r}")
+    if method == ROS34PW2.name:
+        if substeps is None:
+            raise ValueError("method 'ros34pw2' needs substeps (its steps a dt_out): it is "
+                             "L-stable, so no stability bound sizes its step")
+        ys, nfev = _rosenbrock_w(model, x0, _torques_at(model, user_torque), t_eval,
+                                 substeps, ROS34PW2, bar)
+        success, message = True, "fixed step"
+        settings = {"substeps": substeps}
+    elif method in SCHEMES:
         tab = SCHEMES[method]
-        if substeps is not None and not 1 <= substeps <= MAX_SUBSTEPS:
-            raise ValueError(f"substeps must be between 1 and {MAX_SUBSTEPS} "
-                             f"(flexarm_env.limits.MAX_SUBSTEPS), got {substeps!r}")
         steps = substeps or stable_substeps(model, dt_out, scheme_name=method)
         if kernel.available():
             ys, nfev = _fixed_step_compiled(model, x0, _torques_at(model, user_torque), t_eval,
@@ -359,6 +411,61 @@ def _fixed_step_numpy(aug_rhs, y0: np.ndarray, t_eval: np.ndarray, steps: int, t
         if bar is not None:
             bar.update(t_eval[i] - t_eval[i - 1])
     return ys, len(tab.b) * steps * (len(t_eval) - 1)
+
+
+def _rosenbrock_w(model: FlexArmModel, x0: np.ndarray,
+                  torques_at: Callable[[np.ndarray], np.ndarray], t_eval: np.ndarray,
+                  steps: int, method: RosenbrockW, bar) -> tuple[np.ndarray, int]:
+    """A Rosenbrock-W method with ``W`` the linear elastic part (:data:`ROS34PW2`), the torque
+    held at each step's midpoint value, the work integrals as on the compiled fixed step.
+
+    With ``W = [[0, I], [-M^-1 K, -M^-1 D]]`` a stage's ``2 nq`` system reduces to the
+    symmetric positive definite ``(M + h g D + (h g)^2 K) k_v = h (M f_v - K s_q - D s_v) -
+    h g K r_q`` and ``k_q = r_q + h g k_v`` (``r_q = h (f_q + s_v)``, ``s = sum_j gamma_ij
+    k_j``), one Cholesky factorisation a step and no inverse of ``M``. numpy on the kernel's
+    right-hand side (or the numpy model's without it)."""
+    import scipy.linalg
+
+    rhs = _single_rhs(model)
+    nq, K, D = model.nq, model.K, model.D
+    damped = bool(np.any(D))
+    h = (t_eval[1] - t_eval[0]) / steps if len(t_eval) > 1 else 0.0
+    gh = method.g * h
+    stages = len(method.b)
+    ys = np.empty((len(t_eval), model.nx + 2))
+    ys[0, :-2] = x = np.asarray(x0, dtype=float)
+    ys[0, -2:] = 0.0
+    midpoints = (np.arange(steps) + 0.5) * h
+    work_in = work_damp = 0.0
+    power = float(model.damping_power(x)) if damped else 0.0
+    k = np.zeros((stages, model.nx))
+    for i in range(1, len(t_eval)):
+        taus = np.asarray(torques_at(t_eval[i - 1] + midpoints), dtype=float)
+        for j in range(steps):
+            tau = taus[j]
+            M = model.mass_matrix(x[:nq])
+            factor = scipy.linalg.cho_factor(M + gh * D + gh * gh * K)
+            for st in range(stages):
+                f = rhs(x + method.a[st] @ k[:-1], tau)
+                s = method.gamma[st] @ k[:-1]
+                r_q = h * (f[:nq] + s[nq:])
+                k_v = scipy.linalg.cho_solve(factor, h * (M @ f[nq:] - K @ s[:nq] - D @ s[nq:])
+                                             - gh * (K @ r_q))
+                k[st, :nq] = r_q + gh * k_v
+                k[st, nq:] = k_v
+            new = x + method.b @ k
+            work_in += float(tau @ (new[:2] - x[:2]))
+            if damped:
+                previous, power = power, float(model.damping_power(new))
+                work_damp += 0.5 * h * (previous + power)
+            x = new
+        ys[i, :-2] = x
+        ys[i, -2:] = work_in, work_damp
+        if not np.all(np.isfinite(x)):
+            raise _diverged(t_eval[i])
+        if bar is not None:
+            bar.update(t_eval[i] - t_eval[i - 1])
+    return ys, stages * steps * (len(t_eval) - 1)
 
 
 def _fixed_step_compiled(model: FlexArmModel, x0: np.ndarray,
