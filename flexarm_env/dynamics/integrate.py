@@ -144,9 +144,10 @@ class RosenbrockW:
 #: holds the stiff element modes and the stiffness damping's fast real eigenvalues, so the step
 #: is set by the accuracy wanted on the resolved modes, not by the fastest one. On the damped
 #: full FE model of FlexArm2BT-v0 (8 elements a link, real eigenvalues down to -5e7 1/s), 128
-#: steps a 10 ms period stay within 0.08 % of each tip quantity's peak over 20 periods of the
-#: LQR episodes of ``tests/test_env_full_model.py`` against Radau at rtol 1e-9, at about a
-#: seventh of Radau's wall time (numpy, one step's factorisation ``M + h g D + (h g)^2 K``).
+#: steps a 10 ms period stay within 0.082 % of each output's peak over 10-20 periods of the
+#: LQR episodes of ``tests/test_env_full_model.py`` against Radau at rtol 1e-9, at a seventh
+#: to an eleventh of Radau's wall time (numpy; one factorisation ``M + h g D + (h g)^2 K`` a
+#: step).
 ROS34PW2 = RosenbrockW(
     "ros34pw2",
     a=np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
