@@ -13,11 +13,13 @@ a control period (``auto_substeps``, the env's rule).
 
 A variant is ``ELEMENTS:IN,OUT,TORSION/IN,OUT,TORSION[:BASIS]`` (link 1 / link 2; one group
 for both links; ``BASIS`` ``coupled``, the default, or ``clamped``), e.g. ``5:2,1,1/3,0,1``
-(the env's) or ``8:5,5,3:clamped``. Usage::
+(the env's) or ``8:5,5,3:clamped``, or ``ELEMENTS:full``, the full FE model (``8:full`` is the
+reference's: ``--integrator radau`` reproduces it, ``--integrator ros34pw2:128`` times the
+implicit fixed step against it in the same run). Usage::
 
     python benchmarks/basis_tracking.py [--task suppress] [--variant 5:2,1,1/3,0,1 ...]
         [--duration 1.0] [--reference tests/data/full_model_reference.npz]
-        [--integrator dop853 | ros34pw2:16 | lawson-rk4:8]
+        [--integrator dop853 | radau | ros34pw2:16 | lawson-rk4:8 ...]
 
 ``--integrator`` replaces DOP853 by a fixed-step candidate for the env's stepping of a
 larger basis, one whose stiff modes (0.7-4 kHz) an explicit step must resolve: ROS34PW2, a
@@ -47,10 +49,13 @@ LABELS = ("tip x", "tip y", "tip z", "inplane 1", "inplane 2", "outplane 1", "ou
 DEFAULT_VARIANTS = ("5:2,1,1/3,0,1", "5:2,1,1/3,1,1", "5:5,5,3:clamped", "8:5,5,3:clamped")
 
 
-def parse_variant(text: str) -> tuple[int, list[dict[str, int]], str]:
-    """``(elements a link, [modes of link 1, modes of link 2], basis)`` of a variant string."""
+def parse_variant(text: str) -> tuple[int, list[dict[str, int]] | None, str]:
+    """``(elements a link, [modes of link 1, modes of link 2], basis)`` of a variant string
+    (``(elements, None, "full")`` for ``ELEMENTS:full``, the full FE model)."""
     try:
         elements, links, *rest = text.split(":")
+        if links == "full" and not rest:
+            return int(elements), None, "full"
         basis = rest[0] if rest else "coupled"
         if len(rest) > 1 or basis not in ("coupled", "clamped"):
             raise ValueError
@@ -63,8 +68,8 @@ def parse_variant(text: str) -> tuple[int, list[dict[str, int]], str]:
                 basis)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected ELEMENTS:IN,OUT,TORSION[/IN,OUT,TORSION][:coupled|clamped], got {text!r}"
-        ) from None
+            f"expected ELEMENTS:IN,OUT,TORSION[/IN,OUT,TORSION][:coupled|clamped] or "
+            f"ELEMENTS:full, got {text!r}") from None
 
 
 def linear_elastic_jacobian(model, x: np.ndarray) -> np.ndarray:
@@ -102,32 +107,36 @@ def lawson_rk4_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarra
 
 
 INTEGRATORS = {"ros34pw2": None, "lawson-rk4": lawson_rk4_period}
+#: The adaptive ones, at the reference's tolerance: ``solve_ivp``'s method names.
+ADAPTIVE = {"dop853": "DOP853", "radau": "Radau"}
 
 
 def parse_integrator(text: str) -> tuple[str, int]:
-    """``("dop853", 0)`` or ``(name, substeps)`` of ``NAME:SUBSTEPS``."""
+    """``("dop853", 0)``, ``("radau", 0)`` or ``(name, substeps)`` of ``NAME:SUBSTEPS``."""
     name, _, count = text.partition(":")
-    if name == "dop853" and not count:
+    if name in ADAPTIVE and not count:
         return name, 0
     if name in INTEGRATORS and count.isdigit() and int(count) > 0:
         return name, int(count)
     raise argparse.ArgumentTypeError(
-        f"expected dop853 or one of {sorted(INTEGRATORS)} as NAME:SUBSTEPS, got {text!r}")
+        f"expected dop853, radau, or one of {sorted(INTEGRATORS)} as NAME:SUBSTEPS, got "
+        f"{text!r}")
 
 
 def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float,
            integrator: tuple[str, int] = ("dop853", 0)) -> np.ndarray:
-    """States ``(len(torques) + 1, nx)``, each torque held a period: DOP853 at the
-    reference's tolerance restarted each period, or a fixed-step candidate."""
+    """States ``(len(torques) + 1, nx)``, each torque held a period: DOP853 or Radau (the
+    reference's own integration) at the reference's tolerance restarted each period, or a
+    fixed-step candidate."""
     from flexarm_env.dynamics.integrate import _single_rhs, simulate
 
     name, substeps = integrator
     states = [np.asarray(x0, dtype=float)]
     single = _single_rhs(model)
     for tau in torques:
-        if name in ("dop853", "ros34pw2"):
-            options = ({"method": "DOP853", "rtol": RTOL, "atol": ATOL} if name == "dop853"
-                       else {"method": name, "substeps": substeps})
+        if name in (*ADAPTIVE, "ros34pw2"):
+            options = ({"method": ADAPTIVE[name], "rtol": RTOL, "atol": ATOL}
+                       if name in ADAPTIVE else {"method": name, "substeps": substeps})
             traj = simulate(model, dt, x0=states[-1], torque=lambda t, tau=tau: tau,
                             dt_out=dt, **options)
             states.append(traj.states[-1])
@@ -153,10 +162,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None,
                         help="replay only the first seconds [s] (default: the whole episode)")
     parser.add_argument("--dt", type=float, default=0.01, help="the control period [s]")
-    parser.add_argument("--integrator", type=parse_integrator, default=("dop853", 0),
-                        help="dop853 (default, the reference's tolerance), or a fixed-step "
-                             "candidate with the stiff linear elastic part implicit or exact: "
-                             "ros34pw2:SUBSTEPS, lawson-rk4:SUBSTEPS")
+    parser.add_argument("--integrator", type=parse_integrator, action="append",
+                        help="dop853 (default) or radau at the reference's tolerance, or a "
+                             "fixed-step candidate with the stiff linear elastic part implicit "
+                             "or exact: ros34pw2:SUBSTEPS, lawson-rk4:SUBSTEPS (repeatable: "
+                             "rows for each, timed in the same run)")
     args = parser.parse_args(argv)
 
     from flexarm_env.dynamics.kinematics import transfer_state
@@ -175,36 +185,41 @@ def main(argv: list[str] | None = None) -> int:
     arm = load_env_config("flexarm2bt_v0")[0]
     full = FlexArmModel(arm.with_discretization(modes=None, elements_per_link=ELEMENTS))
     variants = args.variant or [parse_variant(v) for v in DEFAULT_VARIANTS]
+    integrators = args.integrator or [("dop853", 0)]
     for task in args.task or ("reach", "suppress"):
         torques, expected = reference[f"{task}_torques"], reference[f"{task}_full"]
         if args.duration is not None:
             periods = int(round(args.duration / args.dt))
             torques, expected = torques[:periods], expected[:periods + 1]
         peak = np.abs(expected[:, 2:]).max(axis=0)
-        print(f"\n{task}: {len(torques) * args.dt:g} s, {':'.join(map(str, args.integrator))}"
-              "; reference peaks "
+        print(f"\n{task}: {len(torques) * args.dt:g} s; reference peaks "
               + ", ".join(f"{k} {p:.3g}" for k, p in zip(LABELS, peak, strict=True)))
-        print("| model | coordinates | joint angles [rad] | "
+        print("| model | coordinates | integrator | joint angles [rad] | "
               + " | ".join(f"{k} [%]" for k in LABELS)
               + " | fastest mode [Hz] | RK8 substeps | wall [s] |")
-        print("|---" * (len(LABELS) + 6) + "|")
+        print("|---" * (len(LABELS) + 7) + "|")
         for elements, modes, basis in variants:
-            model = FlexArmModel(arm.with_discretization(modes=modes, basis=basis,
-                                                         elements_per_link=elements))
-            start = time.perf_counter()
+            model = (full if basis == "full" and elements == ELEMENTS else FlexArmModel(
+                arm.with_discretization(modes=modes, elements_per_link=elements,
+                                        **({} if basis == "full" else {"basis": basis}))))
+            if basis == "full":
+                name, speed = f"{elements} el, full", " | |"
+            else:
+                omega = max_frequency_over_elbow_angles(model, QuasiStaticShape(model))
+                name = f"{elements} el, {basis} " + " / ".join(
+                    ",".join(str(m[k]) for k in KINDS) for m in modes)
+                speed = f" | {omega / (2 * np.pi):.1f} | {auto_substeps(model, args.dt, omega)} |"
             x0 = transfer_state(full, model, reference[f"{task}_start"])
-            with np.errstate(all="ignore"):
-                got = outputs(model, replay(model, x0, torques, args.dt, args.integrator))
-            wall = time.perf_counter() - start
-            omega = max_frequency_over_elbow_angles(model, QuasiStaticShape(model))
-            substeps = auto_substeps(model, args.dt, omega)
-            angle = np.abs(got[:, :2] - expected[:, :2]).max()
-            error = 100 * np.abs(got[:, 2:] - expected[:, 2:]).max(axis=0) / peak
-            name = f"{elements} el, {basis} " + " / ".join(
-                ",".join(str(m[k]) for k in KINDS) for m in modes)
-            print(f"| {name} | {model.nq - 2} | {angle:.2e} | "
-                  + " | ".join(f"{e:.2f}" for e in error)
-                  + f" | {omega / (2 * np.pi):.1f} | {substeps} | {wall:.0f} |", flush=True)
+            for integrator in integrators:
+                start = time.perf_counter()
+                with np.errstate(all="ignore"):
+                    got = outputs(model, replay(model, x0, torques, args.dt, integrator))
+                wall = time.perf_counter() - start
+                angle = np.abs(got[:, :2] - expected[:, :2]).max()
+                error = 100 * np.abs(got[:, 2:] - expected[:, 2:]).max(axis=0) / peak
+                print(f"| {name} | {model.nq - 2} | {':'.join(map(str, integrator))} | "
+                      f"{angle:.2e} | " + " | ".join(f"{e:.2f}" for e in error)
+                      + f"{speed} {wall:.1f} |", flush=True)
     return 0
 
 

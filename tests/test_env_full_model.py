@@ -121,7 +121,8 @@ def test_rosenbrock_w_steps_the_stiff_full_model_as_radau_does(reference, task):
     damped full FE model, whose real eigenvalues near -5e7 1/s no explicit step can take:
     128 steps a period over the first 10 periods stay within 0.2 % of each output's peak
     against the stored Radau (rtol 1e-9) trajectory (measured 0.082 % on ``suppress``,
-    0.004 % on ``reach``; 0.43 s a period against Radau's 2.9-4.9 s on this machine)."""
+    0.004 % on ``reach``; over the whole 3 s episodes 0.082 % and 0.23 %; its wall time in
+    ``integrate.ROS34PW2``'s docstring)."""
     from flexarm_env.dynamics.integrate import simulate
 
     model = full_model("FlexArm2BT-v0")

@@ -31,8 +31,8 @@ compiled fixed-step RK8 (the torque held at each step's midpoint), sized by the 
 or Radau where damping gives it real eigenvalues too fast for a fixed explicit step.
 --method ros34pw2 --substeps N is a linearly implicit fixed step (Rosenbrock-W) for such
 damped full models: on the FlexArm2BT-v0 arm at 8 elements a link, 12,800 steps a simulated
-second stayed within 0.082 % of the tip quantities' peaks against Radau at rtol 1e-9 (the first
-0.1 s of two LQR episodes) at 7-11 times less wall time.
+second tracked Radau at rtol 1e-9 within 0.23 % of the tip quantities' peaks over two 3 s LQR
+episodes, at 3-10 times less wall time.
 """
 
 METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4", "ros34pw2")

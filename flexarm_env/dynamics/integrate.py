@@ -144,10 +144,13 @@ class RosenbrockW:
 #: holds the stiff element modes and the stiffness damping's fast real eigenvalues, so the step
 #: is set by the accuracy wanted on the resolved modes, not by the fastest one. On the damped
 #: full FE model of FlexArm2BT-v0 (8 elements a link, real eigenvalues down to -5e7 1/s), 128
-#: steps a 10 ms period stay within 0.082 % of each output's peak over 10-20 periods of the
-#: LQR episodes of ``tests/test_env_full_model.py`` against Radau at rtol 1e-9, at a seventh
-#: to an eleventh of Radau's wall time (numpy; one factorisation ``M + h g D + (h g)^2 K`` a
-#: step).
+#: steps a 10 ms period track Radau at rtol 1e-9 over the 3 s LQR episodes of
+#: ``tests/test_env_full_model.py`` within 0.082 % (``suppress``) and 0.23 % (``reach``) of
+#: each output's peak, joint angles within 1.3e-4 rad, at 125-127 s an episode where Radau
+#: took 1081 s for ``suppress``; over their first 0.1 s, in one run, 3.3 and 10 times less wall
+#: time than Radau (``benchmarks/basis_tracking.py --variant 8:full --integrator radau
+#: --integrator ros34pw2:128 --duration 0.1``). numpy; one factorisation ``M + h g D + (h
+#: g)^2 K`` a step.
 ROS34PW2 = RosenbrockW(
     "ros34pw2",
     a=np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
