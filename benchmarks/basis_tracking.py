@@ -44,8 +44,7 @@ KINDS = ("inplane", "outplane", "torsion")
 LABELS = ("tip x", "tip y", "tip z", "inplane 1", "inplane 2", "outplane 1", "outplane 2",
           "twist 1", "twist 2")
 #: The env's basis; it with link 2's out-of-plane mode; many clamped modes on the env's mesh
-#: (the basis's truncation), and on the reference's (the mesh). The coupled basis is not
-#: used at the larger counts: it does not converge there (docs/model_reduction.md).
+#: (what the basis's truncation costs), and on the reference's (what the mesh costs).
 DEFAULT_VARIANTS = ("5:2,1,1/3,0,1", "5:2,1,1/3,1,1", "5:5,5,3:clamped", "8:5,5,3:clamped")
 
 
