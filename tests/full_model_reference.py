@@ -16,7 +16,7 @@ lacks the static tip-load shapes, releases a different one (link 1 out of plane 
 against the full model's -6.4e-4 m for the same tip displacements).
 
 ``python tests/full_model_reference.py`` regenerates ``tests/data/full_model_reference.npz``
-(``--task suppress`` one episode: 18 min for the 3 s ``suppress`` episode on the 2-core machine
+(``--task suppress`` regenerates that episode alone: 18 min for its 3 s on the 2-core machine
 beside another job, up to an hour an episode on a loaded one; the two are independent and can
 run in parallel); ``tests/test_env_full_model.py`` compares
 the env against it and checks that the stored file still matches a fresh run of the same
