@@ -417,47 +417,28 @@ def _fixed_step_numpy(aug_rhs, y0: np.ndarray, t_eval: np.ndarray, steps: int, t
     return ys, len(tab.b) * steps * (len(t_eval) - 1)
 
 
-def _rosenbrock_w(model: FlexArmModel, x0: np.ndarray,
-                  torques_at: Callable[[np.ndarray], np.ndarray], t_eval: np.ndarray,
-                  steps: int, method: RosenbrockW, bar) -> tuple[np.ndarray, int]:
-    """A Rosenbrock-W method with ``W`` the linear elastic part (:data:`ROS34PW2`), the torque
-    held at each step's midpoint value, the work integrals as on the compiled fixed step.
-
-    With ``W = [[0, I], [-M^-1 K, -M^-1 D]]`` a stage's ``2 nq`` system reduces to the
-    symmetric positive definite ``(M + h g D + (h g)^2 K) k_v = h (M f_v - K s_q - D s_v) -
-    h g K r_q`` and ``k_q = r_q + h g k_v`` (``r_q = h (f_q + s_v)``, ``s = sum_j gamma_ij
-    k_j``), one Cholesky factorisation a step and no inverse of ``M``. numpy on the kernel's
-    right-hand side (or the numpy model's without it)."""
-    import scipy.linalg
-
-    rhs = _single_rhs(model)
-    nq, K, D = model.nq, model.K, model.D
-    damped = bool(np.any(D))
+def _held_torque_steps(model: FlexArmModel, x0: np.ndarray,
+                       torques_at: Callable[[np.ndarray], np.ndarray], t_eval: np.ndarray,
+                       steps: int, step: Callable[[np.ndarray, np.ndarray, float], np.ndarray],
+                       bar) -> np.ndarray:
+    """``steps`` fixed steps an output interval, ``step(x, tau, h) -> x_new`` each with the
+    torque held at its value at the step's midpoint (second order in the step from the
+    continuous profile, ``h^2 tau'' / 24`` on average): the augmented states ``(len(t_eval),
+    nx + 2)``, the input work exactly ``tau . dtheta`` a step and the damping dissipation the
+    trapezoidal rule over the steps."""
+    damped = bool(np.any(model.D))
     h = (t_eval[1] - t_eval[0]) / steps if len(t_eval) > 1 else 0.0
-    gh = method.g * h
-    stages = len(method.b)
     ys = np.empty((len(t_eval), model.nx + 2))
-    ys[0, :-2] = x = np.asarray(x0, dtype=float)
+    ys[0, :-2] = x = np.ascontiguousarray(x0, dtype=float)
     ys[0, -2:] = 0.0
     midpoints = (np.arange(steps) + 0.5) * h
     work_in = work_damp = 0.0
     power = float(model.damping_power(x)) if damped else 0.0
-    k = np.zeros((stages, model.nx))
     for i in range(1, len(t_eval)):
-        taus = np.asarray(torques_at(t_eval[i - 1] + midpoints), dtype=float)
+        taus = np.ascontiguousarray(torques_at(t_eval[i - 1] + midpoints), dtype=float)
         for j in range(steps):
             tau = taus[j]
-            M = model.mass_matrix(x[:nq])
-            factor = scipy.linalg.cho_factor(M + gh * D + gh * gh * K)
-            for st in range(stages):
-                f = rhs(x + method.a[st] @ k[:-1], tau)
-                s = method.gamma[st] @ k[:-1]
-                r_q = h * (f[:nq] + s[nq:])
-                k_v = scipy.linalg.cho_solve(factor, h * (M @ f[nq:] - K @ s[:nq] - D @ s[nq:])
-                                             - gh * (K @ r_q))
-                k[st, :nq] = r_q + gh * k_v
-                k[st, nq:] = k_v
-            new = x + method.b @ k
+            new = step(x, tau, h)
             work_in += float(tau @ (new[:2] - x[:2]))
             if damped:
                 previous, power = power, float(model.damping_power(new))
@@ -469,6 +450,42 @@ def _rosenbrock_w(model: FlexArmModel, x0: np.ndarray,
             raise _diverged(t_eval[i])
         if bar is not None:
             bar.update(t_eval[i] - t_eval[i - 1])
+    return ys
+
+
+def _rosenbrock_w(model: FlexArmModel, x0: np.ndarray,
+                  torques_at: Callable[[np.ndarray], np.ndarray], t_eval: np.ndarray,
+                  steps: int, method: RosenbrockW, bar) -> tuple[np.ndarray, int]:
+    """A Rosenbrock-W method with ``W`` the linear elastic part (:data:`ROS34PW2`), stepped by
+    :func:`_held_torque_steps`.
+
+    With ``W = [[0, I], [-M^-1 K, -M^-1 D]]`` a stage's ``2 nq`` system reduces to the
+    symmetric positive definite ``(M + h g D + (h g)^2 K) k_v = h (M f_v - K s_q - D s_v) -
+    h g K r_q`` and ``k_q = r_q + h g k_v`` (``r_q = h (f_q + s_v)``, ``s = sum_j gamma_ij
+    k_j``), one Cholesky factorisation a step and no inverse of ``M``. numpy on the kernel's
+    right-hand side (or the numpy model's without it)."""
+    import scipy.linalg
+
+    rhs = _single_rhs(model)
+    nq, K, D = model.nq, model.K, model.D
+    stages = len(method.b)
+    k = np.zeros((stages, model.nx))
+
+    def step(x: np.ndarray, tau: np.ndarray, h: float) -> np.ndarray:
+        gh = method.g * h
+        M = model.mass_matrix(x[:nq])
+        factor = scipy.linalg.cho_factor(M + gh * D + gh * gh * K)
+        for st in range(stages):
+            f = rhs(x + method.a[st] @ k[:-1], tau)
+            s = method.gamma[st] @ k[:-1]
+            r_q = h * (f[:nq] + s[nq:])
+            k_v = scipy.linalg.cho_solve(factor, h * (M @ f[nq:] - K @ s[:nq] - D @ s[nq:])
+                                         - gh * (K @ r_q))
+            k[st, :nq] = r_q + gh * k_v
+            k[st, nq:] = k_v
+        return x + method.b @ k
+
+    ys = _held_torque_steps(model, x0, torques_at, t_eval, steps, step, bar)
     return ys, stages * steps * (len(t_eval) - 1)
 
 
@@ -477,36 +494,14 @@ def _fixed_step_compiled(model: FlexArmModel, x0: np.ndarray,
                          steps: int, tab: Tableau, bar) -> tuple[np.ndarray, int]:
     """The fixed-step scheme on the compiled kernel, one call a step (on the Table 5 arm at
     the default step, 2.0 s of wall time a simulated second where stepping stage by stage in
-    numpy on the same kernel's right-hand side took 10.5 s). The torque is held at its value
-    at the step's midpoint, whose difference from the continuous profile is second order in
-    the step (``h^2 tau'' / 24`` on average); the input work is then exactly ``tau . dtheta``
-    a step, and the damping dissipation the trapezoidal rule over the steps."""
+    numpy on the same kernel's right-hand side took 10.5 s), by :func:`_held_torque_steps`."""
     params = kernel.params(model)
-    damped = bool(np.any(model.D))
-    h = (t_eval[1] - t_eval[0]) / steps if len(t_eval) > 1 else 0.0
-    ys = np.empty((len(t_eval), model.nx + 2))
-    ys[0, :-2] = x0
-    ys[0, -2:] = 0.0
-    x = np.ascontiguousarray(x0, dtype=float).reshape(1, -1)
-    midpoints = (np.arange(steps) + 0.5) * h
-    work_in = work_damp = 0.0
-    power = float(model.damping_power(x0)) if damped else 0.0
-    for i in range(1, len(t_eval)):
-        taus = np.ascontiguousarray(torques_at(t_eval[i - 1] + midpoints), dtype=float)
-        for j in range(steps):
-            tau = taus[j:j + 1]
-            new = kernel.rk_period(x, tau, h, 1, tab.a, tab.b, params)
-            work_in += float(tau[0] @ (new[0, :2] - x[0, :2]))
-            if damped:
-                previous, power = power, float(model.damping_power(new[0]))
-                work_damp += 0.5 * h * (previous + power)
-            x = new
-        ys[i, :-2] = x[0]
-        ys[i, -2:] = work_in, work_damp
-        if not np.all(np.isfinite(x)):
-            raise _diverged(t_eval[i])
-        if bar is not None:
-            bar.update(t_eval[i] - t_eval[i - 1])
+
+    def step(x: np.ndarray, tau: np.ndarray, h: float) -> np.ndarray:
+        return kernel.rk_period(x.reshape(1, -1), tau.reshape(1, 2), h, 1, tab.a, tab.b,
+                                params)[0]
+
+    ys = _held_torque_steps(model, x0, torques_at, t_eval, steps, step, bar)
     return ys, len(tab.b) * steps * (len(t_eval) - 1)
 
 
