@@ -83,13 +83,14 @@ def linear_elastic_jacobian(model, x: np.ndarray) -> np.ndarray:
     return W
 
 
-def lawson_rk4_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
-    """One period of Lawson's integrating-factor RK4: :func:`linear_elastic_jacobian` at the
-    period's start propagated exactly (``expm``), the rest of the right-hand side by RK4."""
+def lawson_rk4_period(model, rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
+    """One period of Lawson's integrating-factor RK4 on ``rhs(y)``:
+    :func:`linear_elastic_jacobian` at the period's start propagated exactly (``expm``), the
+    rest of the right-hand side by RK4."""
     import scipy.linalg
 
     h = dt / substeps
-    L = linear_elastic_jacobian(rhs.model, x)
+    L = linear_elastic_jacobian(model, x)
     half = scipy.linalg.expm(0.5 * h * L)
     full = half @ half
 
@@ -105,9 +106,10 @@ def lawson_rk4_period(rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarra
     return x
 
 
-INTEGRATORS = {"ros34pw2": None, "lawson-rk4": lawson_rk4_period}
-#: The adaptive ones, at the reference's tolerance: ``solve_ivp``'s method names.
+#: The adaptive integrators, at the reference's tolerance: ``solve_ivp``'s method names.
 ADAPTIVE = {"dop853": "DOP853", "radau": "Radau"}
+#: The fixed-step ones (``NAME:SUBSTEPS``): ``simulate``'s ROS34PW2 and this file's prototype.
+FIXED_STEP = ("ros34pw2", "lawson-rk4")
 
 
 def parse_integrator(text: str) -> tuple[str, int]:
@@ -115,10 +117,10 @@ def parse_integrator(text: str) -> tuple[str, int]:
     name, _, count = text.partition(":")
     if name in ADAPTIVE and not count:
         return name, 0
-    if name in INTEGRATORS and count.isdigit() and int(count) > 0:
+    if name in FIXED_STEP and count.isdigit() and int(count) > 0:
         return name, int(count)
     raise argparse.ArgumentTypeError(
-        f"expected dop853, radau, or one of {sorted(INTEGRATORS)} as NAME:SUBSTEPS, got "
+        f"expected dop853, radau, or one of {', '.join(FIXED_STEP)} as NAME:SUBSTEPS, got "
         f"{text!r}")
 
 
@@ -132,20 +134,16 @@ def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float,
     name, substeps = integrator
     states = [np.asarray(x0, dtype=float)]
     single = _single_rhs(model)
+    options = ({"method": ADAPTIVE[name], "rtol": RTOL, "atol": ATOL} if name in ADAPTIVE
+               else {"method": name, "substeps": substeps})
     for tau in torques:
-        if name in (*ADAPTIVE, "ros34pw2"):
-            options = ({"method": ADAPTIVE[name], "rtol": RTOL, "atol": ATOL}
-                       if name in ADAPTIVE else {"method": name, "substeps": substeps})
+        if name == "lawson-rk4":
+            states.append(lawson_rk4_period(model, lambda y, tau=tau: single(y, tau),
+                                            states[-1], dt, substeps))
+        else:
             traj = simulate(model, dt, x0=states[-1], torque=lambda t, tau=tau: tau,
                             dt_out=dt, **options)
             states.append(traj.states[-1])
-            continue
-
-        def rhs(y, tau=tau):
-            return single(y, tau)
-
-        rhs.model = model
-        states.append(INTEGRATORS[name](rhs, states[-1], dt, substeps))
     return np.array(states)
 
 
