@@ -203,19 +203,21 @@ def _coupled_mode_count(full, counts, snapshots) -> int:
     """The number ``m`` of lowest arm modes the coupled basis spans: the largest, up to the
     snapshots' modes, at which every kept kind of every link leaves at most
     :data:`COUPLED_DISCARD` of its snapshots' strain energy out of its ``counts`` directions."""
+    # (link, rows of the kind, its stiffness's Cholesky factor, kept directions) a kept kind.
+    kept = []
+    for link, body in enumerate(full):
+        for kind in DEFORMATION_KINDS:
+            want = int(counts[link].get(kind, 0))
+            idx = _kind_rows(body, kind)
+            if 0 < want < idx.size:
+                kept.append((link, idx, np.linalg.cholesky(body.K[np.ix_(idx, idx)]), want))
     for m in range(snapshots[0].shape[2], 0, -1):
         worst = 0.0
-        for link, body in enumerate(full):
-            S = snapshots[link][:, :, :m].reshape(body.n, -1)
-            for kind in DEFORMATION_KINDS:
-                want = int(counts[link].get(kind, 0))
-                idx = _kind_rows(body, kind)
-                if want == 0 or idx.size <= want:
-                    continue
-                L = np.linalg.cholesky(body.K[np.ix_(idx, idx)])
-                energy = np.linalg.svd(L.T @ S[idx], compute_uv=False) ** 2
-                if energy.sum() > 0.0:
-                    worst = max(worst, float(energy[want:].sum() / energy.sum()))
+        for link, idx, L, want in kept:
+            S = snapshots[link][idx, :, :m].reshape(idx.size, -1)
+            energy = np.linalg.svd(L.T @ S, compute_uv=False) ** 2
+            if energy.sum() > 0.0:
+                worst = max(worst, float(energy[want:].sum() / energy.sum()))
         if worst <= COUPLED_DISCARD:
             return m
     return 1
