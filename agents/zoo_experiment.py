@@ -55,6 +55,12 @@ GAUSSIAN_ON_POLICY = ("a2c", "ppo", "ppo_lstm", "trpo")
 #: the residual's scale (``--residual``; log-uniform).
 LOG_STD_INIT_RANGE = (-4.0, -0.5)
 RESIDUAL_SCALE_RANGE = (0.1, 1.0)
+#: Off-policy algorithms whose gradient steps a trial sets from its sampled replay ratio.
+OFF_POLICY = ("ddpg", "sac", "td3", "tqc")
+#: Gradient steps per collected transition the tuner searches for :data:`OFF_POLICY`
+#: (log-uniform). zoo's sampler sets ``gradient_steps = train_freq``, one update per
+#: transition for one env but one per ``n_envs`` transitions for ``n_envs`` of them.
+REPLAY_RATIO_RANGE = (0.125, 2.0)
 #: Value of one successful evaluation episode in a trial's score (:func:`tuning_score`).
 SUCCESS_VALUE = 1000.0
 
@@ -127,6 +133,12 @@ def tuning_score(mean_return: float, successes: int | None) -> float:
     above -1000), as ``agents.select_checkpoint`` ranks models; zoo's own objective, the mean
     return alone, prefers on ``reach`` policies that get close fast but settle less often."""
     return float(mean_return) + (0.0 if successes is None else SUCCESS_VALUE * successes)
+
+
+def gradient_steps_for(replay_ratio: float, train_freq: int, n_envs: int) -> int:
+    """Gradient steps a ``train_freq``-step rollout of ``n_envs`` envs gets at
+    `replay_ratio` updates per transition (at least one)."""
+    return max(1, round(replay_ratio * train_freq * n_envs))
 
 
 class _ScoredTrial:
@@ -211,6 +223,12 @@ class FlexArmExperiment(ExperimentManager):
             hyper, saved = super().read_hyperparameters()
         except (OSError, ValueError, KeyError, yaml.YAMLError) as exc:
             raise TrainingError(f"{self.config}: {exc}".replace("\n", " ")) from None
+        if "replay_ratio" in hyper:  # a tuned off-policy trial (load_trial)
+            ratio = hyper.pop("replay_ratio")
+            if "gradient_steps" not in (self.custom_hyperparams or {}):
+                hyper["gradient_steps"] = gradient_steps_for(
+                    ratio, hyper.get("train_freq", 1), hyper.get("n_envs", 1))
+            saved = dict(sorted(hyper.items()))
         import inspect
 
         allowed = set(inspect.signature(ALGOS[self.algo].__init__).parameters)
@@ -274,6 +292,11 @@ class FlexArmExperiment(ExperimentManager):
             if self.residual:
                 self.residual_scale = trial.suggest_float(
                     "residual_scale", *RESIDUAL_SCALE_RANGE, log=True)
+            if self.algo in OFF_POLICY:
+                n_envs = args[1]
+                ratio = trial.suggest_float("replay_ratio", *REPLAY_RATIO_RANGE, log=True)
+                params["gradient_steps"] = gradient_steps_for(ratio, params["train_freq"], n_envs)
+                trial.set_user_attr("gradient_steps", params["gradient_steps"])
             return params
 
         scored = _ScoredTrial(trial, self)
@@ -292,6 +315,7 @@ class FlexArmExperiment(ExperimentManager):
 
         params = dict(super().load_trial(storage, study_name, trial_id, convert=False))
         log_std_init, scale = params.pop("log_std_init", None), params.pop("residual_scale", None)
+        ratio = params.pop("replay_ratio", None)
         if scale is not None:
             if not self.residual:
                 raise TrainingError(f"trial {trial_id} of {study_name} tuned a residual "
@@ -300,6 +324,9 @@ class FlexArmExperiment(ExperimentManager):
         if not convert:
             return params
         hyperparams = HYPERPARAMS_CONVERTER[self.algo](params)
+        if ratio is not None:  # gradient steps from the run's n_envs: read_hyperparameters
+            hyperparams.pop("gradient_steps", None)
+            hyperparams["replay_ratio"] = float(ratio)
         if log_std_init is not None:
             hyperparams["policy_kwargs"] = {**hyperparams.get("policy_kwargs", {}),
                                             "log_std_init": float(log_std_init)}

@@ -125,6 +125,12 @@ def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
     done = [sorted(p.name for p in (tmp_path / f"trials{i}").iterdir()) for i in range(2)]
     assert sorted(done[0] + done[1]) == ["trial_0", "trial_1"]
     assert all(np.isfinite(t.value) for t in study.trials)
+    # SAC's gradient steps follow the trial's replay ratio (zoo's own: one per train_freq)
+    from agents.zoo_experiment import REPLAY_RATIO_RANGE, gradient_steps_for
+    for t in study.trials:
+        assert REPLAY_RATIO_RANGE[0] <= t.params["replay_ratio"] <= REPLAY_RATIO_RANGE[1]
+        assert t.user_attrs["gradient_steps"] == gradient_steps_for(
+            t.params["replay_ratio"], t.params["train_freq"], 1)
 
 
 def test_optuna_trials_are_scored_on_the_validation_episodes_whatever_the_worker_seed(
@@ -184,6 +190,44 @@ def test_optuna_searches_the_residual_scale_and_the_initial_action_noise(tmp_pat
     assert trial.params["n_steps_pow"] == 5
     assert LOG_STD_INIT_RANGE[0] <= trial.params["log_std_init"] <= LOG_STD_INIT_RANGE[1]
     assert RESIDUAL_SCALE_RANGE[0] <= trial.params["residual_scale"] <= RESIDUAL_SCALE_RANGE[1]
+
+
+def test_a_tuned_off_policy_trial_sets_gradient_steps_from_its_replay_ratio(tmp_path):
+    import argparse
+
+    import optuna
+
+    from agents.zoo_experiment import FlexArmExperiment, gradient_steps_for
+
+    assert gradient_steps_for(0.5, 3, 4) == 6 and gradient_steps_for(0.125, 1, 1) == 1
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    study = optuna.create_study(storage=storage, study_name="t", direction="maximize")
+    params = {"one_minus_gamma": 0.01, "batch_size_pow": 7, "learning_rate": 3e-4,
+              "train_freq": 3, "tau": 0.02, "net_arch": "small", "replay_ratio": 0.5}
+    distributions = {k: (optuna.distributions.CategoricalDistribution([v])
+                         if isinstance(v, str) else
+                         optuna.distributions.IntDistribution(v - 1, v + 1)
+                         if isinstance(v, int) else
+                         optuna.distributions.FloatDistribution(v - 1, v + 1))
+                     for k, v in params.items()}
+    for _ in range(2):  # zoo skips --trial-id 0
+        study.add_trial(optuna.trial.create_trial(params=params, distributions=distributions,
+                                                  value=0.0))
+
+    def hyperparameters(**custom):
+        experiment = FlexArmExperiment(
+            argparse.Namespace(), out=str(tmp_path / "run"), algo="sac",
+            env_id="FlexArm2BT-v0", config=os.path.join(ROOT, "configs", "sac.yaml"),
+            storage=storage, study_name="t", trial_id=1,
+            hyperparams=custom or None)
+        return experiment.read_hyperparameters()
+
+    hyper, saved = hyperparameters()
+    # configs/sac.yaml's 4 envs at 3 steps a rollout: 12 transitions, 6 updates at 0.5
+    assert hyper["n_envs"] == 4 and hyper["train_freq"] == 3
+    assert hyper["gradient_steps"] == 6 == saved["gradient_steps"]
+    assert "replay_ratio" not in hyper and "replay_ratio" not in saved
+    assert hyperparameters(gradient_steps=1)[0]["gradient_steps"] == 1  # --hyperparams wins
 
 
 def test_an_evaluation_counts_the_first_episode_of_each_env_once():
