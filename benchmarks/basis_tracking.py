@@ -19,7 +19,7 @@ implicit fixed step against it in the same run). Usage::
 
     python benchmarks/basis_tracking.py [--task suppress] [--variant 5:2,1,1/3,0,1 ...]
         [--duration 1.0] [--reference tests/data/full_model_reference.npz]
-        [--integrator dop853 | radau | ros34pw2:16 | lawson-rk4:8 ...]
+        [--integrator dop853 | radau | radau@1e-5 | ros34pw2:16 | lawson-rk4:8 ...]
 
 ``--integrator`` replaces DOP853 by a fixed-step candidate for the env's stepping of a
 larger basis, one whose stiff modes (0.7-4 kHz) an explicit step must resolve: ROS34PW2, a
@@ -106,36 +106,50 @@ def lawson_rk4_period(model, rhs, x: np.ndarray, dt: float, substeps: int) -> np
     return x
 
 
-#: The adaptive integrators, at the reference's tolerance: ``solve_ivp``'s method names.
+#: The adaptive integrators, at the reference's tolerance or ``NAME@RTOL``'s (atol in the
+#: reference's ratio to rtol): ``solve_ivp``'s method names.
 ADAPTIVE = {"dop853": "DOP853", "radau": "Radau"}
 #: The fixed-step ones (``NAME:SUBSTEPS``): ``simulate``'s ROS34PW2 and this file's prototype.
 FIXED_STEP = ("ros34pw2", "lawson-rk4")
 
 
-def parse_integrator(text: str) -> tuple[str, int]:
-    """``("dop853", 0)``, ``("radau", 0)`` or ``(name, substeps)`` of ``NAME:SUBSTEPS``."""
+def parse_integrator(text: str) -> tuple[str, int, float]:
+    """``(name, 0, rtol)`` of an adaptive ``NAME`` or ``NAME@RTOL`` (:data:`ADAPTIVE`), or
+    ``(name, substeps, nan)`` of ``NAME:SUBSTEPS`` (:data:`FIXED_STEP`)."""
     name, _, count = text.partition(":")
-    if name in ADAPTIVE and not count:
-        return name, 0
+    adaptive, _, tolerance = name.partition("@")
+    if adaptive in ADAPTIVE and not count:
+        try:
+            rtol = float(tolerance) if tolerance else RTOL
+        except ValueError:
+            rtol = np.nan
+        if 0.0 < rtol < 1.0:
+            return adaptive, 0, rtol
     if name in FIXED_STEP and count.isdigit() and int(count) > 0:
-        return name, int(count)
+        return name, int(count), np.nan
     raise argparse.ArgumentTypeError(
-        f"expected dop853, radau, or one of {', '.join(FIXED_STEP)} as NAME:SUBSTEPS, got "
-        f"{text!r}")
+        f"expected dop853 or radau (@RTOL, 0 < RTOL < 1, optional), or one of "
+        f"{', '.join(FIXED_STEP)} as NAME:SUBSTEPS, got {text!r}")
+
+
+def integrator_label(integrator: tuple[str, int, float]) -> str:
+    """How a table row names `integrator`: ``radau@1e-09``, ``ros34pw2:128``."""
+    name, substeps, rtol = integrator
+    return f"{name}:{substeps}" if substeps else f"{name}@{rtol:g}"
 
 
 def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float,
-           integrator: tuple[str, int] = ("dop853", 0)) -> np.ndarray:
-    """States ``(len(torques) + 1, nx)``, each torque held a period: DOP853 or Radau (the
-    reference's own integration) at the reference's tolerance restarted each period, or a
-    fixed-step candidate."""
+           integrator: tuple[str, int, float] = ("dop853", 0, RTOL)) -> np.ndarray:
+    """States ``(len(torques) + 1, nx)``, each torque held a period: DOP853 or Radau (Radau
+    at the reference's tolerance is the reference's own integration) restarted each period,
+    or a fixed-step candidate."""
     from flexarm_env.dynamics.integrate import _single_rhs, simulate
 
-    name, substeps = integrator
+    name, substeps, rtol = integrator
     states = [np.asarray(x0, dtype=float)]
     single = _single_rhs(model)
-    options = ({"method": ADAPTIVE[name], "rtol": RTOL, "atol": ATOL} if name in ADAPTIVE
-               else {"method": name, "substeps": substeps})
+    options = ({"method": ADAPTIVE[name], "rtol": rtol, "atol": rtol * ATOL / RTOL}
+               if name in ADAPTIVE else {"method": name, "substeps": substeps})
     for tau in torques:
         if name == "lawson-rk4":
             states.append(lawson_rk4_period(model, lambda y, tau=tau: single(y, tau),
@@ -160,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="replay only the first seconds [s] (default: the whole episode)")
     parser.add_argument("--dt", type=float, default=0.01, help="the control period [s]")
     parser.add_argument("--integrator", type=parse_integrator, action="append",
-                        help="dop853 (default) or radau at the reference's tolerance, or a "
+                        help="dop853 (default) or radau at the reference's tolerance (or "
+                             "at RTOL: radau@1e-5), or a "
                              "fixed-step candidate with the stiff linear elastic part implicit "
                              "or exact: ros34pw2:SUBSTEPS, lawson-rk4:SUBSTEPS (repeatable: "
                              "rows for each, timed in the same run)")
@@ -182,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     arm = load_env_config("flexarm2bt_v0")[0]
     full = FlexArmModel(arm.with_discretization(modes=None, elements_per_link=ELEMENTS))
     variants = args.variant or [parse_variant(v) for v in DEFAULT_VARIANTS]
-    integrators = args.integrator or [("dop853", 0)]
+    integrators = args.integrator or [("dop853", 0, RTOL)]
     for task in args.task or ("reach", "suppress"):
         torques, expected = reference[f"{task}_torques"], reference[f"{task}_full"]
         if args.duration is not None:
@@ -214,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
                 wall = time.perf_counter() - start
                 angle = np.abs(got[:, :2] - expected[:, :2]).max()
                 error = 100 * np.abs(got[:, 2:] - expected[:, 2:]).max(axis=0) / peak
-                print(f"| {name} | {model.nq - 2} | {':'.join(map(str, integrator))} | "
+                print(f"| {name} | {model.nq - 2} | {integrator_label(integrator)} | "
                       f"{angle:.2e} | " + " | ".join(f"{e:.2f}" for e in error)
                       + f"{speed} {wall:.1f} |", flush=True)
     return 0

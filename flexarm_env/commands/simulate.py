@@ -32,7 +32,8 @@ or Radau where damping gives it real eigenvalues too fast for a fixed explicit s
 --method ros34pw2 --substeps N is a linearly implicit fixed step (Rosenbrock-W) for such
 damped full models: on the FlexArm2BT-v0 arm at 8 elements a link, 12,800 steps a simulated
 second tracked Radau at rtol 1e-9 within 0.23 % of the tip quantities' peaks over two 3 s LQR
-episodes, at 3-10 times less wall time.
+episodes; but Radau at --rtol 1e-4 is as fast or faster and closer still (within 0.02 %),
+so Radau at a loose tolerance is the better choice for the damped full model.
 """
 
 METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4", "ros34pw2")

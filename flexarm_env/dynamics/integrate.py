@@ -147,10 +147,15 @@ class RosenbrockW:
 #: steps a 10 ms period track Radau at rtol 1e-9 over the 3 s LQR episodes of
 #: ``tests/test_env_full_model.py`` within 0.082 % (``suppress``) and 0.23 % (``reach``) of
 #: each output's peak, joint angles within 1.3e-4 rad, at 125-127 s an episode where Radau
-#: took 1081 s for ``suppress``; over their first 0.1 s, in one run, 3.3 and 10 times less wall
-#: time than Radau (``benchmarks/basis_tracking.py --variant 8:full --integrator radau
-#: --integrator ros34pw2:128 --duration 0.1``). numpy; one factorisation ``M + h g D + (h
-#: g)^2 K`` a step.
+#: took 1081 s for ``suppress``. That is Radau at the reference's rtol 1e-9; at matched
+#: accuracy Radau is as fast or faster: over the episodes' first 0.1 s, in one run, Radau at
+#: rtol 1e-4 stays within 0.02 % of the reference (joints 9e-8 rad) in 2.7 s (``reach``) and
+#: 6.3 s (``suppress``), where 128 steps take 7.3 and 7.0 s (within 0.02 % and 0.08 %) and 64
+#: steps 3.5 and 3.6 s (0.08 % and 0.42 %) (``benchmarks/basis_tracking.py --variant 8:full
+#: --integrator radau@1e-4 --integrator ros34pw2:128 --duration 0.1``). So it is not the
+#: analysis path's default; it is the candidate fixed step for a reduced basis with stiff
+#: modes (docs/model_reduction.md), whose step must be fixed. numpy; one factorisation ``M +
+#: h g D + (h g)^2 K`` a step.
 ROS34PW2 = RosenbrockW(
     "ros34pw2",
     a=np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
