@@ -276,9 +276,11 @@ class FlexArmExperiment(ExperimentManager):
 
     def objective(self, trial: Any) -> float:
         """zoo's objective scored by :func:`tuning_score`, with :data:`LOG_STD_INIT_RANGE`
-        (on-policy Gaussian policies) and, for a residual, :data:`RESIDUAL_SCALE_RANGE` added
-        to zoo's sampler. zoo has no hook for either, so its sampler is wrapped for the
-        duration of the trial, and the trial it is given reports scores."""
+        (on-policy Gaussian policies), for a residual :data:`RESIDUAL_SCALE_RANGE`, and for
+        :data:`OFF_POLICY` algorithms :data:`REPLAY_RATIO_RANGE` (which replaces zoo's
+        ``gradient_steps``; the trial keeps the value as a user attribute) added to zoo's
+        sampler. zoo has no hook for these, so its sampler is wrapped for the duration of the
+        trial, and the trial it is given reports scores."""
         from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
 
         zoo_sampler = HYPERPARAMS_SAMPLER[self.algo]
@@ -309,8 +311,10 @@ class FlexArmExperiment(ExperimentManager):
     def load_trial(self, storage: str, study_name: str, trial_id: int | None = None,
                    convert: bool = True) -> dict[str, Any]:
         """zoo's ``load_trial`` (``--trial-id``) for a study of :meth:`objective`: its
-        ``log_std_init`` goes into ``policy_kwargs`` and its ``residual_scale`` becomes the
-        run's (which then needs ``--residual``)."""
+        ``log_std_init`` goes into ``policy_kwargs``, its ``residual_scale`` becomes the
+        run's (which then needs ``--residual``), and its ``replay_ratio`` is passed on for
+        :meth:`read_hyperparameters` to turn into ``gradient_steps`` at the run's
+        ``n_envs``."""
         from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER
 
         params = dict(super().load_trial(storage, study_name, trial_id, convert=False))
