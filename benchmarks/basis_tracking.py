@@ -19,13 +19,15 @@ implicit fixed step against it in the same run). Usage::
 
     python benchmarks/basis_tracking.py [--task suppress] [--variant 5:2,1,1/3,0,1 ...]
         [--duration 1.0] [--reference tests/data/full_model_reference.npz]
-        [--integrator dop853 | radau | radau@1e-5 | ros34pw2:16 | lawson-rk4:8 ...]
+        [--integrator dop853 | radau | radau@1e-5 | ros34pw2:16 | lawson-rk4:8 | qs:300@1e-7 ...]
 
 ``--integrator`` replaces DOP853 by a fixed-step candidate for the env's stepping of a
 larger basis, one whose stiff modes (0.7-4 kHz) an explicit step must resolve: ROS34PW2, a
 Rosenbrock-W method (linearly implicit, L-stable, order 3 with any Jacobian) with the linear
 elastic part as its ``W`` (``integrate.ROS34PW2``, ``simulate(method="ros34pw2")``), or
-Lawson's RK4 with that part propagated exactly (a prototype here). Neither is the env's path.
+Lawson's RK4 with that part propagated exactly (a prototype here); ``qs:CUTOFF_HZ[@RTOL]``
+makes the coordinates whose link mode lies above the cutoff quasi-static
+(:func:`quasi_static_replay`, a prototype). None is the env's path.
 """
 
 from __future__ import annotations
@@ -106,6 +108,76 @@ def lawson_rk4_period(model, rhs, x: np.ndarray, dt: float, substeps: int) -> np
     return x
 
 
+def stiff_coordinates(model, cutoff_hz: float) -> np.ndarray:
+    """Indices (into ``q``) of the elastic coordinates whose link mode lies above
+    `cutoff_hz` (``model.mode_frequencies_hz``)."""
+    index, stiff = 2, []
+    for freqs in model.mode_frequencies_hz:
+        stiff += [index + j for j, f in enumerate(freqs) if f > cutoff_hz]
+        index += len(freqs)
+    return np.array(stiff, dtype=int)
+
+
+def quasi_static_replay(model, x0: np.ndarray, torques: np.ndarray, dt: float,
+                        cutoff_hz: float, rtol: float) -> np.ndarray:
+    """A prototype: the coordinates of :func:`stiff_coordinates` quasi-static, the rest
+    integrated by DOP853 (at `rtol`, atol in the reference's ratio), each torque held a
+    period; states ``(len(torques) + 1, nx)`` with the stiff rates 0.
+
+    The stiff coordinates ``q_s`` carry no dynamics of their own: at every right-hand side
+    they are solved (Newton, their acceleration Jacobian by finite differences in one batch)
+    so that their accelerations vanish with their rates held at 0, i.e. ``M_sd qdd_d = F_s``
+    and ``M_dd qdd_d = F_d``: their static response to the stiffness, gravity and the soft
+    coordinates' inertial loads (singular perturbation; the stiff modes' own inertia dropped).
+    """
+    from scipy.integrate import solve_ivp
+
+    from flexarm_env.dynamics import kernel
+
+    nq = model.nq
+    stiff = stiff_coordinates(model, cutoff_hz)
+    soft = np.setdiff1d(np.arange(nq), stiff)
+    params = kernel.params(model)
+    q_s = np.array(x0[stiff], dtype=float)
+    eps = 1e-7 * max(1e-6, float(np.abs(x0[2:nq]).max()))
+
+    def full_state(y):
+        x = np.zeros(2 * nq)
+        x[soft], x[nq + soft], x[stiff] = y[:soft.size], y[soft.size:], q_s
+        return x
+
+    def accelerations(y, tau):
+        nonlocal q_s
+        for _ in range(8):
+            x = full_state(y)
+            X = np.repeat(x[None], 1 + stiff.size, axis=0)
+            X[1 + np.arange(stiff.size), stiff] += eps
+            A = kernel.rhs_batch(X, np.broadcast_to(tau, (X.shape[0], 2)), params)[:, nq:]
+            residual = A[0, stiff]
+            jac = ((A[1:, stiff] - residual) / eps).T
+            delta = np.linalg.solve(jac, residual)
+            q_s = q_s - delta
+            if np.abs(delta).max() <= 1e-12 * max(1e-9, float(np.abs(q_s).max())):
+                break
+        x = full_state(y)
+        return kernel.rhs_batch(x[None], np.asarray(tau, dtype=float)[None], params)[0, nq:]
+
+    y = np.concatenate([x0[soft], x0[nq + soft]])
+    states = [full_state(y)]
+    for tau in torques:
+        tau = np.asarray(tau, dtype=float)
+
+        def fun(t, y, tau=tau):
+            return np.concatenate([y[soft.size:], accelerations(y, tau)[soft]])
+
+        sol = solve_ivp(fun, (0.0, dt), y, method="DOP853", rtol=rtol,
+                        atol=rtol * ATOL / RTOL)
+        y = sol.y[:, -1]
+        accelerations(y, tau)  # q_s at the period's end
+        states.append(full_state(y))
+    return np.array(states)
+
+
 #: The adaptive integrators, at the reference's tolerance or ``NAME@RTOL``'s (atol in the
 #: reference's ratio to rtol): ``solve_ivp``'s method names.
 ADAPTIVE = {"dop853": "DOP853", "radau": "Radau"}
@@ -117,6 +189,14 @@ def parse_integrator(text: str) -> tuple[str, int, float]:
     """``(name, 0, rtol)`` of an adaptive ``NAME`` or ``NAME@RTOL`` (:data:`ADAPTIVE`), or
     ``(name, substeps, nan)`` of ``NAME:SUBSTEPS`` (:data:`FIXED_STEP`)."""
     name, _, count = text.partition(":")
+    if name == "qs":  # qs:CUTOFF_HZ[@RTOL], the quasi-static prototype
+        cutoff, _, tolerance = count.partition("@")
+        try:
+            rtol = float(tolerance) if tolerance else RTOL
+            if cutoff.isdigit() and int(cutoff) > 0 and 0.0 < rtol < 1.0:
+                return name, int(cutoff), rtol
+        except ValueError:
+            pass
     adaptive, _, tolerance = name.partition("@")
     if adaptive in ADAPTIVE and not count:
         try:
@@ -128,13 +208,15 @@ def parse_integrator(text: str) -> tuple[str, int, float]:
     if name in FIXED_STEP and count.isdigit() and int(count) > 0:
         return name, int(count), np.nan
     raise argparse.ArgumentTypeError(
-        f"expected dop853 or radau (@RTOL, 0 < RTOL < 1, optional), or one of "
-        f"{', '.join(FIXED_STEP)} as NAME:SUBSTEPS, got {text!r}")
+        f"expected dop853 or radau (@RTOL, 0 < RTOL < 1, optional), one of "
+        f"{', '.join(FIXED_STEP)} as NAME:SUBSTEPS, or qs:CUTOFF_HZ[@RTOL], got {text!r}")
 
 
 def integrator_label(integrator: tuple[str, int, float]) -> str:
     """How a table row names `integrator`: ``radau@1e-09``, ``ros34pw2:128``."""
     name, substeps, rtol = integrator
+    if name == "qs":
+        return f"qs:{substeps} Hz@{rtol:g}"
     return f"{name}:{substeps}" if substeps else f"{name}@{rtol:g}"
 
 
@@ -146,6 +228,9 @@ def replay(model, x0: np.ndarray, torques: np.ndarray, dt: float,
     from flexarm_env.dynamics.integrate import _single_rhs, simulate
 
     name, substeps, rtol = integrator
+    if name == "qs":
+        return quasi_static_replay(model, np.asarray(x0, dtype=float), torques, dt, substeps,
+                                   rtol)
     states = [np.asarray(x0, dtype=float)]
     single = _single_rhs(model)
     options = ({"method": ADAPTIVE[name], "rtol": rtol, "atol": rtol * ATOL / RTOL}
@@ -177,8 +262,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="dop853 (default) or radau at the reference's tolerance (or "
                              "at RTOL: radau@1e-5), or a "
                              "fixed-step candidate with the stiff linear elastic part implicit "
-                             "or exact: ros34pw2:SUBSTEPS, lawson-rk4:SUBSTEPS (repeatable: "
-                             "rows for each, timed in the same run)")
+                             "or exact: ros34pw2:SUBSTEPS, lawson-rk4:SUBSTEPS, or the "
+                             "stiff modes above CUTOFF_HZ quasi-static: qs:CUTOFF_HZ[@RTOL] "
+                             "(repeatable: rows for each, timed in the same run)")
     args = parser.parse_args(argv)
 
     from flexarm_env.dynamics.kinematics import transfer_state
