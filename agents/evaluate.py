@@ -348,7 +348,7 @@ def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
 
         from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
 
-        dummy = FlexArmSB3VecEnv(num_envs=1, config=_config_of(env_id), **env_kwargs)
+        dummy = FlexArmSB3VecEnv(num_envs=1, **{"config": _config_of(env_id), **env_kwargs})
         normalizer = VecNormalize.load(norm_path, dummy)
         normalizer.training = False
         normalizer.norm_reward = False
@@ -553,12 +553,14 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
              task: str | None = None, episodes: int = 20, seed: int = 0,
              controller_config: Any = None, deterministic: bool = True,
-             verbose: bool = True, mpc_config: Any = None
+             verbose: bool = True, mpc_config: Any = None, plant_config: Any = None
              ) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
     """Run every policy on the same seeded episodes; returns ``(results, traces)``.
 
     `controller_config` and `mpc_config` default to the shipped ``configs/lqr.yaml`` and
-    ``configs/mpc.yaml`` entries of `env_id`.
+    ``configs/mpc.yaml`` entries of `env_id`. `plant_config` (an arm config or its YAML path)
+    replaces the env's arm, with the env's settings: the SB3 agents act on it as trained (on
+    the env's own arm), the model-based controllers are designed on it.
     """
     import gymnasium as gym
 
@@ -566,6 +568,8 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
     from agents.controller_config import load_controller_config
 
     env_kwargs: dict[str, Any] = {} if task is None else {"task": task}
+    if plant_config is not None:
+        env_kwargs["config"] = plant_config
     if controller_config is None:
         controller_config = load_controller_config(env_id)
     if mpc_config is None and any(p.kind.startswith("mpc") for p in policies):
@@ -577,6 +581,7 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
     labels = _labels(policies)
     results: dict[str, Any] = {
         "env_id": env_id,
+        "plant_config": None if plant_config is None else str(plant_config),
         "task": str(venv.unwrapped.settings.task),
         "episodes": episodes,
         "seed": seed,
@@ -664,6 +669,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="LQR/PD settings keyed by env id (default configs/lqr.yaml)")
     parser.add_argument("--mpc-config", default=None, metavar="YAML",
                         help="MPC settings keyed by env id (default configs/mpc.yaml)")
+    parser.add_argument("--plant-config", default=None, metavar="YAML",
+                        help="an arm config to evaluate on instead of the env's own (its "
+                             "env settings kept): SB3 agents act as trained, the model-based "
+                             "controllers are designed on it")
     parser.add_argument("--stochastic", action="store_true",
                         help="sample SB3 actions instead of the deterministic ones")
     parser.add_argument("--no-plots", action="store_true", help="skip episode.png and "
@@ -732,8 +741,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         results, traces = evaluate(policies, args.env, args.task, args.episodes, args.seed,
                                    controller, deterministic=not args.stochastic,
-                                   mpc_config=mpc)
-    except (ValueError, ConfigError) as exc:
+                                   mpc_config=mpc, plant_config=args.plant_config)
+    except (ValueError, ConfigError, OSError) as exc:
         raise UserError(str(exc)) from None
     results["command"] = "python -m agents.evaluate " + " ".join(_quote(a) for a in args.argv)
     os.makedirs(out, exist_ok=True)

@@ -143,7 +143,9 @@ def write_markdown(results: dict[str, Any], path: str) -> None:
     text = (f"# {results['env_id']} evaluation: task `{results['task']}`\n\n"
             f"{results['episodes']} episodes, seeds {results['seed']} to "
             f"{results['seed'] + results['episodes'] - 1}, "
-            f"{results['max_episode_steps']} steps of {results['control_period']} s.\n"
+            f"{results['max_episode_steps']} steps of {results['control_period']} s"
+            + (f", on the arm of `{results['plant_config']}`" if results.get("plant_config")
+               else "") + ".\n"
             "Mean ± std over episodes; settling time over the episodes that end in success "
             "(their count in parentheses when not all do); Terminated: share of episodes "
             "ended by the env's validity limits; Length: mean steps; Time/action: median "

@@ -43,6 +43,36 @@ def test_every_shipped_agent_loads_by_name_and_runs_an_episode(name):
     assert summary["length_mean"] > 0
 
 
+def test_agents_are_evaluated_on_another_plant_as_trained(tmp_path):
+    """``evaluate(plant_config=...)`` (``--plant-config``): the episodes run on that arm
+    (here the env arm with a 70 g payload instead of 50 g) for every policy, a shipped
+    network acting on it as trained."""
+    import yaml
+
+    from agents.report import write_markdown
+    from flexarm_env.envs.settings import CONFIG_DIR
+
+    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+    data["payload"]["mass"] = 0.07
+    plant = tmp_path / "plant.yaml"
+    plant.write_text(yaml.safe_dump(data))
+    policies = [parse_policy(p) for p in ("lqr", "distilled-reach")]
+    results, _ = evaluate(policies, task="reach", episodes=2, seed=0, verbose=False,
+                          plant_config=str(plant))
+    assert results["plant_config"] == str(plant)
+    own, _ = evaluate(policies[1:], task="reach", episodes=2, seed=0, verbose=False)
+    assert own["plant_config"] is None
+    # the same network on another arm gives other episodes
+    moved = results["policies"]["distilled-reach"]["summary"]["return_mean"]
+    assert moved != own["policies"]["distilled-reach"]["summary"]["return_mean"]
+    # every policy's episodes run on the plant, not on the env arm
+    lqr_own, _ = evaluate(policies[:1], task="reach", episodes=2, seed=0, verbose=False)
+    assert (results["policies"]["lqr"]["summary"]["return_mean"]
+            != lqr_own["policies"]["lqr"]["summary"]["return_mean"])
+    write_markdown(results, str(tmp_path / "results.md"))
+    assert f"on the arm of `{plant}`" in (tmp_path / "results.md").read_text()
+
+
 @pytest.mark.parametrize("name", sorted(AGENTS))
 def test_every_shipped_agent_replays_in_rl_zoo3_enjoy(name):
     agent = AGENTS[name]

@@ -14,9 +14,12 @@ meets them (``benchmarks/basis_tracking.py``; docs/model_reduction.md).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 from full_model_reference import DATA, full_model, full_model_run, outputs
 
 import flexarm_env  # noqa: F401 - registers the ids
@@ -101,6 +104,46 @@ def test_suppress_tracks_the_full_fe_model(reference):
     assert angle < ANGLE_TOLERANCE
     for name in IN_PLANE + OUT_OF_PLANE:
         assert relative[name] < PEAK_FRACTION, (name, relative)
+
+
+FINE_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "flexarm2bt_v0_fine.yaml"
+
+
+def test_the_fine_plant_config_is_the_default_arm_but_for_its_modes():
+    default = yaml.safe_load((FINE_CONFIG.parent / "flexarm2bt_v0.yaml").read_text())
+    fine = yaml.safe_load(FINE_CONFIG.read_text())
+    assert {k for k in default if default[k] != fine[k]} == {"name", "description",
+                                                              "discretization"}
+    default["discretization"].pop("modes")
+    modes = fine["discretization"].pop("modes")
+    assert fine["discretization"] == default["discretization"]
+    assert sum(sum(link.values()) for link in modes) == 19
+
+
+@pytest.mark.slow
+def test_the_fine_plant_tracks_the_full_fe_model_on_suppress(reference):
+    """``configs/flexarm2bt_v0_fine.yaml`` (19 coordinates) through the env's own stepping
+    (RK8, its automatic 103 substeps), from the reference's start mapped onto its basis.
+    Measured: every tip quantity within 1.74 % of its peak (the criterion's 2 % met), joint
+    angles within 1.05e-3 rad. That misses the 1e-3 criterion by 5 %; the bound here, 2e-3, is
+    a regression bound on a 180-fold improvement over the default arm (0.19 rad), not the
+    criterion."""
+    from flexarm_env.dynamics.kinematics import transfer_state
+
+    env = gym.make("FlexArm2BT-v0", config=str(FINE_CONFIG), task="suppress").unwrapped
+    env.reset(seed=4)
+    assert env.model.nq - 2 == 19 and env.core.stepper.substeps == 103
+    env.set_state(transfer_state(full_model("FlexArm2BT-v0"), env.model,
+                                 reference["suppress_start"]))
+    states = [env.get_state().copy()]
+    for tau in reference["suppress_torques"]:
+        env.step((tau / env.torque_limits).astype(np.float32))
+        states.append(env.get_state().copy())
+    got, full = outputs(env.model, np.array(states)), reference["suppress_full"]
+    peak = np.abs(full[:, 2:]).max(axis=0)
+    relative = np.abs(got[:, 2:] - full[:, 2:]).max(axis=0) / peak
+    assert np.all(relative < PEAK_FRACTION), dict(zip(LABELS, relative, strict=True))
+    assert np.abs(got[:, :2] - full[:, :2]).max() < 2 * ANGLE_TOLERANCE
 
 
 def test_stored_reference_is_what_its_integration_gives(reference):
