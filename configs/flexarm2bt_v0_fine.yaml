@@ -1,5 +1,5 @@
 # The FlexArm2BT-v0 arm with a 19-coordinate reduced basis: a higher-fidelity plant to
-# evaluate controllers on, not to train on (its physics costs about 25 times the default's).
+# evaluate controllers on, not to train on (a step takes 41 times the default arm's).
 #
 # Everything but discretization.modes is configs/flexarm2bt_v0.yaml's (keep the two in step).
 # Measured (2026-12-22, the env's own stepping: RK8 at its automatic 103 substeps a 10 ms
@@ -9,8 +9,9 @@
 #   angles within 1.05e-3 rad, every tip quantity within 1.74 % of its peak (the default arm's
 #   8 coordinates: 0.19 rad, up to 114 %); `reach` 3 s: joints 4.1e-4 rad, every quantity within
 #   0.16 % but link 2's twist (17 % of a 8.9e-5 rad peak).
-# - cost: a 3 s episode in 21-23 s on one core of a shared 2-core machine (single env);
-#   batched envs run it in SIMD blocks like any other basis.
+# - cost: a single-env step takes 41 times the default arm's (61.5 against 1.50 ms, one run,
+#   medians of 5, a shared 2-core machine); a 3 s episode 21-23 s. Batched envs run it in
+#   SIMD blocks like any other basis.
 # Use: gym.make("FlexArm2BT-v0", config="configs/flexarm2bt_v0_fine.yaml"), or
 # python -m agents.evaluate --plant-config configs/flexarm2bt_v0_fine.yaml ... (SB3 agents
 # trained on the default arm act on this one; the model-based baselines are designed on it).
