@@ -353,6 +353,9 @@ def test_evaluate_bad_input_is_one_line_and_overwrites_nothing(tmp_path):
                        "--out", out, "--force"), "defined on task 'suppress' only")
     one_line_error(run("agents.evaluate", "--policy", "zero", "--env", "Nope-v0", *EVAL,
                        "--out", out), "unknown env id 'Nope-v0'")
+    one_line_error(run("agents.evaluate", "--policy", "zero", *EVAL, "--plant-config",
+                       tmp_path / "missing.yaml", "--out", out, "--force"),
+                   "configuration file not found")
     one_line_error(run("agents.evaluate", "--policy", "zero", *EVAL, "--out", out),
                    "exists", "--force")
     assert (out / "results.json").read_bytes() == before
@@ -365,7 +368,8 @@ def test_evaluate_bad_input_is_one_line_and_overwrites_nothing(tmp_path):
 def test_evaluate_help():
     proc = run("agents.evaluate", "--help")
     assert proc.returncode == 0
-    for word in ("--policy", "--task", "--episodes", "--seed", "--out", "lqr-output", "pd",
+    for word in ("--policy", "--task", "--episodes", "--seed", "--out", "--plant-config",
+                 "lqr-output", "pd",
                  "optimal",
                  "ppo:PATH", "sac:PATH"):
         assert word in proc.stdout
