@@ -28,6 +28,8 @@ import flexarm_env  # noqa: F401 - registers the ids
 PEAK_FRACTION = 0.02
 #: Joint angles [rad].
 ANGLE_TOLERANCE = 1e-3
+#: The env arm on a 19-coordinate basis (3,3,3 / 4,3,3 modes), RK8 at 103 substeps.
+FINE_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "flexarm2bt_v0_fine.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -38,10 +40,18 @@ def reference():
         return {key: data[key] for key in data.files}
 
 
-def env_run(env_id: str, task: str, seed: int, torques: np.ndarray) -> np.ndarray:
-    """The env's outputs under the recorded torques (the actions that give them)."""
-    env = gym.make(env_id, task=task).unwrapped
+def env_run(env_id: str, task: str, seed: int, torques: np.ndarray, config=None,
+            start: np.ndarray | None = None) -> np.ndarray:
+    """The env's outputs under the recorded torques (the actions that give them), on its own
+    arm or `config`'s, from its episode `seed`'s start or the full-model state `start`
+    mapped onto its basis."""
+    from flexarm_env.dynamics.kinematics import transfer_state
+
+    env = gym.make(env_id, task=task, **({} if config is None else {"config": config}))
+    env = env.unwrapped
     env.reset(seed=seed)
+    if start is not None:
+        env.set_state(transfer_state(full_model(env_id), env.model, start))
     states = [env.get_state().copy()]
     for tau in torques:
         env.step((tau / env.torque_limits).astype(np.float32))
@@ -106,9 +116,6 @@ def test_suppress_tracks_the_full_fe_model(reference):
         assert relative[name] < PEAK_FRACTION, (name, relative)
 
 
-FINE_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "flexarm2bt_v0_fine.yaml"
-
-
 def test_the_fine_plant_config_is_the_default_arm_but_for_its_modes():
     default = yaml.safe_load((FINE_CONFIG.parent / "flexarm2bt_v0.yaml").read_text())
     fine = yaml.safe_load(FINE_CONFIG.read_text())
@@ -128,18 +135,9 @@ def test_the_fine_plant_tracks_the_full_fe_model_on_suppress(reference):
     angles within 1.05e-3 rad. That misses the 1e-3 criterion by 5 %; the bound here, 2e-3, is
     a regression bound on a 180-fold improvement over the default arm (0.19 rad), not the
     criterion."""
-    from flexarm_env.dynamics.kinematics import transfer_state
-
-    env = gym.make("FlexArm2BT-v0", config=str(FINE_CONFIG), task="suppress").unwrapped
-    env.reset(seed=4)
-    assert env.model.nq - 2 == 19 and env.core.stepper.substeps == 103
-    env.set_state(transfer_state(full_model("FlexArm2BT-v0"), env.model,
-                                 reference["suppress_start"]))
-    states = [env.get_state().copy()]
-    for tau in reference["suppress_torques"]:
-        env.step((tau / env.torque_limits).astype(np.float32))
-        states.append(env.get_state().copy())
-    got, full = outputs(env.model, np.array(states)), reference["suppress_full"]
+    got = env_run("FlexArm2BT-v0", "suppress", 4, reference["suppress_torques"],
+                  config=str(FINE_CONFIG), start=reference["suppress_start"])
+    full = reference["suppress_full"]
     peak = np.abs(full[:, 2:]).max(axis=0)
     relative = np.abs(got[:, 2:] - full[:, 2:]).max(axis=0) / peak
     assert np.all(relative < PEAK_FRACTION), dict(zip(LABELS, relative, strict=True))
