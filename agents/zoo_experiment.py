@@ -285,8 +285,9 @@ class FlexArmExperiment(ExperimentManager):
 
         zoo_sampler = HYPERPARAMS_SAMPLER[self.algo]
 
-        def sampler(trial: Any, *args: Any) -> dict[str, Any]:
-            params = zoo_sampler(trial, *args)
+        def sampler(trial: Any, n_actions: int, n_envs: int,
+                    additional_args: dict[str, Any]) -> dict[str, Any]:
+            params = zoo_sampler(trial, n_actions, n_envs, additional_args)
             if self.algo in GAUSSIAN_ON_POLICY:
                 params["policy_kwargs"] = {**params.get("policy_kwargs", {}),
                                            "log_std_init": trial.suggest_float(
@@ -295,7 +296,6 @@ class FlexArmExperiment(ExperimentManager):
                 self.residual_scale = trial.suggest_float(
                     "residual_scale", *RESIDUAL_SCALE_RANGE, log=True)
             if self.algo in OFF_POLICY:
-                n_envs = args[1]
                 ratio = trial.suggest_float("replay_ratio", *REPLAY_RATIO_RANGE, log=True)
                 params["gradient_steps"] = gradient_steps_for(ratio, params["train_freq"], n_envs)
                 trial.set_user_attr("gradient_steps", params["gradient_steps"])

@@ -188,23 +188,21 @@ FIXED_STEP = ("ros34pw2", "lawson-rk4")
 def parse_integrator(text: str) -> tuple[str, int, float]:
     """``(name, 0, rtol)`` of an adaptive ``NAME`` or ``NAME@RTOL`` (:data:`ADAPTIVE`), or
     ``(name, substeps, nan)`` of ``NAME:SUBSTEPS`` (:data:`FIXED_STEP`)."""
+    def tolerance(text: str) -> float:  # "" -> the reference's; nan where not in (0, 1)
+        try:
+            rtol = float(text) if text else RTOL
+        except ValueError:
+            return np.nan
+        return rtol if 0.0 < rtol < 1.0 else np.nan
+
     name, _, count = text.partition(":")
     if name == "qs":  # qs:CUTOFF_HZ[@RTOL], the quasi-static prototype
-        cutoff, _, tolerance = count.partition("@")
-        try:
-            rtol = float(tolerance) if tolerance else RTOL
-            if cutoff.isdigit() and int(cutoff) > 0 and 0.0 < rtol < 1.0:
-                return name, int(cutoff), rtol
-        except ValueError:
-            pass
-    adaptive, _, tolerance = name.partition("@")
-    if adaptive in ADAPTIVE and not count:
-        try:
-            rtol = float(tolerance) if tolerance else RTOL
-        except ValueError:
-            rtol = np.nan
-        if 0.0 < rtol < 1.0:
-            return adaptive, 0, rtol
+        cutoff, _, rtol = count.partition("@")
+        if cutoff.isdigit() and int(cutoff) > 0 and np.isfinite(tolerance(rtol)):
+            return name, int(cutoff), tolerance(rtol)
+    adaptive, _, rtol = name.partition("@")
+    if adaptive in ADAPTIVE and not count and np.isfinite(tolerance(rtol)):
+        return adaptive, 0, tolerance(rtol)
     if name in FIXED_STEP and count.isdigit() and int(count) > 0:
         return name, int(count), np.nan
     raise argparse.ArgumentTypeError(

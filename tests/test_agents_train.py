@@ -98,6 +98,23 @@ def test_agents_train_dummy_vec_env_with_a_residual(tmp_path):
 
 
 # ---------------------------------------------------------------------------- Optuna
+def add_finished_trial(study, params):
+    """A completed trial (value 0) of `study` with exactly `params`, each in a distribution
+    of its type around its value, as if a sampler had drawn them."""
+    import optuna
+
+    def distribution(value):
+        if isinstance(value, str):
+            return optuna.distributions.CategoricalDistribution([value])
+        if isinstance(value, int):
+            return optuna.distributions.IntDistribution(value - 1, value + 1)
+        return optuna.distributions.FloatDistribution(value - 1, value + 1)
+
+    study.add_trial(optuna.trial.create_trial(
+        params=params, distributions={k: distribution(v) for k, v in params.items()},
+        value=0.0))
+
+
 def test_two_optuna_workers_complete_distinct_trials_of_one_study(tmp_path):
     import optuna
 
@@ -204,15 +221,8 @@ def test_a_tuned_off_policy_trial_sets_gradient_steps_from_its_replay_ratio(tmp_
     study = optuna.create_study(storage=storage, study_name="t", direction="maximize")
     params = {"one_minus_gamma": 0.01, "batch_size_pow": 7, "learning_rate": 3e-4,
               "train_freq": 3, "tau": 0.02, "net_arch": "small", "replay_ratio": 0.5}
-    distributions = {k: (optuna.distributions.CategoricalDistribution([v])
-                         if isinstance(v, str) else
-                         optuna.distributions.IntDistribution(v - 1, v + 1)
-                         if isinstance(v, int) else
-                         optuna.distributions.FloatDistribution(v - 1, v + 1))
-                     for k, v in params.items()}
     for _ in range(2):  # zoo skips --trial-id 0
-        study.add_trial(optuna.trial.create_trial(params=params, distributions=distributions,
-                                                  value=0.0))
+        add_finished_trial(study, params)
 
     def hyperparameters(**custom):
         experiment = FlexArmExperiment(
@@ -281,12 +291,7 @@ def test_a_tuned_trial_sets_the_residual_scale_and_the_initial_action_noise(tmp_
               "one_minus_gae_lambda": 0.05, "learning_rate": 1e-4, "ent_coef": 1e-6,
               "clip_range": 0.2, "n_epochs": 5, "max_grad_norm": 0.5, "net_arch": "tiny",
               "activation_fn": "tanh", "log_std_init": -2.25, "residual_scale": 0.4}
-    distributions = {k: (optuna.distributions.CategoricalDistribution([v])
-                         if isinstance(v, str) else
-                         optuna.distributions.FloatDistribution(v - 1, v + 1))
-                     for k, v in params.items()}
-    study.add_trial(optuna.trial.create_trial(params=params, distributions=distributions,
-                                              value=0.0))
+    add_finished_trial(study, params)
 
     def experiment(residual):
         return FlexArmExperiment(argparse.Namespace(), out=str(tmp_path / "run"), algo="ppo",
