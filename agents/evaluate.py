@@ -10,6 +10,14 @@ reset with ``seed`` (arm ``i`` gets seed ``seed + i``, the episode a single env 
 seed would give). Each arm's first episode is recorded, up to its end (termination or the time
 limit).
 
+``--plant-config YAML`` runs the episodes on another arm (with the env's settings): the
+model-based controllers are designed on it, the SB3 agents act as trained on the env's own
+arm. ``--hold-unmodelled`` feeds those agents 0 in the observation entries that the env's own
+arm cannot produce (:func:`unmodelled_on_own_arm`: on FlexArm2BT-v0 link 2's out-of-plane
+deflection and rate, which its basis has no coordinate for), the value they always had in
+training; without it a plant whose link 2 sags out of plane shows them an input they never
+saw.
+
 Policies
     ``lqr``          full-state LQR (privileged: reads the model state), :mod:`agents.lqr`
     ``lqr-output``   the same gain on a steady-state Kalman filter of the observations
@@ -205,14 +213,18 @@ class SB3Agent:
     last `frame_stack` normalised observations, oldest first, zero-filled at an episode's
     start: what rl_zoo3's test env (``VecNormalize`` then ``VecFrameStack``) gives the model.
     `episode_start` marks the arms whose episode begins with this observation (``None``: all).
+    `held` (a bool mask by observation entry, or None) marks entries fed to the model as 0
+    whatever the env gives: those its training arm could not produce
+    (:func:`unmodelled_on_own_arm`), so that on another arm the model sees them as in training.
     """
 
     def __init__(self, model: Any, normalizer: Any, deterministic: bool = True,
-                 frame_stack: int = 1):
+                 frame_stack: int = 1, held: Any = None):
         self.model = model
         self.normalizer = normalizer
         self.deterministic = deterministic
         self.frame_stack = int(frame_stack)
+        self.held = None if held is None or not np.any(held) else np.asarray(held, bool)
         self._stack: np.ndarray | None = None
         #: ``(mean, std, clip)`` of frozen ``VecNormalize`` statistics, computed once and
         #: applied with VecNormalize's own arithmetic; None without them.
@@ -225,6 +237,9 @@ class SB3Agent:
     def inputs(self, observation: Any, episode_start: Any = None) -> np.ndarray:
         """The model's input for `observation` (normalised and stacked); advances the stack."""
         obs = np.asarray(observation, dtype=np.float32)
+        if self.held is not None:
+            obs = obs.copy()
+            obs[..., self.held] = 0.0
         if self.observation_scaling is not None:
             mean, std, clip = self.observation_scaling
             obs = np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
@@ -318,9 +333,10 @@ def saved_residual(model_path: str) -> tuple[str | None, float, float | None]:
 
 
 def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
-                   observation_space: Any, deterministic: bool = True) -> SB3Agent:
+                   observation_space: Any, deterministic: bool = True,
+                   held: Any = None) -> SB3Agent:
     """Load a ``ppo:``/``sac:``/``tqc:`` policy (raises :class:`UserError` for a missing or
-    incompatible model)."""
+    incompatible model); `held` as in :class:`SB3Agent`."""
     from stable_baselines3 import PPO, SAC
 
     model_path, norm_path = resolve_model(spec)
@@ -352,7 +368,7 @@ def load_sb3_agent(spec: PolicySpec, env_id: str, env_kwargs: dict[str, Any],
         normalizer = VecNormalize.load(norm_path, dummy)
         normalizer.training = False
         normalizer.norm_reward = False
-    return SB3Agent(model, normalizer, deterministic, frame_stack)
+    return SB3Agent(model, normalizer, deterministic, frame_stack, held)
 
 
 def _config_of(env_id: str) -> Any:
@@ -361,10 +377,24 @@ def _config_of(env_id: str) -> Any:
     return gym.spec(env_id).kwargs.get("config")
 
 
+def unmodelled_on_own_arm(env_id: str) -> np.ndarray:
+    """The observation entries identically 0 on `env_id`'s own arm (a bool mask,
+    :func:`flexarm_env.envs.core.unmodelled_observations`): inputs a network trained on that
+    arm never saw vary."""
+    from flexarm_env.dynamics.model import FlexArmModel
+    from flexarm_env.envs.core import unmodelled_observations
+    from flexarm_env.envs.physics import deflection_matrix
+    from flexarm_env.envs.settings import load_env_config
+
+    arm, _ = load_env_config(_config_of(env_id))
+    return unmodelled_observations(deflection_matrix(FlexArmModel(arm)))
+
+
 def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str, Any],
                  controller_config: Any, deterministic: bool = True,
-                 mpc_config: Any = None) -> Any:
-    """The ``predict`` policy of `spec` for the batched env `venv`."""
+                 mpc_config: Any = None, held: Any = None) -> Any:
+    """The ``predict`` policy of `spec` for the batched env `venv` (`held`: the observation
+    entries an SB3 agent gets as 0, :class:`SB3Agent`)."""
     from agents.baselines import PDPolicy, ZeroPolicy
     from agents.lqr import FullStateLQR, OutputFeedbackLQR
 
@@ -390,7 +420,7 @@ def build_policy(spec: PolicySpec, venv: Any, env_id: str, env_kwargs: dict[str,
         except ValueError as exc:
             raise UserError(f"policy 'optimal': {exc}") from None
     agent = load_sb3_agent(spec, env_id, env_kwargs, venv.single_observation_space,
-                           deterministic)
+                           deterministic, held)
     residual, scale, fade = saved_residual(resolve_model(spec)[0])
     if residual == "lqr":
         from agents.residual import ResidualLaw, baseline_lqr
@@ -553,19 +583,24 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
              task: str | None = None, episodes: int = 20, seed: int = 0,
              controller_config: Any = None, deterministic: bool = True,
-             verbose: bool = True, mpc_config: Any = None, plant_config: Any = None
+             verbose: bool = True, mpc_config: Any = None, plant_config: Any = None,
+             hold_unmodelled: bool = False
              ) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
     """Run every policy on the same seeded episodes; returns ``(results, traces)``.
 
     `controller_config` and `mpc_config` default to the shipped ``configs/lqr.yaml`` and
     ``configs/mpc.yaml`` entries of `env_id`. `plant_config` (an arm config or its YAML path)
     replaces the env's arm, with the env's settings: the SB3 agents act on it as trained (on
-    the env's own arm), the model-based controllers are designed on it.
+    the env's own arm), the model-based controllers are designed on it. With
+    `hold_unmodelled`, the SB3 agents get 0 in the observation entries that the env's own arm
+    cannot produce (:func:`unmodelled_on_own_arm`; link 2's out-of-plane deflection and rate
+    on FlexArm2BT-v0), as in training, whatever the plant gives there.
     """
     import gymnasium as gym
 
     import flexarm_env  # noqa: F401 - registers the ids
     from agents.controller_config import load_controller_config
+    from flexarm_env.envs.core import OBSERVATION_LABELS
 
     env_kwargs: dict[str, Any] = {} if task is None else {"task": task}
     if plant_config is not None:
@@ -579,9 +614,12 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
     venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode="vector_entry_point",
                         **env_kwargs)
     labels = _labels(policies)
+    held = unmodelled_on_own_arm(env_id) if hold_unmodelled else None
     results: dict[str, Any] = {
         "env_id": env_id,
         "plant_config": None if plant_config is None else str(plant_config),
+        "held_observations": ([] if held is None else
+                              [OBSERVATION_LABELS[i] for i in np.flatnonzero(held)]),
         "task": str(venv.unwrapped.settings.task),
         "episodes": episodes,
         "seed": seed,
@@ -593,7 +631,7 @@ def evaluate(policies: Sequence[PolicySpec], env_id: str = "FlexArm2BT-v0",
     }
     traces = {}
     built = [(label, build_policy(spec, venv, env_id, env_kwargs, controller_config,
-                                  deterministic, mpc_config), spec)
+                                  deterministic, mpc_config, held), spec)
              for label, spec in zip(labels, policies, strict=True)]
     for label, policy, spec in built:
         start = time.perf_counter()
@@ -673,6 +711,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="an arm config to evaluate on instead of the env's own (its "
                              "env settings kept): SB3 agents act as trained, the model-based "
                              "controllers are designed on it")
+    parser.add_argument("--hold-unmodelled", action="store_true",
+                        help="feed the SB3 agents 0 in the observation entries the env's own "
+                             "arm cannot produce (FlexArm2BT-v0: link 2's out-of-plane "
+                             "deflection and rate), as in their training, whatever the plant "
+                             "gives there")
     parser.add_argument("--stochastic", action="store_true",
                         help="sample SB3 actions instead of the deterministic ones")
     parser.add_argument("--no-plots", action="store_true", help="skip episode.png and "
@@ -741,7 +784,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         results, traces = evaluate(policies, args.env, args.task, args.episodes, args.seed,
                                    controller, deterministic=not args.stochastic,
-                                   mpc_config=mpc, plant_config=args.plant_config)
+                                   mpc_config=mpc, plant_config=args.plant_config,
+                                   hold_unmodelled=args.hold_unmodelled)
     except (ValueError, ConfigError, OSError) as exc:
         raise UserError(str(exc)) from None
     results["command"] = "python -m agents.evaluate " + " ".join(_quote(a) for a in args.argv)

@@ -145,7 +145,10 @@ def write_markdown(results: dict[str, Any], path: str) -> None:
             f"{results['seed'] + results['episodes'] - 1}, "
             f"{results['max_episode_steps']} steps of {results['control_period']} s"
             + (f", on the arm of `{results['plant_config']}`" if results.get("plant_config")
-               else "") + ".\n"
+               else "")
+            + (", SB3 agents' inputs " + ", ".join(f"`{name}`" for name in
+                                                  results["held_observations"])
+               + " held at 0" if results.get("held_observations") else "") + ".\n"
             "Mean ± std over episodes; settling time over the episodes that end in success "
             "(their count in parentheses when not all do); Terminated: share of episodes "
             "ended by the env's validity limits; Length: mean steps; Time/action: median "

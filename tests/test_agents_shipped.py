@@ -73,6 +73,56 @@ def test_agents_are_evaluated_on_another_plant_as_trained(tmp_path):
     assert f"on the arm of `{plant}`" in (tmp_path / "results.md").read_text()
 
 
+def test_held_entries_reach_the_model_as_zero_and_the_rest_unchanged():
+    from agents.evaluate import SB3Agent, unmodelled_on_own_arm
+    from flexarm_env.envs.core import OBSERVATION_LABELS
+
+    held = unmodelled_on_own_arm("FlexArm2BT-v0")
+    assert [OBSERVATION_LABELS[i] for i in np.nonzero(held)[0]] == ["outplane_2",
+                                                                    "outplane_2_rate"]
+    obs = np.random.default_rng(0).uniform(-1, 1, (3, held.size)).astype(np.float32)
+    expected = obs.copy()
+    expected[:, held] = 0.0
+    np.testing.assert_array_equal(SB3Agent(None, None, held=held).inputs(obs), expected)
+    np.testing.assert_array_equal(SB3Agent(None, None).inputs(obs), obs)
+    stacked = SB3Agent(None, None, frame_stack=2, held=held).inputs(obs)
+    np.testing.assert_array_equal(stacked[:, held.size:], expected)
+
+
+def test_hold_unmodelled_feeds_the_networks_what_their_training_arm_gave(tmp_path):
+    """A plant whose link 2 keeps an out-of-plane mode (the env arm's 8 coordinates and one
+    more): it sags out of plane, so the network's link-2 out-of-plane inputs move there.
+    ``hold_unmodelled`` holds them at 0; on the env's own arm, where they are 0 anyway, it
+    changes nothing."""
+    import yaml
+
+    from agents.report import write_markdown
+    from flexarm_env.envs.settings import CONFIG_DIR
+
+    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+    data["discretization"]["modes"][1]["outplane"] = 1
+    plant = tmp_path / "plant.yaml"
+    plant.write_text(yaml.safe_dump(data))
+    sag = gym.make("FlexArm2BT-v0", config=str(plant)).reset(seed=0)[0]
+    assert abs(sag[list(flexarm_env.envs.core.OBSERVATION_LABELS).index("outplane_2")]) > 0.01
+    policy = [parse_policy("distilled-reach")]
+    runs = {hold: evaluate(policy, task="reach", episodes=2, seed=0, verbose=False,
+                           plant_config=str(plant), hold_unmodelled=hold)[0]
+            for hold in (False, True)}
+    assert runs[False]["held_observations"] == []
+    assert runs[True]["held_observations"] == ["outplane_2", "outplane_2_rate"]
+    returns = {hold: [e["return"] for e in r["policies"]["distilled-reach"]["episodes"]]
+               for hold, r in runs.items()}
+    assert returns[True] != returns[False]
+    own = {hold: evaluate(policy, task="reach", episodes=2, seed=0, verbose=False,
+                          hold_unmodelled=hold)[0]["policies"]["distilled-reach"]["episodes"]
+           for hold in (False, True)}
+    assert [e["return"] for e in own[True]] == [e["return"] for e in own[False]]
+    write_markdown(runs[True], str(tmp_path / "results.md"))
+    assert ("inputs `outplane_2`, `outplane_2_rate` held at 0"
+            in (tmp_path / "results.md").read_text())
+
+
 @pytest.mark.parametrize("name", sorted(AGENTS))
 def test_every_shipped_agent_replays_in_rl_zoo3_enjoy(name):
     agent = AGENTS[name]

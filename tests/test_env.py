@@ -253,6 +253,29 @@ def test_observation_is_finite_float32_in_bounds(actions):
     assert all(space.contains(o) for o in data["obs"])
 
 
+@pytest.mark.parametrize("config, expected", [
+    (None, {"outplane_2", "outplane_2_rate"}),
+    ("flexarm2bt_v0_fine", set()),
+    ("flexarm2b_v0", {f"{q}_{i}{r}" for q in ("outplane", "twist") for i in (1, 2)
+                      for r in ("", "_rate")}),
+])
+def test_unmodelled_observations_are_the_entries_the_basis_holds_at_zero(config, expected,
+                                                                         actions):
+    """The env's arm (link 2 keeps no out-of-plane mode), the fine plant (it keeps them all),
+    the bending-only 2B arm (no out-of-plane or torsion coordinate): the flagged entries are
+    exactly 0 along a driven episode from a released start, and every other deflection entry
+    moves."""
+    env = gym.make("FlexArm2BT-v0", task="suppress",
+                   **({} if config is None else {"config": config}))
+    mask = env.unwrapped.core.unmodelled_observations
+    assert {OBSERVATION_LABELS[i] for i in np.nonzero(mask)[0]} == expected
+    obs = rollout(env, 5, actions[:4])["obs"]
+    assert np.all(obs[:, mask] == 0.0)
+    tip = np.array([name.startswith(("inplane", "outplane", "twist"))
+                    for name in OBSERVATION_LABELS])
+    assert np.all(np.ptp(obs[:, tip & ~mask], axis=0) > 0.0)
+
+
 def test_reward_terms_sum_to_reward_and_follow_the_weights(actions):
     base = FlexArm2BTEnv()
     heavy = FlexArm2BTEnv(tip_weight=2.0, deflection_weight=0.0, rate_weight=0.03,

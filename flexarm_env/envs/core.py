@@ -49,6 +49,7 @@ __all__ = [
     "Measurements",
     "build_core",
     "keyword_overrides",
+    "unmodelled_observations",
 ]
 
 #: Order of the six tip quantities used throughout (deflections [m] and twists [rad]).
@@ -105,6 +106,19 @@ RESET_OPTIONS = ("theta_low", "theta_high", "start_theta", "target_theta",
 
 #: Time step of the central difference giving the tip velocity [s].
 _TIP_VELOCITY_STEP = 1e-5
+
+
+def unmodelled_observations(C: np.ndarray) -> np.ndarray:
+    """Which observation entries are identically 0 on an arm whose tip quantities are ``C q``
+    (:func:`~flexarm_env.envs.physics.deflection_matrix`): a bool mask by entry, True for a
+    tip deflection or twist (and its rate) that no coordinate of the arm's basis moves. On
+    FlexArm2BT-v0's default arm these are link 2's out-of-plane deflection and its rate (link
+    2 keeps no out-of-plane mode); a finer basis of the same arm moves them."""
+    unmodelled = np.zeros(len(OBSERVATION_LABELS), dtype=bool)
+    zero_rows = ~np.any(np.asarray(C) != 0.0, axis=1)
+    unmodelled[_DEFLECTION] = zero_rows
+    unmodelled[_DEFLECTION_RATE] = zero_rows
+    return unmodelled
 
 
 def keyword_overrides(**kwargs: Any) -> dict[str, Any]:
@@ -206,6 +220,7 @@ class FlexArmCore:
         self._C_state[:6, :nq] = C
         self._C_state[6:, nq:] = C
         self._C_elastic = C[:, 2:]
+        self.unmodelled_observations = unmodelled_observations(C)
         self._K_elastic = self.model.K[2:, 2:]
 
         sc = settings.observation_scales
