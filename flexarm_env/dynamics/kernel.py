@@ -40,9 +40,13 @@ the scalar one, a batched env of 3-8 arms the 8-lane one, of more arms the run-t
 (:func:`lanes_for`).
 
 Speed notes: every array a non-inlined compiled call binds costs an atomic reference-count
-increment and decrement, so the solve is inlined into :func:`_evaluate` and the call tree
-is shallow; ``Sab`` is stored row-compressed (:func:`pack`) and the link-2 Jacobian's
-structural zeros are skipped. The scalar specialisation runs at about 0.75 of the speed of
+increment and decrement, so the solve is inlined into :func:`_evaluate`, the call tree
+is shallow, and the callees that allocate nothing are compiled without reference counting
+(:func:`_without_refcounts`; a profile of the scalar right-hand side had 19 % of its samples
+in the reference counts, 6 % after; 10.6-12.3 against 9.3-9.9 us a right-hand side in
+alternating runs on a 2-core AMD EPYC, bit for bit the same result); ``Sab`` is stored
+row-compressed (:func:`pack`) and the link-2 Jacobian's structural zeros are skipped. The
+scalar specialisation runs at about 0.75 of the speed of
 the hand-written scalar kernel it replaced (which kept 3-vectors in registers; the lane
 layout keeps them in the work arrays); the lane one's speed-ups over it are
 :data:`LANE_SPEEDUP` (``benchmarks/kernel_lanes_speed.py``).
@@ -106,6 +110,22 @@ def lanes_for(batch: int) -> int:
 
 _OPTS = dict(cache=True, error_model="numpy")
 
+
+def _without_refcounts() -> dict:
+    """``{"_nrt": False}`` where numba has that (private) switch, else ``{}``: a function
+    compiled so allocates nothing and takes no reference counts, so that the arrays a call
+    binds (the workspace and model tuples: about 60) cost no atomic increment and decrement.
+    For the functions that allocate nothing; bit-identical results."""
+    if not _NUMBA:
+        return {}
+    from numba.core.cpu import CPUTargetOptions
+
+    return {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+
+
+#: Options of the separately compiled callees (:func:`_assemble`, :func:`_body`, ...).
+_LEAF_OPTS = dict(_OPTS, **_without_refcounts())
+
 # What _run computes per block.
 _STEP, _RHS, _ENERGIES, _TIPS = 0, 1, 2, 3
 
@@ -151,7 +171,7 @@ def _cross(vec, a, b, o, tag):
         vec[o, 2, l] = a0 * b1 - a1 * b0
 
 
-@njit(**_OPTS)
+@njit(**_LEAF_OPTS)
 def _quadratic_forms(G, q, u, gq, sc, half, uu, uq, tag):
     """``gq[0, :n] = G q``, ``sc[half] = q G q / 2``, ``sc[uu] = u G u`` and ``sc[uq] = u G q``
     for ``q, u (n, L)``: the foreshortening's forms of a body's ``G_m`` and of link 1's
@@ -175,7 +195,7 @@ def _quadratic_forms(G, q, u, gq, sc, half, uu, uq, tag):
             sc[uq, l] += u[k, l] * gq[0, k, l]
 
 
-@njit(**_OPTS)
+@njit(**_LEAF_OPTS)
 def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
     """The foreshortening's corrections to one body's ``M_b``, ``J`` (``mat[_J]``), ``W``
     (``mat[_W]``), N rows (``vec[_NX]``) and elastic rows (``gq[1]``), summed over its mass
@@ -280,7 +300,7 @@ def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
 
 
 
-@njit(**_OPTS)
+@njit(**_LEAF_OPTS)
 def _body(body, q, u, M_b, r_b, Z, Zu, Y, mat, vec, sc, tag, gq):
     """Fill ``M_b (6+n, 6+n, L)`` and ``r_b = f_grav - h_vp (6+n, L)`` of one body over its
     quasi-velocities (V, Omega, u): ``q, u (n, L)``; ``V, Om, g`` (body axes) are read from the
@@ -546,7 +566,7 @@ def _link2_frame(q, qd, params, mat, vec, sc, tag, gq):
         mat[_Q, 2, 2, l] = q22
 
 
-@njit(**_OPTS)
+@njit(**_LEAF_OPTS)
 def _assemble(x, tau, params, ws):
     """Fill ``ws``'s ``M (nq, nq, L)`` and ``f (nq, L)`` so that ``M qdd = f`` for a block
     ``x (nx, L)``, ``tau (2, L)``; the gravity potential energy goes to ``sc[_VG]``."""
