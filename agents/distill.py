@@ -31,6 +31,13 @@ action range), and its own rollouts apply ``clip(a_LQR + r, -1, 1)``. Its run fo
 the residual (``config.yaml``; zoo's ``env_wrapper``), so ``agents.evaluate`` and rl_zoo3's
 ``enjoy`` run it on LQR.
 
+With ``--plants YAML ...`` the iterations cycle over arms: iteration ``i`` collects on arm
+``i % (1 + the number of plants)``, arm 0 being the env's own (so the normalisation comes
+from it) and each arm with its own MPC (and LQR), designed on it: the expert knows each
+plant, the student has to serve all of them from the observations (a form of domain
+randomisation over a fixed set of arms). The env id, its settings and the saved run are the
+env's own.
+
 Outputs in ``--out``: ``model.zip`` (an SB3 PPO model), ``vecnormalize.pkl`` (its observation
 statistics), ``<env id>/config.yml`` (``frame_stack`` and ``normalize``, the hyperparameters
 rl_zoo3 saves beside a model; with ``--residual``, its ``env_wrapper`` too), ``config.yaml``
@@ -210,10 +217,12 @@ def _fit(model: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch: int, lr: 
 def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms: int = 32,
             seed: int = 0, beta: float = 0.5, epochs: int = 20, batch: int = 256,
             lr: float = 1e-3, net_arch: Sequence[int] = (256, 256), frame_stack: int = 4,
-            residual: str | None = None,
+            residual: str | None = None, plants: Sequence[Any] = (),
             verbose: bool = True) -> tuple[Any, Any, dict[str, Any]]:
     """Run DAgger; returns the student (an SB3 PPO model), its ``VecNormalize`` and the
-    record of the run. `residual` ``"lqr"``: the student is a residual on LQR."""
+    record of the run. `residual` ``"lqr"``: the student is a residual on LQR. `plants` (arm
+    configs or their YAML paths): iteration ``i`` runs on arm ``i % (1 + len(plants))``, 0
+    being the env's own, each with its own MPC (and LQR), designed on it."""
     import gymnasium as gym
     import torch
     from tqdm.auto import tqdm
@@ -225,17 +234,21 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
 
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    venv = gym.make_vec(env_id, num_envs=arms, vectorization_mode="vector_entry_point",
-                        task=task)
-    expert = MPCPolicy.from_env(venv, load_controller_config(env_id), load_mpc_config(env_id))
-    mpc, apply = expert, None
     if residual is not None:
         from agents.residual import RESIDUALS, ResidualLaw, baseline_lqr
 
         if residual not in RESIDUALS:
             raise ValueError(f"residual must be one of {RESIDUALS}, got {residual!r}")
-        apply = ResidualLaw(baseline_lqr(venv, env_id))
-        expert = ResidualLabels(mpc, apply)
+    arms_of: list[tuple[Any, Any, Any, Any]] = []  # (venv, expert, apply, mpc) by plant
+    for plant in (None, *plants):
+        venv = gym.make_vec(env_id, num_envs=arms, vectorization_mode="vector_entry_point",
+                            task=task, **({} if plant is None else {"config": plant}))
+        mpc = MPCPolicy.from_env(venv, load_controller_config(env_id), load_mpc_config(env_id))
+        expert, apply = mpc, None
+        if residual is not None:
+            apply = ResidualLaw(baseline_lqr(venv, env_id))
+            expert = ResidualLabels(mpc, apply)
+        arms_of.append((venv, expert, apply, mpc))
     student = _student(task, env_id, seed, net_arch, frame_stack)
     normalizer, agent = None, None
     X = np.zeros((0, student.observation_space.shape[0]), dtype=np.float32)
@@ -243,10 +256,12 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
     record: dict[str, Any] = {
         "env_id": env_id, "task": task, "iterations": iterations, "arms": arms, "seed": seed,
         "beta": beta, "epochs": epochs, "batch": batch, "lr": lr, "net_arch": list(net_arch),
-        "frame_stack": frame_stack, "residual": residual, "history": []}
+        "frame_stack": frame_stack, "residual": residual,
+        "plants": [str(plant) for plant in plants], "history": []}
     started = time.perf_counter()
     for i in tqdm(range(iterations), desc=f"DAgger {task}", disable=not verbose):
         t0 = time.perf_counter()
+        venv, expert, apply, _ = arms_of[i % len(arms_of)]
         obs, labels, mask, stats = collect(expert, agent, venv, seed + 1000 * i, beta**i, rng,
                                          apply)
         t1 = time.perf_counter()
@@ -256,7 +271,8 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
         X = np.concatenate([X, stacked_inputs(obs, normalizer, frame_stack)[mask]])
         Y = np.concatenate([Y, labels[mask]])
         loss = _fit(student, X, Y, epochs * (3 if i == iterations - 1 else 1), batch, lr, rng)
-        entry = {"iteration": i, "beta": beta**i, "samples": int(len(X)), "loss": loss,
+        entry = {"iteration": i, "plant": i % len(arms_of), "beta": beta**i,
+                 "samples": int(len(X)), "loss": loss,
                  "collect_s": t1 - t0, "fit_s": time.perf_counter() - t1, **stats}
         if residual is not None:  # labels at the clip: MPC and LQR differ by the full range
             entry["clipped_labels"] = float(np.mean(np.abs(labels[mask]) >= 1.0))
@@ -266,8 +282,9 @@ def distill(task: str, env_id: str = "FlexArm2BT-v0", iterations: int = 8, arms:
                        f"{stats['success_rate']:.2f}, terminated {stats['terminated_rate']:.2f}, "
                        f"{len(X)} samples, loss {loss:.2e}")
     record["wall_time_s"] = time.perf_counter() - started
-    record["expert_fallbacks"] = int(mpc.law.fallbacks)
-    venv.close()
+    record["expert_fallbacks"] = sum(int(mpc.law.fallbacks) for *_, mpc in arms_of)
+    for venv, *_ in arms_of:
+        venv.close()
     return student, normalizer, record
 
 
@@ -320,6 +337,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate")
     parser.add_argument("--residual", choices=("lqr",),
                         help="distil a residual on this controller's action (scale 1, no fade)")
+    parser.add_argument("--plants", nargs="+", default=[], metavar="YAML",
+                        help="other arm configs to collect on: iteration i runs on arm "
+                             "i %% (1 + the number of plants), 0 the env's own; MPC (and LQR) "
+                             "designed on each")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--force", action="store_true", help="overwrite an existing model")
     parser.add_argument("--torch-threads", type=int, default=1,
@@ -353,8 +374,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         student, normalizer, record = distill(
             args.task, args.env, args.iterations, args.arms, args.seed, args.beta, args.epochs,
             lr=args.lr, net_arch=args.net_arch, frame_stack=args.frame_stack,
-            residual=args.residual)
-    except ValueError as exc:
+            residual=args.residual, plants=args.plants)
+    except (ValueError, OSError) as exc:
         print(f"python -m agents.distill: error: {exc}", file=sys.stderr)
         return 2
     record["command"] = "python -m agents.distill " + " ".join(sys.argv[1:] if argv is None

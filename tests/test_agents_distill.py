@@ -200,6 +200,37 @@ def test_distilled_residual_is_evaluated_on_lqr(tmp_path, venv):
     assert saved_residual(str(tmp_path / "model.zip")) == (None, 1.0, None)
 
 
+def test_plants_cycle_the_iterations_over_arms_each_with_its_own_expert(tmp_path,
+                                                                        monkeypatch):
+    """``plants``: iteration i collects on arm i % (1 + len(plants)), 0 the env's own, with an
+    MPC designed on that arm (its model's size); the normalisation comes from arm 0."""
+    import yaml
+
+    import agents.distill as distill_module
+    from flexarm_env.envs.settings import CONFIG_DIR
+
+    data = yaml.safe_load((CONFIG_DIR / "flexarm2bt_v0.yaml").read_text())
+    data["discretization"]["modes"][1]["outplane"] = 1
+    plant = tmp_path / "plant.yaml"
+    plant.write_text(yaml.safe_dump(data))
+    seen = []
+    real_collect = distill_module.collect
+
+    def spy(expert, student, venv, *args, **kwargs):
+        seen.append((venv.unwrapped.model.nq, expert.law.model.nq))
+        return real_collect(expert, student, venv, *args, **kwargs)
+
+    monkeypatch.setattr(distill_module, "collect", spy)
+    _, norm, record = distill("suppress", ENV_ID, iterations=3, arms=2, seed=9, epochs=1,
+                              net_arch=(8,), frame_stack=1, plants=[str(plant)],
+                              verbose=False)
+    assert seen == [(10, 10), (11, 11), (10, 10)]
+    assert record["plants"] == [str(plant)]
+    assert [h["plant"] for h in record["history"]] == [0, 1, 0]
+    outplane_2 = list(flexarm_env.envs.core.OBSERVATION_LABELS).index("outplane_2")
+    assert norm.obs_rms.mean[outplane_2] == 0.0  # arm 0 has no such coordinate
+
+
 def test_cli_rejects_bad_arguments_in_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "agents.distill", "--iterations", "0",
                           "--out", str(tmp_path)], capture_output=True, text=True)
