@@ -8,7 +8,11 @@ Printed: the largest joint-angle error and each tip quantity's largest error ove
 Then the energy drift with damping and gravity off and no input, from the released
 ``suppress`` start, over 5 s, relative to the initial elastic energy.
 
-    python benchmarks/substeps.py [--env FlexArm2BT-v0] [--runs rk8:2 rk8:3 rk8:4 rk4:18 rk4:12]
+    python benchmarks/substeps.py [--env FlexArm2BT-v0] [--runs rk8:2 rk8:3 rk8:4 rk4:18 rk4:12
+        ros34pw2:4]
+
+(``ros34pw2``, the linearly implicit Rosenbrock-W method, takes 4 right-hand sides and one
+Cholesky factorisation a substep.)
 """
 
 from __future__ import annotations
@@ -77,16 +81,16 @@ def main(argv=None) -> int:
     parser.add_argument("--runs", nargs="+", default=["rk8:2", "rk8:3", "rk8:4", "rk4:18",
                                                       "rk4:12"],
                         help="SCHEME:SUBSTEPS pairs (schemes: flexarm_env.dynamics.integrate."
-                             "SCHEMES)")
+                             "FIXED_STEP_METHODS)")
     args = parser.parse_args(argv)
-    from flexarm_env.dynamics.integrate import SCHEMES
+    from flexarm_env.dynamics.integrate import FIXED_STEP_METHODS, fixed_step_method
 
     runs = []
     for run in args.runs:
         name, _, n = run.partition(":")
-        if name not in SCHEMES or not n.isdigit() or int(n) < 1:
-            parser.error(f"--runs takes SCHEME:SUBSTEPS with a scheme of {', '.join(SCHEMES)} "
-                         f"and a positive count, got {run!r}")
+        if name not in FIXED_STEP_METHODS or not n.isdigit() or int(n) < 1:
+            parser.error(f"--runs takes SCHEME:SUBSTEPS with a scheme of "
+                         f"{', '.join(FIXED_STEP_METHODS)} and a positive count, got {run!r}")
         runs.append((name, int(n)))
 
     import gymnasium as gym
@@ -99,10 +103,8 @@ def main(argv=None) -> int:
           f"substeps, fastest mode "
           f"{env.core.omega_max / (2 * np.pi):.1f} Hz")
     for task, seed in (("reach", 3), ("suppress", 4)):
-        torques, _, _ = record_episode(args.env, task, seed, 3.0)
-        task_env = gym.make(args.env, task=task).unwrapped
-        task_env.reset(seed=seed)
-        x0, model, dt = task_env.get_state().copy(), task_env.model, task_env.dt
+        torques, _, _, model, x0 = record_episode(args.env, task, seed, 3.0)
+        dt = env.dt
         ref = outputs(model, exact_run(model, x0, torques, dt))
         peak = np.abs(ref[:, 2:]).max(axis=0)
         shown = peak > 0
@@ -114,7 +116,7 @@ def main(argv=None) -> int:
             states, seconds = fixed_run(model, x0, torques, dt, n, name)
             err = np.abs(outputs(model, states) - ref).max(axis=0)
             rel = 100 * err[2:][shown] / peak[shown]
-            rhs = n * len(SCHEMES[name].b)
+            rhs = n * len(fixed_step_method(name).b)
             print(f"{name:>6} {n:>8} {rhs:>4} {1e6 * seconds:>9.0f} {err[:2].max():>8.1e} "
                   + " ".join(f"{r:>10.3f}" for r in rel))
         if task == "suppress":

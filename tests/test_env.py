@@ -559,3 +559,28 @@ def test_settings_dataclass_round_trip():
     s = EnvSettings(task="suppress")
     assert dataclasses.replace(s, tip_weight=2.0).tip_weight == 2.0
     assert s.as_dict()["observation_scales"]["inplane"] == 0.02
+
+
+def test_integrator_setting_selects_the_stepper_and_names_what_is_missing():
+    """``integrator`` picks the fixed-step method; ``ros34pw2`` needs its ``substeps``
+    (L-stable, so no stability bound sizes them); an unknown name is refused by name. The
+    batched env steps its arms as single envs do, bit for bit, on that method too."""
+    with pytest.raises(ConfigError, match="substeps.*must be given for the ros34pw2"):
+        FlexArm2BTEnv(integrator="ros34pw2")
+    with pytest.raises(ValueError, match="integrator"):
+        FlexArm2BTEnv(integrator="euler")
+    assert FlexArm2BTEnv(integrator="rk4").core.stepper.scheme.name == "rk4"
+    env = FlexArm2BTEnv(integrator="ros34pw2", substeps=6, task="suppress")
+    assert (env.core.stepper.scheme.name, env.core.stepper.substeps) == ("ros34pw2", 6)
+    venv = gym.make_vec("FlexArm2BT-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                        integrator="ros34pw2", substeps=6, task="suppress")
+    venv.reset(seed=11)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1.0, 1.0, (5, 3, 2)).astype(np.float32)
+    for a in actions:
+        _, _, _, _, info = venv.step(a)
+    for i in range(3):
+        env.reset(seed=11 + i)
+        for a in actions:
+            env.step(a[i])
+        np.testing.assert_array_equal(env.get_state(), info["state"][i])

@@ -165,3 +165,82 @@ def test_ros34pw2_needs_its_substeps():
         simulate(FlexArmModel(ARM), 0.01, method="ros34pw2", dt_out=0.01)
     with pytest.raises(ValueError, match="substeps must be between 1"):
         simulate(FlexArmModel(ARM), 0.01, method="ros34pw2", substeps=0, dt_out=0.01)
+
+
+@pytest.mark.skipif(not kernel.available(), reason="needs the compiled kernel")
+def test_compiled_rosenbrock_period_equals_the_numpy_steps():
+    """The kernel's ROS34PW2 period (:func:`kernel.rosenbrock_period`) and the numpy
+    :func:`rosenbrock_step`, the env arm in motion, two arms, 4 steps a period: equal to
+    round-off (1e-11 of the state's scale; measured 2e-14)."""
+    from flexarm_env.dynamics.integrate import ROS34PW2, rosenbrock_step
+
+    model = FlexArmModel(ARM)
+    rng = np.random.default_rng(5)
+    x = np.zeros((2, model.nx))
+    x[:, :2] = rng.uniform(-2.0, 2.0, (2, 2))
+    x[:, 2:model.nq] = 1e-3 * rng.standard_normal((2, model.nq - 2))
+    x[:, model.nq:] = 0.5 * rng.standard_normal((2, model.nq))
+    tau = rng.uniform(-1.0, 1.0, (2, 2))
+    compiled = kernel.rosenbrock_period(x, tau, 0.01, 4, ROS34PW2, kernel.params(model))
+    numpy = x.copy()
+    for i in range(2):
+        for _ in range(4):
+            numpy[i] = rosenbrock_step(model, numpy[i], tau[i], 0.0025)
+    scale = np.maximum(np.abs(numpy).max(axis=0), 1e-3)
+    assert np.abs((compiled - numpy) / scale).max() < 1e-11
+    stepper = FixedStepper(model, 0.01, substeps=4, scheme_name="ros34pw2")
+    np.testing.assert_array_equal(stepper.step(x, tau), compiled)
+    # the path without the kernel (FLEXARM_NO_NUMBA) takes the numpy steps
+    np.testing.assert_allclose(stepper._numpy_period(x, tau), numpy, rtol=0, atol=0)
+
+
+def test_fixed_stepper_ros34pw2_needs_its_substeps():
+    model = FlexArmModel(ARM)
+    with pytest.raises(ConfigError, match="substeps.*must be given for the ros34pw2"):
+        FixedStepper(model, 0.01, scheme_name="ros34pw2")
+    with pytest.raises(ValueError, match="unknown fixed-step method 'rk5'; known: rk4, rk8, "
+                                         "ros34pw2"):
+        FixedStepper(model, 0.01, scheme_name="rk5")
+
+
+def test_ros34pw2_steps_past_the_explicit_bound_and_never_gains_energy():
+    """The fine plant (``configs/flexarm2bt_v0_fine.yaml``, 19 coordinates, fastest mode
+    4.26 kHz) undamped, released from a ``suppress`` start, no torque, 0.5 s at its 32 steps
+    a period (``omega h = 8.4``, past RK8's stability bound 5.96: RK8 there diverges).
+    ROS34PW2 is L-stable: it damps the stiff modes it does not resolve, so the energy, which
+    the exact solution keeps, may only fall. Measured: 0.34 % of the initial elastic energy
+    lost by 0.5 s, falling at every period (seed 0; 0.72 % by 5 s, most of it the stiff modes'
+    share in the first periods); bound 1 %."""
+    import dataclasses
+
+    import gymnasium as gym
+
+    import flexarm_env  # noqa: F401 - registers the ids
+    from flexarm_env.config import Damping
+
+    fine = "configs/flexarm2bt_v0_fine.yaml"
+    env = gym.make("FlexArm2BT-v0", config=fine, task="suppress").unwrapped
+    env.reset(seed=0)
+    x0 = env.get_state().copy()[None]
+    model = FlexArmModel(dataclasses.replace(load_env_config(fine)[0], damping=Damping()))
+    assert not np.any(model.D)
+
+    def total(x):
+        e = model.energies(x[0])
+        return float(e.kinetic + e.elastic + e.gravity)
+
+    def run(name):
+        stepper = FixedStepper(model, 0.01, substeps=32, scheme_name=name)
+        x, energies = x0, []
+        with np.errstate(all="ignore"):
+            for _ in range(50):
+                x = stepper.step(x, np.zeros((1, 2)))
+                energies.append(total(x))
+        return np.array(energies)
+
+    energies = run("ros34pw2")
+    assert np.all(np.isfinite(energies))
+    assert np.all(np.diff(np.concatenate([[total(x0)], energies])) <= 1e-12 * abs(total(x0)))
+    elastic0 = float(model.energies(x0[0]).elastic)
+    assert 0.0 < (total(x0) - energies[-1]) / elastic0 < 0.01
+    assert not np.all(np.isfinite(run("rk8")))

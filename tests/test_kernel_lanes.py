@@ -157,3 +157,16 @@ def test_lane_tags_and_lanes_for():
         lanes = lanes_for(batch)
         cost = batch if lanes == 1 else -(-batch // lanes) * lanes / LANE_SPEEDUP[lanes]
         assert cost <= batch
+
+
+@pytest.mark.parametrize("lanes", [4, 8])
+def test_rosenbrock_period_agrees_with_one_lane(lanes):
+    """The ROS34PW2 period (:func:`kernel.rosenbrock_period`) in blocks of lanes: bit for bit
+    the scalar specialisation's, padding included."""
+    from flexarm_env.dynamics.integrate import ROS34PW2
+
+    states, torques, st = _states("FlexArm2BT-v0", "suppress", 6)
+    ref = kernel.rosenbrock_period(states, torques, 0.01, 3, ROS34PW2, st._params, 1)
+    out = kernel.rosenbrock_period(states, torques, 0.01, 3, ROS34PW2, st._params, lanes)
+    assert np.all(np.isfinite(ref))
+    np.testing.assert_array_equal(out, ref)

@@ -17,9 +17,12 @@ Three paths:
   (:data:`SCHEMES`; by default :data:`RK8`) that advances a batch of arms by one control
   period with the torque held constant (zero-order hold), in ``substeps`` equal steps sized by
   :func:`stable_substeps` from the model's highest frequency, on the compiled kernel
-  (:func:`kernel.rk_period`, in blocks of :func:`kernel.lanes_for` arms).
-* :func:`rk_step` — the same scheme on the numpy model, uncompiled: :class:`FixedStepper`
-  falls back to it when numba is unavailable (or ``FLEXARM_NO_NUMBA=1``).
+  (:func:`kernel.rk_period`, in blocks of :func:`kernel.lanes_for` arms); or
+  :data:`ROS34PW2` at given substeps (:func:`kernel.rosenbrock_period`), for a basis whose
+  stiff modes an explicit step would have to resolve (``configs/flexarm2bt_v0_fine.yaml``).
+* :func:`rk_step` and :func:`rosenbrock_step` — the same methods on the numpy model,
+  uncompiled: :class:`FixedStepper` falls back to them when numba is unavailable (or
+  ``FLEXARM_NO_NUMBA=1``).
 
 **The fixed-step scheme: RK8**, the 12-stage eighth-order tableau of Dormand and Prince's
 DOP853 (Hairer, Norsett and Wanner, *Solving ODEs I*; the coefficients are scipy's,
@@ -37,6 +40,15 @@ episode):
 | RK8, 4 (the default) | 48 | 0.006, 0.019 | 3.6e-6 |
 | RK8, 3 | 36 | 0.061, 0.20 | 4.9e-5 |
 | RK8, 2 | 24 | 1.7, 5.2 | 1.3e-3 |
+| ROS34PW2, 4 | 16 (and 4 factorisations) | 39, 68 | 0.81 (a loss) |
+| ROS34PW2, 8 | 32 (and 8) | 10, 23 | 0.11 (a loss) |
+
+(ROS34PW2 rows: 2026-12-22, ``benchmarks/substeps.py --runs ros34pw2:4 ros34pw2:8``.) The
+third-order, L-stable ROS34PW2 is no candidate for this basis, whose fastest mode (140 Hz)
+RK8 resolves at 4 steps: at the same 24 right-hand sides a period (RK8 at 2, ROS34PW2 at
+6) its worst errors are 7-11 times RK8's (19 and 38 % against 1.7 and 5.2 %), and it damps
+the resolved 20-140 Hz modes (a quarter of the energy lost in 5 s at 6 steps). It pays
+where a basis has stiff modes that need not be resolved (:data:`ROS34PW2`).
 
 Its stability interval on the imaginary axis is 5.96 against RK4's 2.83, and its
 amplification factor is below 1 on all of it, so unresolved fast modes lose energy slowly
@@ -153,9 +165,15 @@ class RosenbrockW:
 #: 6.3 s (``suppress``), where 128 steps take 7.3 and 7.0 s (within 0.02 % and 0.08 %) and 64
 #: steps 3.5 and 3.6 s (0.08 % and 0.42 %) (``benchmarks/basis_tracking.py --variant 8:full
 #: --integrator radau@1e-4 --integrator ros34pw2:128 --duration 0.1``). So it is not the
-#: analysis path's default; it is the candidate fixed step for a reduced basis with stiff
-#: modes (docs/model_reduction.md), whose step must be fixed. numpy; one factorisation ``M +
-#: h g D + (h g)^2 K`` a step.
+#: analysis path's default; it is the fixed step for a reduced basis with stiff modes
+#: (docs/model_reduction.md): ``configs/flexarm2bt_v0_fine.yaml`` (19 coordinates, fastest
+#: mode 4.26 kHz) takes it at 32 steps a period where RK8 needs 103, 3.95 against 31.9 ms a
+#: single-env step (``benchmarks/fine_plant.py``, one run, medians of 5), and tracks the full
+#: FE model's ``suppress`` episode closer (joints 5.3e-4 against 1.05e-3 rad). Undamped it
+#: only loses energy (L-stable: it damps what it does not resolve): that plant, released, no
+#: torque, 0.34 % of the initial elastic energy by 0.5 s, 0.72 % by 5 s. Compiled
+#: (:func:`kernel.rosenbrock_period`; :func:`rosenbrock_step` is its numpy form); one
+#: factorisation ``M + h g D + (h g)^2 K`` a step.
 ROS34PW2 = RosenbrockW(
     "ros34pw2",
     a=np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
@@ -178,6 +196,18 @@ def scheme(name: str) -> Tableau:
     except KeyError:
         raise ValueError(f"unknown fixed-step scheme {name!r}; known: "
                          f"{', '.join(SCHEMES)}") from None
+
+
+def fixed_step_method(name: str) -> Tableau | RosenbrockW:
+    """The fixed-step method called `name`: a :class:`Tableau` of :data:`SCHEMES` or
+    :data:`ROS34PW2` (:data:`FIXED_STEP_METHODS`)."""
+    if name == ROS34PW2.name:
+        return ROS34PW2
+    try:
+        return SCHEMES[name]
+    except KeyError:
+        raise ValueError(f"unknown fixed-step method {name!r}; known: "
+                         f"{', '.join(FIXED_STEP_METHODS)}") from None
 
 
 def config_torques(model: FlexArmModel) -> TorqueFunction:
@@ -462,36 +492,50 @@ def _rosenbrock_w(model: FlexArmModel, x0: np.ndarray,
                   torques_at: Callable[[np.ndarray], np.ndarray], t_eval: np.ndarray,
                   steps: int, method: RosenbrockW, bar) -> tuple[np.ndarray, int]:
     """A Rosenbrock-W method with ``W`` the linear elastic part (:data:`ROS34PW2`), stepped by
-    :func:`_held_torque_steps`.
+    :func:`_held_torque_steps`: on the compiled kernel (:func:`kernel.rosenbrock_period`)
+    when available, else :func:`rosenbrock_step` on the numpy model."""
+    if kernel.available():
+        params = kernel.params(model)
 
-    With ``W = [[0, I], [-M^-1 K, -M^-1 D]]`` a stage's ``2 nq`` system reduces to the
-    symmetric positive definite ``(M + h g D + (h g)^2 K) k_v = h (M f_v - K s_q - D s_v) -
-    h g K r_q`` and ``k_q = r_q + h g k_v`` (``r_q = h (f_q + s_v)``, ``s = sum_j gamma_ij
-    k_j``), one Cholesky factorisation a step and no inverse of ``M``. numpy on the kernel's
-    right-hand side (or the numpy model's without it)."""
-    import scipy.linalg
-
-    rhs = _single_rhs(model)
-    nq, K, D = model.nq, model.K, model.D
-    stages = len(method.b)
-    k = np.zeros((stages, model.nx))
-
-    def step(x: np.ndarray, tau: np.ndarray, h: float) -> np.ndarray:
-        gh = method.g * h
-        M = model.mass_matrix(x[:nq])
-        factor = scipy.linalg.cho_factor(M + gh * D + gh * gh * K)
-        for st in range(stages):
-            f = rhs(x + method.a[st] @ k[:-1], tau)
-            s = method.gamma[st] @ k[:-1]
-            r_q = h * (f[:nq] + s[nq:])
-            k_v = scipy.linalg.cho_solve(factor, h * (M @ f[nq:] - K @ s[:nq] - D @ s[nq:])
-                                         - gh * (K @ r_q))
-            k[st, :nq] = r_q + gh * k_v
-            k[st, nq:] = k_v
-        return x + method.b @ k
+        def step(x: np.ndarray, tau: np.ndarray, h: float) -> np.ndarray:
+            return kernel.rosenbrock_period(x.reshape(1, -1), tau.reshape(1, 2), h, 1, method,
+                                            params)[0]
+    else:
+        def step(x: np.ndarray, tau: np.ndarray, h: float) -> np.ndarray:
+            return rosenbrock_step(model, x, tau, h, method)
 
     ys = _held_torque_steps(model, x0, torques_at, t_eval, steps, step, bar)
-    return ys, stages * steps * (len(t_eval) - 1)
+    return ys, len(method.b) * steps * (len(t_eval) - 1)
+
+
+def rosenbrock_step(model: FlexArmModel, x: np.ndarray, tau: np.ndarray, h: float,
+                    method: RosenbrockW | None = None) -> np.ndarray:
+    """One step ``h`` of the Rosenbrock-W method `method` (default :data:`ROS34PW2`) from the
+    state ``x (nx,)`` with ``tau`` held, ``W = [[0, I], [-M^-1 K, -M^-1 D]]`` (``M`` at ``x``),
+    on the numpy model: the readable form of the compiled :func:`kernel.rosenbrock_period`.
+
+    A stage's ``2 nq`` system reduces to the symmetric positive definite ``(M + h g D + (h
+    g)^2 K) k_v = h (M f_v - K s_q - D s_v) - h g K r_q`` and ``k_q = r_q + h g k_v`` (``r_q =
+    h (f_q + s_v)``, ``s = sum_j gamma_ij k_j``): one Cholesky factorisation a step and no
+    inverse of ``M``."""
+    import scipy.linalg
+
+    method = ROS34PW2 if method is None else method
+    nq, K, D = model.nq, model.K, model.D
+    x = np.asarray(x, dtype=float)
+    k = np.zeros((len(method.b), model.nx))
+    gh = method.g * h
+    M = model.mass_matrix(x[:nq])
+    factor = scipy.linalg.cho_factor(M + gh * D + gh * gh * K)
+    for st in range(len(method.b)):
+        f = model.rhs(x + method.a[st] @ k[:-1], tau)
+        s = method.gamma[st] @ k[:-1]
+        r_q = h * (f[:nq] + s[nq:])
+        k_v = scipy.linalg.cho_solve(factor, h * (M @ f[nq:] - K @ s[:nq] - D @ s[nq:])
+                                     - gh * (K @ r_q))
+        k[st, :nq] = r_q + gh * k_v
+        k[st, nq:] = k_v
+    return x + method.b @ k
 
 
 def _fixed_step_compiled(model: FlexArmModel, x0: np.ndarray,
@@ -563,14 +607,17 @@ def _progress_bar(total: float, enabled: bool):
 class FixedStepper:
     """Advances batches of arms by one control period ``dt`` (torque held constant).
 
-    The environments' physics path: ``substeps`` steps a period of the scheme `scheme_name`
-    (:data:`SCHEMES`, default :data:`DEFAULT_SCHEME`), sized by :func:`stable_substeps` unless
-    given. ``step`` takes ``states (B, nx)`` and
-    ``torques (B, 2)`` and returns the new states (a new array; the input is not modified).
-    Each arm is integrated independently, so a batch gives bit-identical results to stepping
-    its arms one by one, serial or threaded: :func:`kernel.rk_period` runs a few arms on its
-    scalar specialisation and larger batches in blocks of :func:`kernel.lanes_for` arms (SIMD
-    across arms, the same arithmetic), each specialisation compiled on first use.
+    The environments' physics path: ``substeps`` steps a period of the method `scheme_name`:
+    an explicit Runge-Kutta scheme of :data:`SCHEMES` (default :data:`DEFAULT_SCHEME`), sized
+    by :func:`stable_substeps` unless given, or the linearly implicit :data:`ROS34PW2`, whose
+    ``substeps`` must be given (L-stable, no stability bound sizes it; for a basis with stiff
+    modes the step need not resolve). ``step`` takes ``states (B, nx)`` and ``torques (B, 2)``
+    and returns the new states (a new array; the input is not modified). Each arm is
+    integrated independently, so a batch gives bit-identical results to stepping its arms one
+    by one, serial or threaded: :func:`kernel.rk_period` (:func:`kernel.rosenbrock_period`)
+    runs a few arms on its scalar specialisation and larger batches in blocks of
+    :func:`kernel.lanes_for` arms (SIMD across arms, the same arithmetic), each
+    specialisation compiled on first use.
     """
 
     def __init__(self, model: FlexArmModel, dt: float, substeps: int | None = None,
@@ -582,7 +629,12 @@ class FixedStepper:
         if substeps and not 1 <= substeps <= MAX_SUBSTEPS:
             raise ConfigError(f"must be between 1 and {MAX_SUBSTEPS} "
                               "(flexarm_env.limits.MAX_SUBSTEPS)", "substeps", substeps)
-        self.scheme = scheme(scheme_name)
+        self.scheme = fixed_step_method(scheme_name)
+        self.implicit = isinstance(self.scheme, RosenbrockW)
+        if self.implicit and not substeps:
+            raise ConfigError(f"must be given for the {self.scheme.name} integrator: it is "
+                              "L-stable, so no stability bound sizes its step, only the "
+                              "accuracy wanted", "substeps", substeps)
         self.substeps = (int(substeps) if substeps
                          else stable_substeps(model, dt, omega_h, scheme_name))
         self._params = kernel.params(model) if kernel.available() else None
@@ -594,7 +646,7 @@ class FixedStepper:
     def step(self, states: np.ndarray, torques: np.ndarray) -> np.ndarray:
         """New states ``(B, nx)`` one period later (compiled kernel when available)."""
         if self._params is None:
-            return rk_step(self.model, states, torques, self.dt, self.substeps, self.scheme.name)
+            return self._numpy_period(states, torques)
         X = np.ascontiguousarray(states, dtype=float)
         T = np.ascontiguousarray(np.broadcast_to(torques, (X.shape[0], 2)), dtype=float)
         if X.shape[0] < self.parallel_min_batch or self.threads < 2:
@@ -607,8 +659,24 @@ class FixedStepper:
     def period(self, X: np.ndarray, T: np.ndarray, lanes: int | None = None) -> np.ndarray:
         """The compiled period of ``X (B, nx)``, ``T (B, 2)`` (C-contiguous float64) in
         blocks of `lanes` arms (default :func:`kernel.lanes_for`), in this thread."""
+        if self.implicit:
+            return kernel.rosenbrock_period(X, T, self.dt, self.substeps, self.scheme,
+                                            self._params, lanes)
         return kernel.rk_period(X, T, self.dt, self.substeps, self.scheme.a, self.scheme.b,
                                 self._params, lanes)
+
+    def _numpy_period(self, states: np.ndarray, torques: np.ndarray) -> np.ndarray:
+        """The period on the numpy model (no compiled kernel)."""
+        if not self.implicit:
+            return rk_step(self.model, states, torques, self.dt, self.substeps,
+                           self.scheme.name)
+        X = np.array(states, dtype=float, ndmin=2)
+        T = np.broadcast_to(np.asarray(torques, dtype=float), (X.shape[0], 2))
+        h = self.dt / self.substeps
+        for b in range(X.shape[0]):
+            for _ in range(self.substeps):
+                X[b] = rosenbrock_step(self.model, X[b], T[b], h, self.scheme)
+        return X.reshape(np.shape(states))
 
     def _pool(self):
         if self._executor is None:

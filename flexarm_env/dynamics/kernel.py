@@ -1,4 +1,5 @@
-"""Compiled (numba) right-hand side, energies and fixed-step Runge-Kutta period of the arm.
+"""Compiled (numba) right-hand side, energies and fixed-step periods (explicit Runge-Kutta,
+Rosenbrock-W) of the arm.
 
 The one compiled source of the equations of
 :class:`~flexarm_env.dynamics.model.FlexArmModel` (which stays the readable reference:
@@ -25,7 +26,10 @@ vectorisation.
 
 One entry point, :func:`_run`, computes a period, the right-hand side, the energies or the
 tip kinematics (a run-time ``mode``), so that each specialisation is one compilation, once
-(``cache=True``). What sets the compile time is measured (numba's per-function timers, a
+(``cache=True``). The linearly implicit period (:func:`rosenbrock_period`, ROS34PW2) is a
+second entry point, :func:`_run_rosenbrock`, on the same :func:`_assemble` and Cholesky
+code: only an env that asks for that integrator compiles it (about 20 s more from an empty
+cache). What sets the compile time is measured (numba's per-function timers, a
 profile of the compile): numba re-optimises the whole call tree below a compiled function
 in LLVM at every level of separately compiled callees, and its ``inline="always"`` deep-copies
 the callee's IR once per block (quadratic in the callee's size), and a constant argument is
@@ -764,52 +768,75 @@ def _assemble(x, tau, params, ws):
 
 
 @njit(inline="always", **_OPTS)
-def _solve(ws, qdd):
-    """``qdd (nq, L)`` solving the ``M qdd = f`` that :func:`_assemble` left in ``ws``: a
-    Cholesky factorisation per lane, in place."""
-    M, f, sc, bad = ws[8], ws[9], ws[13], ws[14]
-    nq = f.shape[0]
-    L = len(ws[15])
-    for l in range(L):
-        bad[l] = False
-    # Cholesky solve M qdd = f in place, every lane; a lane whose pivot is not positive gets
-    # NaN accelerations (its later values are discarded).
-    for j in range(nq):
+def _cholesky(M, d, bad, tag):
+    """Lower Cholesky factor of every lane's ``M (n, n, L)`` in place (``d (L,)`` scratch,
+    ``L = len(tag)``, a compile-time constant for a tuple tag); a lane whose pivot is not
+    positive sets ``bad[l]`` (its factor is then meaningless)."""
+    n = M.shape[0]
+    L = len(tag)
+    for j in range(n):
         for l in range(L):
-            sc[_D, l] = M[j, j, l]
+            d[l] = M[j, j, l]
         for k in range(j):
             for l in range(L):
-                sc[_D, l] -= M[j, k, l] * M[j, k, l]
+                d[l] -= M[j, k, l] * M[j, k, l]
         for l in range(L):
-            d = sc[_D, l]
-            bad[l] |= d <= 0.0
-            d = np.sqrt(d)
-            sc[_D, l] = d
-            M[j, j, l] = d
-        for i in range(j + 1, nq):
+            p = d[l]
+            bad[l] |= p <= 0.0
+            p = np.sqrt(p)
+            d[l] = p
+            M[j, j, l] = p
+        for i in range(j + 1, n):
             for k in range(j):
                 for l in range(L):
                     M[i, j, l] -= M[i, k, l] * M[j, k, l]
             for l in range(L):
-                M[i, j, l] = M[i, j, l] / sc[_D, l]
-    for i in range(nq):
+                M[i, j, l] = M[i, j, l] / d[l]
+
+
+@njit(inline="always", **_OPTS)
+def _cholesky_solve(C, f, out, tag):
+    """``out (n, L)`` solving ``C C^T out = f`` for the factor ``C`` of :func:`_cholesky`;
+    ``f (n, L)`` is overwritten (forward substitution)."""
+    n = f.shape[0]
+    L = len(tag)
+    for i in range(n):
         for k in range(i):
             for l in range(L):
-                f[i, l] -= M[i, k, l] * f[k, l]
+                f[i, l] -= C[i, k, l] * f[k, l]
         for l in range(L):
-            f[i, l] = f[i, l] / M[i, i, l]
-    for i in range(nq - 1, -1, -1):
+            f[i, l] = f[i, l] / C[i, i, l]
+    for i in range(n - 1, -1, -1):
         for l in range(L):
-            qdd[i, l] = f[i, l]
-        for k in range(i + 1, nq):
+            out[i, l] = f[i, l]
+        for k in range(i + 1, n):
             for l in range(L):
-                qdd[i, l] -= M[k, i, l] * qdd[k, l]
+                out[i, l] -= C[k, i, l] * out[k, l]
         for l in range(L):
-            qdd[i, l] = qdd[i, l] / M[i, i, l]
-    for l in range(L):
+            out[i, l] = out[i, l] / C[i, i, l]
+
+
+@njit(inline="always", **_OPTS)
+def _nan_lanes(out, bad, tag):
+    """NaN in every row of the lanes of ``out (n, L)`` that ``bad`` flags."""
+    for l in range(len(tag)):
         if bad[l]:
-            for i in range(nq):
-                qdd[i, l] = np.nan
+            for i in range(out.shape[0]):
+                out[i, l] = np.nan
+
+
+@njit(inline="always", **_OPTS)
+def _solve(ws, qdd):
+    """``qdd (nq, L)`` solving the ``M qdd = f`` that :func:`_assemble` left in ``ws``: a
+    Cholesky factorisation per lane, in place; a lane whose pivot is not positive gets NaN
+    accelerations (its later values are discarded) without stopping the others."""
+    M, f, sc, bad = ws[8], ws[9], ws[13], ws[14]
+    tag = ws[15]
+    for l in range(len(tag)):
+        bad[l] = False
+    _cholesky(M, sc[_D], bad, tag)
+    _cholesky_solve(M, f, qdd, tag)
+    _nan_lanes(qdd, bad, tag)
 
 
 @njit(inline="always", **_OPTS)
@@ -969,6 +996,109 @@ def _run(mode, states, torques, dt, substeps, a, b, params, tag):
     return out
 
 
+@njit(nogil=True, **_OPTS)
+def _run_rosenbrock(states, torques, dt, substeps, a, gamma, b, g, params, tag):
+    """Every row of ``states (B, nx)`` advanced by ``dt`` in ``substeps`` steps of the
+    Rosenbrock-W method ``a``, ``gamma`` (``(S, S - 1)``), ``b (S,)``, ``g`` with ``torques
+    (B, 2)`` held, in blocks of ``len(tag)`` arms: ``(B, nx)`` new states.
+
+    ``W = [[0, I], [-M0^-1 K, -M0^-1 D]]``, ``M0`` the mass matrix at the step's start, so
+    that a stage's ``(I - h g W) k = h f(y + sum_j a_ij k_j) + h W s`` (``s = sum_j gamma_ij
+    k_j``) reduces to ``(M0 + h g D + (h g)^2 K) k_v = h (M0 f_v - K s_q - D s_v) - h g K
+    r_q``, ``k_q = r_q + h g k_v``, ``r_q = h (f_q + s_v)``: one Cholesky factorisation a step
+    and none of ``M0``'s inverse (the numpy form is ``integrate._rosenbrock_w``). Separate from
+    :func:`_run` so that the Runge-Kutta specialisations' compile time does not grow; it
+    shares :func:`_assemble`'s compiled code."""
+    batch, nx = states.shape
+    nq = nx // 2
+    L = len(tag)
+    out = np.empty((batch, nx))
+    if batch == 0:
+        return out
+    ws = workspace(params[0], params[1], tag)
+    Kmat, Dmat = params[8], params[9]
+    S = b.shape[0]
+    x = np.empty((nx, L))
+    tau = np.empty((2, L))
+    k = np.empty((S, nx, L))
+    xs = np.empty((nx, L))
+    s = np.empty((nx, L))
+    M0 = np.empty((nq, nq, L))
+    A = np.empty((nq, nq, L))
+    acc = np.empty((nq, L))
+    rq = np.empty((nq, L))
+    rhs = np.empty((nq, L))
+    kv = np.empty((nq, L))
+    d = np.empty(L)
+    bad = np.empty(L, dtype=np.bool_)
+    h = dt / substeps
+    gh = g * h
+    for b0 in range(0, batch, L):
+        for l in range(L):
+            row = min(b0 + l, batch - 1)  # pad the last block by repeating the last row
+            for i in range(nx):
+                x[i, l] = states[row, i]
+            tau[0, l] = torques[row, 0]
+            tau[1, l] = torques[row, 1]
+        for _ in range(substeps):
+            for st in range(S):
+                for i in range(nx):
+                    for l in range(L):
+                        xs[i, l] = x[i, l]
+                        s[i, l] = 0.0
+                for j in range(st):
+                    c = a[st, j]
+                    if c != 0.0:
+                        for i in range(nx):
+                            for l in range(L):
+                                xs[i, l] += c * k[j, i, l]
+                    c = gamma[st, j]
+                    if c != 0.0:
+                        for i in range(nx):
+                            for l in range(L):
+                                s[i, l] += c * k[j, i, l]
+                _assemble(xs, tau, params, ws)
+                M = ws[8]
+                if st == 0:
+                    for i in range(nq):
+                        for j in range(nq):
+                            kij = gh * (Dmat[i, j] + gh * Kmat[i, j])
+                            for l in range(L):
+                                M0[i, j, l] = M[i, j, l]
+                                A[i, j, l] = M[i, j, l] + kij
+                    for l in range(L):
+                        bad[l] = False
+                    _cholesky(A, d, bad, tag)
+                _solve(ws, acc)
+                for i in range(nq):
+                    for l in range(L):
+                        rq[i, l] = h * (xs[nq + i, l] + s[nq + i, l])
+                for i in range(nq):
+                    for l in range(L):
+                        rhs[i, l] = 0.0
+                    for j in range(nq):
+                        kij, dij = Kmat[i, j], Dmat[i, j]
+                        for l in range(L):
+                            rhs[i, l] += (h * (M0[i, j, l] * acc[j, l] - kij * s[j, l]
+                                               - dij * s[nq + j, l]) - gh * kij * rq[j, l])
+                _cholesky_solve(A, rhs, kv, tag)
+                for i in range(nq):
+                    for l in range(L):
+                        k[st, i, l] = rq[i, l] + gh * kv[i, l]
+                        k[st, nq + i, l] = kv[i, l]
+            for r in range(S):
+                c = b[r]
+                if c != 0.0:
+                    for i in range(nx):
+                        for l in range(L):
+                            x[i, l] += c * k[r, i, l]
+            _nan_lanes(x, bad, tag)
+        for l in range(min(L, batch - b0)):
+            for i in range(nx):
+                out[b0 + l, i] = x[i, l]
+    return out
+
+
 def _tag(batch: int, lanes: int | None):
     return lane_tag(lanes_for(batch) if lanes is None else lanes)
 
@@ -992,6 +1122,19 @@ def rk_period(states, torques, dt, substeps, a, b, params, lanes=None):
                          f"and {b.shape}")
     return _run(_STEP, _rows(states), _rows(torques), float(dt), int(substeps), a, b, params,
                 _tag(states.shape[0], lanes))
+
+
+def rosenbrock_period(states, torques, dt, substeps, method, params, lanes=None):
+    """Every row of ``states (B, nx)`` advanced by ``dt`` in ``substeps`` steps of the
+    Rosenbrock-W method `method` (:class:`~flexarm_env.dynamics.integrate.RosenbrockW`) with
+    ``torques (B, 2)`` held, in blocks of ``lanes`` arms (default :func:`lanes_for`); a new
+    array, the same bit for bit for every ``lanes``. A lane whose mass or stage matrix is not
+    positive definite comes back NaN."""
+    return _run_rosenbrock(_rows(states), _rows(torques), float(dt), int(substeps),
+                           np.ascontiguousarray(method.a, dtype=float),
+                           np.ascontiguousarray(method.gamma, dtype=float),
+                           np.ascontiguousarray(method.b, dtype=float), float(method.g), params,
+                           _tag(states.shape[0], lanes))
 
 
 #: The tableau argument of the calls that take no step.

@@ -201,7 +201,8 @@ class FlexArmCore:
     def __init__(self, arm: ArmConfig, settings: EnvSettings):
         self.arm = arm
         self.settings = settings
-        physics = shared_physics(arm, float(settings.control_period), settings.substeps)
+        physics = shared_physics(arm, float(settings.control_period), settings.substeps,
+                                 settings.integrator)
         self.model = physics.model
         self.stepper = physics.stepper
         self.static = physics.static

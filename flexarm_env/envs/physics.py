@@ -20,6 +20,7 @@ import numpy as np
 from flexarm_env.config import ArmConfig
 from flexarm_env.dynamics.integrate import (
     DEFAULT_SCHEME,
+    SCHEMES,
     FixedStepper,
     max_frequency,
     scheme,
@@ -183,9 +184,10 @@ def max_frequency_over_elbow_angles(model: FlexArmModel, static: QuasiStaticShap
     return omega
 
 
-def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) -> int:
-    """Substeps a control period of the default fixed-step scheme
-    (:data:`~flexarm_env.dynamics.integrate.DEFAULT_SCHEME`): accurate at rest stretched out
+def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float,
+                  scheme_name: str = DEFAULT_SCHEME) -> int:
+    """Substeps a control period of the explicit fixed-step scheme `scheme_name` (default
+    :data:`~flexarm_env.dynamics.integrate.DEFAULT_SCHEME`): accurate at rest stretched out
     and stable everywhere.
 
     The larger of :func:`~flexarm_env.dynamics.integrate.stable_substeps` at the scheme's
@@ -199,7 +201,7 @@ def auto_substeps(model: FlexArmModel, control_period: float, omega_max: float) 
     689 Hz at ``theta2 = 90`` deg; its coupled basis has none); the second rule keeps such a
     model stable.
     """
-    tab = scheme(DEFAULT_SCHEME)
+    tab = scheme(scheme_name)
     return max(stable_substeps(model, control_period, tab.damped_omega_h, tab.name),
                math.ceil(control_period * omega_max / tab.max_omega_h))
 
@@ -215,11 +217,12 @@ class SharedPhysics:
 
 
 @functools.lru_cache(maxsize=16)
-def shared_physics(arm: ArmConfig, control_period: float, substeps: int | None) -> SharedPhysics:
+def shared_physics(arm: ArmConfig, control_period: float, substeps: int | None,
+                   integrator: str = DEFAULT_SCHEME) -> SharedPhysics:
     model = FlexArmModel(arm)
     static = QuasiStaticShape(model)
     omega = max_frequency_over_elbow_angles(model, static)
-    if substeps is None:
-        substeps = auto_substeps(model, control_period, omega)
-    stepper = FixedStepper(model, control_period, substeps=substeps)
+    if substeps is None and integrator in SCHEMES:
+        substeps = auto_substeps(model, control_period, omega, integrator)
+    stepper = FixedStepper(model, control_period, substeps=substeps, scheme_name=integrator)
     return SharedPhysics(model, stepper, static, omega)

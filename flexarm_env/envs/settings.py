@@ -153,10 +153,17 @@ class EnvSettings:
     control_period : float
         Time between actions [s], > 0.
     substeps : int or None
-        Fixed-step (RK8) substeps a control period (1 to
-        :data:`flexarm_env.limits.MAX_SUBSTEPS`). None: automatic
-        (:func:`flexarm_env.envs.physics.auto_substeps`: ``omega h <= 2.5`` for the fastest mode
-        of the stretched-out arm and ``omega h <= 3.8`` for the fastest over elbow angles).
+        Fixed steps of ``integrator`` a control period (1 to
+        :data:`flexarm_env.limits.MAX_SUBSTEPS`). None: automatic for the explicit schemes
+        (:func:`flexarm_env.envs.physics.auto_substeps`: for RK8 ``omega h <= 2.5`` for the
+        fastest mode of the stretched-out arm and ``omega h <= 3.8`` for the fastest over
+        elbow angles); ``ros34pw2`` needs it given.
+    integrator : {"rk8", "rk4", "ros34pw2"}
+        The fixed-step method (:func:`flexarm_env.dynamics.integrate.fixed_step_method`). The
+        default ``rk8`` is explicit: its step must resolve the basis's fastest mode.
+        ``ros34pw2`` (Rosenbrock-W, linearly implicit in the elastic forces, L-stable) need
+        not, which pays on a basis with stiff modes: ``configs/flexarm2bt_v0_fine.yaml`` uses
+        it at 32 steps a period where RK8 needs 103.
     torque_limits : (float, float) or None
         Joint torques [N m] that actions of +-1 map to (> 0). The default ``(1.25, 0.3)`` is
         that sizing for the default arm (``configs/flexarm2bt_v0.yaml``), rounded: a 90 degree
@@ -216,6 +223,7 @@ class EnvSettings:
     task: Literal["reach", "suppress"] = "reach"
     control_period: float = _gt0(0.01)
     substeps: int | None = field(default=None, metadata={"ge": 1, "le": MAX_SUBSTEPS})
+    integrator: Literal["rk8", "rk4", "ros34pw2"] = "rk8"
     torque_limits: tuple[float, float] | None = _gt0((1.25, 0.3))
     max_episode_steps: int = field(default=300, metadata={"ge": 1})
     theta_low: tuple[float, float] = (-math.pi, -2.5)
