@@ -1,17 +1,20 @@
 # The FlexArm2BT-v0 arm with a 19-coordinate reduced basis: a higher-fidelity plant to
-# evaluate controllers on, not to train on (a step takes 41 times the default arm's).
+# evaluate controllers on.
 #
-# Everything but discretization.modes is configs/flexarm2bt_v0.yaml's (keep the two in step).
-# Measured (2026-12-22, the env's own stepping: RK8 at its automatic 103 substeps a 10 ms
-# period, fastest mode 4.26 kHz; from the full-model reference's starts mapped onto this basis,
-# under its recorded LQR torques; tests/test_env_full_model.py):
+# Everything but discretization.modes and the env section's integrator is
+# configs/flexarm2bt_v0.yaml's (keep the two in step). Its basis has stiff modes (the fastest
+# 4.26 kHz) that an explicit step must resolve (RK8: 103 substeps a 10 ms period), so it is
+# stepped by the linearly implicit ROS34PW2 (flexarm_env.dynamics.integrate.ROS34PW2), which
+# need not, at 32 steps a period. Measured (2026-12-22, through the env, from the full-model
+# reference's starts mapped onto this basis, under its recorded LQR torques;
+# tests/test_env_full_model.py):
 # - against the full FE model (8 elements a link, Radau at rtol 1e-9), `suppress` 3 s: joint
-#   angles within 1.05e-3 rad, every tip quantity within 1.74 % of its peak (the default arm's
-#   8 coordinates: 0.19 rad, up to 114 %); `reach` 3 s: joints 4.1e-4 rad, every quantity within
-#   0.16 % but link 2's twist (17 % of a 8.9e-5 rad peak).
-# - cost: a single-env step takes 41 times the default arm's (61.5 against 1.50 ms, one run,
-#   medians of 5, a shared 2-core machine); a 3 s episode 21-23 s. Batched envs run it in
-#   SIMD blocks like any other basis.
+#   angles within 5.3e-4 rad, every tip quantity within 1.92 % of its peak (the default arm's
+#   8 coordinates: 0.19 rad, up to 114 %; RK8 at 103 substeps on this basis: 1.05e-3 rad,
+#   1.74 %); `reach` 3 s: joints 4.0e-4 rad, every quantity within 0.13 % but link 2's twist
+#   (17 % of a 8.9e-5 rad peak, the basis's: DOP853 on it gives the same).
+# - cost: benchmarks/fine_plant.py (single-env step times of this plant on both integrators
+#   and of the default arm, in one run).
 # Use: gym.make("FlexArm2BT-v0", config="configs/flexarm2bt_v0_fine.yaml"), or
 # python -m agents.evaluate --plant-config configs/flexarm2bt_v0_fine.yaml ... (SB3 agents
 # trained on the default arm act on this one; the model-based baselines are designed on it).
@@ -63,4 +66,5 @@ discretization:
 # Environment settings (task, control period, torque limits, reward weights, termination, ...):
 # any field of flexarm_env.envs.settings.EnvSettings, whose defaults (the values this arm was
 # sized for, e.g. torque limits of 1.25 and 0.3 N m) are stated there and nowhere else.
-env: {}
+# ROS34PW2 at 32 steps a 10 ms period (above); RK8 would need 103.
+env: {integrator: ros34pw2, substeps: 32}

@@ -28,7 +28,7 @@ import flexarm_env  # noqa: F401 - registers the ids
 PEAK_FRACTION = 0.02
 #: Joint angles [rad].
 ANGLE_TOLERANCE = 1e-3
-#: The env arm on a 19-coordinate basis (3,3,3 / 4,3,3 modes), RK8 at 103 substeps.
+#: The env arm on a 19-coordinate basis (3,3,3 / 4,3,3 modes), ROS34PW2 at 32 steps a period.
 FINE_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "flexarm2bt_v0_fine.yaml"
 
 
@@ -116,32 +116,52 @@ def test_suppress_tracks_the_full_fe_model(reference):
         assert relative[name] < PEAK_FRACTION, (name, relative)
 
 
-def test_the_fine_plant_config_is_the_default_arm_but_for_its_modes():
+def test_the_fine_plant_config_is_the_default_arm_but_for_its_modes_and_integrator():
     default = yaml.safe_load((FINE_CONFIG.parent / "flexarm2bt_v0.yaml").read_text())
     fine = yaml.safe_load(FINE_CONFIG.read_text())
     assert {k for k in default if default[k] != fine[k]} == {"name", "description",
-                                                              "discretization"}
+                                                              "discretization", "env"}
     default["discretization"].pop("modes")
     modes = fine["discretization"].pop("modes")
     assert fine["discretization"] == default["discretization"]
     assert sum(sum(link.values()) for link in modes) == 19
+    assert default["env"] == {}
+    assert fine["env"] == {"integrator": "ros34pw2", "substeps": 32}
+    stepper = gym.make("FlexArm2BT-v0", config=str(FINE_CONFIG)).unwrapped.core.stepper
+    assert (stepper.scheme.name, stepper.substeps) == ("ros34pw2", 32)
 
 
 @pytest.mark.slow
 def test_the_fine_plant_tracks_the_full_fe_model_on_suppress(reference):
     """``configs/flexarm2bt_v0_fine.yaml`` (19 coordinates) through the env's own stepping
-    (RK8, its automatic 103 substeps), from the reference's start mapped onto its basis.
-    Measured: every tip quantity within 1.74 % of its peak (the criterion's 2 % met), joint
-    angles within 1.05e-3 rad. That misses the 1e-3 criterion by 5 %; the bound here, 2e-3, is
-    a regression bound on a 180-fold improvement over the default arm (0.19 rad), not the
-    criterion."""
+    (ROS34PW2 at 32 steps a period), from the reference's start mapped onto its basis: the
+    criterion met. Measured: every tip quantity within 1.92 % of its peak (link 2's twist;
+    the rest within 1.05 %), joint angles within 5.3e-4 rad (RK8 at 103 substeps on the same
+    basis: 1.74 % and 1.05e-3 rad; the default arm: up to 114 % and 0.19 rad)."""
     got = env_run("FlexArm2BT-v0", "suppress", 4, reference["suppress_torques"],
                   config=str(FINE_CONFIG), start=reference["suppress_start"])
     full = reference["suppress_full"]
     peak = np.abs(full[:, 2:]).max(axis=0)
     relative = np.abs(got[:, 2:] - full[:, 2:]).max(axis=0) / peak
     assert np.all(relative < PEAK_FRACTION), dict(zip(LABELS, relative, strict=True))
-    assert np.abs(got[:, :2] - full[:, :2]).max() < 2 * ANGLE_TOLERANCE
+    assert np.abs(got[:, :2] - full[:, :2]).max() < ANGLE_TOLERANCE
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: link 2's twist 16.9 % of its 8.9e-5 rad peak; everything else within 0.13 %, "
+    "joints 4.0e-4 rad. The basis's (DOP853 on it gives 17 %): 26 clamped coordinates reach "
+    "2.02 % (docs/model_reduction.md)"))
+def test_the_fine_plant_tracks_the_full_fe_model_on_reach(reference):
+    """``reach`` on the fine plant, same setup as ``suppress`` above."""
+    got = env_run("FlexArm2BT-v0", "reach", 3, reference["reach_torques"],
+                  config=str(FINE_CONFIG), start=reference["reach_start"])
+    full = reference["reach_full"]
+    peak = np.abs(full[:, 2:]).max(axis=0)
+    relative = np.abs(got[:, 2:] - full[:, 2:]).max(axis=0) / peak
+    assert np.abs(got[:, :2] - full[:, :2]).max() < ANGLE_TOLERANCE
+    named = dict(zip(LABELS, relative, strict=True))
+    assert all(v < PEAK_FRACTION for k, v in named.items() if k != "twist 2"), named
+    assert named["twist 2"] < PEAK_FRACTION, named
 
 
 def test_stored_reference_is_what_its_integration_gives(reference):
