@@ -32,8 +32,9 @@ or Radau where damping gives it real eigenvalues too fast for a fixed explicit s
 --method ros34pw2 --substeps N is a linearly implicit fixed step (Rosenbrock-W) for such
 damped full models: on the FlexArm2BT-v0 arm at 8 elements a link, 12,800 steps a simulated
 second tracked Radau at rtol 1e-9 within 0.23 % of the tip quantities' peaks over two 3 s LQR
-episodes; but Radau at --rtol 1e-4 is as fast or faster and closer still (within 0.02 %),
-so Radau at a loose tolerance is the better choice for the damped full model.
+episodes. At matched accuracy neither it nor Radau at --rtol 1e-4 dominates (over 0.1 s of
+those episodes: 128 steps a 10 ms period 1.8-1.9 s within 0.02-0.08 %, Radau 1.5-4.1 s
+within 0.00-0.02 %); Radau, error-controlled, stays auto's choice for damped full models.
 """
 
 METHODS = ("auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk8", "rk4", "ros34pw2")

@@ -151,29 +151,28 @@ class RosenbrockW:
 
 
 #: ROS34PW2 (Rang and Angermann, BIT 45, 2005): 4 stages, order 3 for any ``W``, L-stable,
-#: stiffly accurate (the last stage is the solution). :func:`simulate` takes it with ``W``
-#: the linear elastic part ``[[0, I], [-M^-1 K, -M^-1 D]]`` (``M`` at each step's start), which
-#: holds the stiff element modes and the stiffness damping's fast real eigenvalues, so the step
-#: is set by the accuracy wanted on the resolved modes, not by the fastest one. On the damped
-#: full FE model of FlexArm2BT-v0 (8 elements a link, real eigenvalues down to -5e7 1/s), 128
-#: steps a 10 ms period track Radau at rtol 1e-9 over the 3 s LQR episodes of
-#: ``tests/test_env_full_model.py`` within 0.082 % (``suppress``) and 0.23 % (``reach``) of
-#: each output's peak, joint angles within 1.3e-4 rad, at 125-127 s an episode where Radau
-#: took 1081 s for ``suppress``. That is Radau at the reference's rtol 1e-9; at matched
-#: accuracy Radau is as fast or faster: over the episodes' first 0.1 s, in one run, Radau at
-#: rtol 1e-4 stays within 0.02 % of the reference (joints 9e-8 rad) in 2.7 s (``reach``) and
-#: 6.3 s (``suppress``), where 128 steps take 7.3 and 7.0 s (within 0.02 % and 0.08 %) and 64
-#: steps 3.5 and 3.6 s (0.08 % and 0.42 %) (``benchmarks/basis_tracking.py --variant 8:full
-#: --integrator radau@1e-4 --integrator ros34pw2:128 --duration 0.1``). So it is not the
-#: analysis path's default; it is the fixed step for a reduced basis with stiff modes
-#: (docs/model_reduction.md): ``configs/flexarm2bt_v0_fine.yaml`` (19 coordinates, fastest
-#: mode 4.26 kHz) takes it at 32 steps a period where RK8 needs 103, 3.95 against 31.9 ms a
-#: single-env step (``benchmarks/fine_plant.py``, one run, medians of 5), and tracks the full
-#: FE model's ``suppress`` episode closer (joints 5.3e-4 against 1.05e-3 rad). Undamped it
-#: only loses energy (L-stable: it damps what it does not resolve): that plant, released, no
-#: torque, 0.34 % of the initial elastic energy by 0.5 s, 0.72 % by 5 s. Compiled
-#: (:func:`kernel.rosenbrock_period`; :func:`rosenbrock_step` is its numpy form); one
-#: factorisation ``M + h g D + (h g)^2 K`` a step.
+#: stiffly accurate (the last stage is the solution). :func:`simulate` and
+#: :class:`FixedStepper` take it with ``W`` the linear elastic part ``[[0, I], [-M^-1 K,
+#: -M^-1 D]]`` (``M`` at each step's start), which holds the stiff element modes and the
+#: stiffness damping's fast real eigenvalues, so the step is set by the accuracy wanted on
+#: the resolved modes, not by the fastest one. On the damped full FE model of FlexArm2BT-v0
+#: (8 elements a link, real eigenvalues down to -5e7 1/s), 128 steps a 10 ms period track
+#: Radau at rtol 1e-9 over the 3 s LQR episodes of ``tests/test_env_full_model.py`` within
+#: 0.082 % (``suppress``) and 0.23 % (``reach``) of each output's peak, joint angles within
+#: 1.3e-4 rad. Against Radau at matched accuracy, over the episodes' first 0.1 s, in one run
+#: (``benchmarks/basis_tracking.py --variant 8:full --integrator radau@1e-4 --integrator
+#: ros34pw2:128 --duration 0.1``, compiled): 128 steps 1.8 s (``reach``, within 0.02 %) and
+#: 1.9 s (``suppress``, 0.08 %), Radau at rtol 1e-4 1.5 s and 4.1 s (0.02 %, 0.00 %); 64
+#: steps 0.9 and 1.0 s (0.08 %, 0.42 %). Neither dominates, so Radau, error-controlled,
+#: stays the analysis path's default. ROS34PW2's own place is a fixed step for a reduced
+#: basis with stiff modes (docs/model_reduction.md): ``configs/flexarm2bt_v0_fine.yaml`` (19
+#: coordinates, fastest mode 4.26 kHz) takes it at 32 steps a period where RK8 needs 103,
+#: 3.95 against 31.9 ms a single-env step (``benchmarks/fine_plant.py``, one run, medians of
+#: 5), and tracks the full FE model's ``suppress`` episode closer (joints 5.3e-4 against
+#: 1.05e-3 rad). Undamped it only loses energy (L-stable: it damps what it does not
+#: resolve): that plant, released, no torque, 0.34 % of the initial elastic energy by 0.5 s,
+#: 0.72 % by 5 s. Compiled (:func:`kernel.rosenbrock_period`; :func:`rosenbrock_step` is its
+#: numpy form); one factorisation ``M + h g D + (h g)^2 K`` a step.
 ROS34PW2 = RosenbrockW(
     "ros34pw2",
     a=np.array([[0.0, 0.0, 0.0], [0.87173304301691801, 0.0, 0.0],
