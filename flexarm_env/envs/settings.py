@@ -212,8 +212,9 @@ class EnvSettings:
     energy_info : bool
         Whether ``info`` has the energies (``energy_kinetic``, ``energy_elastic``,
         ``energy_gravity``, ``energy_total``). They come from the compiled kernel
-        (:meth:`FlexArmModel.energies`) and cost about 10 us a step, a few per cent of a
-        single environment's step.
+        (:func:`flexarm_env.dynamics.kernel.energies`) and cost 29-42 us a step on a 2-core
+        AMD EPYC, most of it the call's overhead (``benchmarks/step_throughput.py``'s
+        breakdown), 4-6 % of a single environment's step.
     observation_scales : ObservationScales
     reward_scales : RewardScales
         Divisors of the reward's deflection and rate terms; entries left None follow the task
