@@ -4,7 +4,8 @@
 # Replay ratio: train_freq 1 (one step of every env) and gradient_steps -1 (as many gradient
 # steps as transitions collected) make one update per transition at any n_envs, the ratio of
 # the SAC paper, until a tuning study picks another. A 200k buffer is about 45 MB when saved.
-# Starting point (not tuned): zoo's settings for small continuous-control tasks.
+# Starting point: zoo's settings for small continuous-control tasks. Not tuned: Optuna studies
+# on reach and suppress at 30k steps a trial found nothing better (docs/tuning.md).
 FlexArm2BT-v0: &sac
   n_envs: 4
   n_timesteps: !!float 3e5

@@ -3,8 +3,8 @@
 # --env FlexArm2BT-v0 --gym-packages flexarm_env -conf configs/tqc.yaml, or
 # python -m agents.train --algo tqc. SAC's settings (sac.yaml, one update per transition) with
 # TQC's distributional critics: 2 critics of 25 quantiles, the top 2 of each dropped.
-# Starting point (not tuned; a 14-trial Optuna study at 30k steps found nothing better,
-# docs/tuning.md).
+# Starting point (not tuned; Optuna studies at 30k steps a trial, 14 trials on reach and 9 on
+# suppress, found nothing better: docs/tuning.md).
 FlexArm2BT-v0: &tqc
   n_envs: 4
   n_timesteps: !!float 3e5
