@@ -954,6 +954,28 @@ def _process_block(x, tau, dt, substeps, a, b, params, ws, k, xs, mode):
                             x[i, l] += c * k[r, i, l]
 
 
+@njit(inline="always", **_OPTS)
+def _load_block(states, torques, b0, x, tau, tag):
+    """Rows ``b0 .. b0 + L - 1`` of ``states (B, nx)`` and ``torques (B, 2)`` into the block
+    ``x (nx, L)``, ``tau (2, L)``; past the batch's end the last row is repeated (padding)."""
+    batch, nx = states.shape
+    for l in range(len(tag)):
+        row = min(b0 + l, batch - 1)
+        for i in range(nx):
+            x[i, l] = states[row, i]
+        tau[0, l] = torques[row, 0]
+        tau[1, l] = torques[row, 1]
+
+
+@njit(inline="always", **_OPTS)
+def _store_block(result, out, b0, tag):
+    """The block ``result (>= width, L)`` into rows ``b0 ..`` of ``out (B, width)``, the
+    padding lanes dropped."""
+    for l in range(min(len(tag), out.shape[0] - b0)):
+        for i in range(out.shape[1]):
+            out[b0 + l, i] = result[i, l]
+
+
 @njit(nogil=True, **_OPTS)
 def _run(mode, states, torques, dt, substeps, a, b, params, tag):
     """Every row of ``states (B, nx)`` with ``torques (B, 2)`` held, in blocks of
@@ -978,21 +1000,14 @@ def _run(mode, states, torques, dt, substeps, a, b, params, tag):
     xs = np.empty((nx, L))
     tips = np.empty((9, L))
     for b0 in range(0, batch, L):
-        for l in range(L):
-            row = min(b0 + l, batch - 1)  # pad the last block by repeating the last row
-            for i in range(nx):
-                x[i, l] = states[row, i]
-            tau[0, l] = torques[row, 0]
-            tau[1, l] = torques[row, 1]
+        _load_block(states, torques, b0, x, tau, tag)
         if mode == _TIPS:
             _tip_motion(x, params, ws, dt, xs, tips)
             result = tips
         else:
             _process_block(x, tau, dt, substeps, a, b, params, ws, k, xs, mode)
             result = x if mode == _STEP else k[0]
-        for l in range(min(L, batch - b0)):
-            for i in range(out.shape[1]):
-                out[b0 + l, i] = result[i, l]
+        _store_block(result, out, b0, tag)
     return out
 
 
@@ -1034,12 +1049,7 @@ def _run_rosenbrock(states, torques, dt, substeps, a, gamma, b, g, params, tag):
     h = dt / substeps
     gh = g * h
     for b0 in range(0, batch, L):
-        for l in range(L):
-            row = min(b0 + l, batch - 1)  # pad the last block by repeating the last row
-            for i in range(nx):
-                x[i, l] = states[row, i]
-            tau[0, l] = torques[row, 0]
-            tau[1, l] = torques[row, 1]
+        _load_block(states, torques, b0, x, tau, tag)
         for _ in range(substeps):
             for st in range(S):
                 for i in range(nx):
@@ -1093,9 +1103,7 @@ def _run_rosenbrock(states, torques, dt, substeps, a, gamma, b, g, params, tag):
                         for l in range(L):
                             x[i, l] += c * k[r, i, l]
             _nan_lanes(x, bad, tag)
-        for l in range(min(L, batch - b0)):
-            for i in range(nx):
-                out[b0 + l, i] = x[i, l]
+        _store_block(x, out, b0, tag)
     return out
 
 
