@@ -170,3 +170,52 @@ def test_rosenbrock_period_agrees_with_one_lane(lanes):
     out = kernel.rosenbrock_period(states, torques, 0.01, 3, ROS34PW2, st._params, lanes)
     assert np.all(np.isfinite(ref))
     np.testing.assert_array_equal(out, ref)
+
+
+# ----------------------------------------------------------------------------- moments
+#: The moments regroup the point sums' products (another order of additions): round-off.
+#: Measured on the env arm: 4.5e-15 of the largest state derivative.
+MOMENT_TOL = 1e-12
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_foreshortening_moments_equal_the_point_sums(env_id):
+    """The reduced links' foreshortening from the mass points' moments
+    (``kernel._foreshortening_moments``, what the env arms use) against the sum over the
+    points, on states far from rest (joint rates of several rad/s, large deflections) for
+    the right-hand side and the energies, on one lane and on eight, and for a period."""
+    model = gym.make(env_id).unwrapped.model
+    with_moments, with_points = kernel.pack(model, True), kernel.pack(model, False)
+    assert all(b[18] is not None for b in kernel.params(model)[2:4])  # the default
+    assert all(b[18] is None for b in with_points[2:4])
+    rng = np.random.default_rng(3)
+    nq = model.nq
+    X = rng.normal(size=(BATCH, 2 * nq)) * np.r_[np.full(nq, 0.02), np.full(nq, 1.0)]
+    X[:, :2] = rng.uniform(-3.0, 3.0, (BATCH, 2))
+    X[:, nq:nq + 2] = rng.normal(size=(BATCH, 2)) * 5.0
+    T = rng.normal(size=(BATCH, 2))
+    for lanes in (1, 8):
+        for run in (kernel.rhs_batch, kernel.energies_batch):
+            args = (X, T) if run is kernel.rhs_batch else (X,)
+            ref = run(*args, with_points, lanes)
+            assert _rel(run(*args, with_moments, lanes), ref) < MOMENT_TOL, (run, lanes)
+    # A period from states of an episode (a period from the states above can leave the
+    # small-deformation range: the arm model's, not the moments').
+    states, torques, st = _states(env_id, "reach", 6)
+    a, b = st.scheme.a, st.scheme.b
+    ref = kernel.rk_period(states, torques, st.dt, st.substeps, a, b, with_points, 8)
+    assert np.all(np.isfinite(ref))
+    got = kernel.rk_period(states, torques, st.dt, st.substeps, a, b, with_moments, 8)
+    assert _rel(got, ref) < MOMENT_TOL
+
+
+def test_full_fe_links_keep_the_point_sums():
+    """A full FE link's moments would span most of its coordinates (``na^4`` products):
+    it sums over its mass points instead; without the stiffening neither is built."""
+    from flexarm_env.dynamics.model import FlexArmModel
+
+    arm = gym.make("FlexArm2BT-v0").unwrapped.model.config
+    full = FlexArmModel(arm, modes=None)
+    assert all(b[18] is None for b in kernel.pack(full)[2:4])
+    linear = FlexArmModel(arm, geometric_stiffening=False)
+    assert all(b[18] is None for b in kernel.pack(linear)[2:4])

@@ -37,9 +37,11 @@ typed as a literal, compiling its callee a second time. So the tree is kept thre
 deep (:func:`_run` with the Runge-Kutta stages, the tip kinematics and the workspace inlined;
 :func:`_assemble`; :func:`_body` and its helpers), the large :func:`_assemble` is called,
 not inlined, every evaluation goes through one call site, and ``mode`` is passed as a
-run-time value. From ``gym.make`` to the first step with an empty cache: 23.9-28.4 s for the
-scalar specialisation and 25.8-29.8 s for the 8-lane one (``benchmarks/cold_start.py``,
-2-core machine, two runs at different loads; 46-47 s before). An env uses one: a single env
+run-time value. From ``gym.make`` to the first step with an empty cache: 27.3-30.0 s for the
+scalar specialisation and 32.5-34.3 s for the 8-lane one (``benchmarks/cold_start.py``,
+2-core AMD EPYC, three runs; 22.8-23.6 s and 23.9-24.9 s in alternating runs before the
+foreshortening moments, whose code numba re-optimises at every level above it; 46-47 s
+before the tree was flattened). An env uses one: a single env
 the scalar one, a batched env of 3-8 arms the 8-lane one, of more arms the run-time one
 (:func:`lanes_for`).
 
@@ -50,6 +52,13 @@ is shallow, and the callees that allocate nothing are compiled without reference
 in the reference counts, 6 % after; 10.6-12.3 against 9.3-9.9 us a right-hand side in
 alternating runs on a 2-core AMD EPYC, bit for bit the same result); ``Sab`` is stored
 row-compressed (:func:`pack`) and the link-2 Jacobian's structural zeros are skipped. The
+geometric stiffening (the foreshortening's terms) was 58 % of a right-hand side of the env
+arm (10.1 against 4.3 us with ``geometric_stiffening: false``, same host): a reduced link
+now takes them from its mass points' moments (:func:`_foreshortening_moments`, the same
+sums regrouped, equal to round-off) in about 1.1 us instead of 2.4 us a link, and a
+single-env step's physics on FlexArm2BT-v0 takes 355 us instead of 466 us
+(``benchmarks/step_throughput.py``, medians of 5, the code before and after in one
+session); a full FE link keeps the point sums (:func:`_moments`). The
 scalar specialisation runs at about 0.75 of the speed of
 the hand-written scalar kernel it replaced (which kept 3-vectors in registers; the lane
 layout keeps them in the work arrays); the lane one's speed-ups over it are
@@ -148,11 +157,13 @@ _NSC = 23
 
 
 @njit(inline="always", **_OPTS)
-def workspace(n1, n2, tag):
-    """Scratch arrays for one block of ``len(tag)`` arms (allocated once a call)."""
+def workspace(n1, n2, na, tag):
+    """Scratch arrays for one block of ``len(tag)`` arms (allocated once a call); ``na``: the
+    most coordinates a body's foreshortening moments span (:func:`_moments`)."""
     L = len(tag)
     nq = 2 + n1 + n2
     nmax = max(n1, n2, 1)
+    na = max(na, 1)
     return (np.empty((3, 3, nmax, L)), np.empty((3, 3, nmax, L)), np.empty((3, 3, nmax, L)),
             np.empty((6, 3, 3, L)),
             np.empty((6 + n1, 6 + n1, L)), np.empty((6 + n1, L)),
@@ -160,7 +171,7 @@ def workspace(n1, n2, tag):
             np.empty((nq, nq, L)), np.empty((nq, L)), np.empty((6, 2 + n1, L)),
             np.empty((6 + n2, nq, L)),
             np.empty((_NVEC, 3, L)), np.empty((_NSC, L)), np.empty(L, dtype=np.bool_), tag,
-            np.empty((3, nmax, L)))
+            np.empty((3, nmax, L)), np.empty((9, na, na, L)), np.empty((20, na, L)))
 
 
 @njit(inline="always", **_OPTS)
@@ -206,8 +217,9 @@ def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
     points (:func:`flexarm_env.dynamics.body.body_terms`); ``mat[_A]`` and ``vec[_OXV]`` are
     read. Each point's sums run over its active coordinates only (``A_idx[A_ptr[p]:A_ptr[p +
     1]]``, :func:`pack`): a point of a full FE link moves with the slopes of the elements
-    between it and the hub only. A separate compiled function: it keeps :func:`_body`'s
-    compile time down."""
+    between it and the hub only. For a body without moments (a full FE link;
+    :func:`_foreshortening_moments` otherwise). A separate compiled function: it keeps
+    :func:`_body`'s compile time down."""
     m_pts, x_pts, S_pts, H_pts = body[12], body[13], body[14], body[15]
     A_ptr, A_idx = body[16], body[17]
     L = len(tag)
@@ -305,12 +317,147 @@ def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
 
 
 @njit(**_LEAF_OPTS)
-def _body(body, q, u, M_b, r_b, Z, Zu, Y, mat, vec, sc, tag, gq):
+def _foreshortening_moments(body, q, u, M_b, mat, vec, gq, fm, fv, tag):
+    """What :func:`_foreshortening` adds, from the mass points' moments (:func:`_moments`)
+    instead of a sum over the points: the same sums regrouped, equal to round-off
+    (``tests/test_kernel_lanes.py``). With ``A`` the ``na`` coordinates the points' ``H_p``
+    and ``S_p`` touch, ``G = sum m H``, ``Hx = sum m x H``, ``T[a, j] = sum m S[a, j] H`` and
+    ``Q4[k, i, m, j] = sum m H[k, i] H[m, j]`` (:func:`_moments`): about ``3 na^4 + 6 na^3``
+    products a lane against the points' ``P (5 na^2 + ...)``; a reduced link (``na = 3``,
+    ``P = 20``) takes 1.1 us where its point sum took 2.4. Scratch: ``fm (9, na, na, L)``
+    holds ``Xq = sum m H (q H q)``, ``Xu = sum m H (u H u)``, ``Yq = sum m (H q)(H q)^T``,
+    ``V[a][j] = T[a, j] q`` and ``Wt[a][j] = T[a, j] u``; ``fv (20, >= na, L)`` the vectors
+    contracted from them (rows: ``q T q``, ``u T q``, ``u T u``, ``R = sum_j q_j V[., j]``,
+    ``U = sum_j u_j V[., j]`` for a = x, y, z, then ``Hx q``, ``Hx u``, ``G q``, and ``q``
+    and ``u`` on ``A``)."""
+    A, G, Hx, T, Q4 = body[18], body[19], body[20], body[21], body[22]
+    L = len(tag)
+    na = A.shape[0]
+    qa, ua = fv[18], fv[19]  # q and u on A
+    for k in range(na):
+        for l in range(L):
+            qa[k, l] = q[A[k], l]
+            ua[k, l] = u[A[k], l]
+    for r in range(9):
+        for k in range(na):
+            for i in range(na):
+                for l in range(L):
+                    fm[r, k, i, l] = 0.0
+    for r in range(18):
+        for k in range(na):
+            for l in range(L):
+                fv[r, k, l] = 0.0
+    for k in range(na):
+        for i in range(na):
+            for m in range(na):
+                for j in range(na):
+                    c = Q4[k, i, m, j]
+                    for l in range(L):
+                        fm[0, k, i, l] += c * qa[m, l] * qa[j, l]
+                        fm[1, k, i, l] += c * ua[m, l] * ua[j, l]
+                        fm[2, k, m, l] += c * qa[i, l] * qa[j, l]
+    for a in range(3):
+        for j in range(na):
+            for k in range(na):
+                for i in range(na):
+                    c = T[a, j, k, i]
+                    for l in range(L):
+                        fm[3 + a, j, k, l] += c * qa[i, l]
+                        fm[6 + a, j, k, l] += c * ua[i, l]
+                for l in range(L):
+                    v = fm[3 + a, j, k, l]
+                    fv[a, j, l] += qa[k, l] * v
+                    fv[3 + a, j, l] += ua[k, l] * v
+                    fv[6 + a, j, l] += ua[k, l] * fm[6 + a, j, k, l]
+                    fv[9 + a, k, l] += qa[j, l] * v
+                    fv[12 + a, k, l] += ua[j, l] * v
+    for k in range(na):
+        for i in range(na):
+            h = Hx[k, i]
+            g = G[k, i]
+            for l in range(L):
+                fv[15, k, l] += h * qa[i, l]
+                fv[16, k, l] += h * ua[i, l]
+                fv[17, k, l] += g * qa[i, l]
+    # Lane by lane (scalar code).
+    for l in range(L):
+        om1, om2 = vec[_OMB, 1, l], vec[_OMB, 2, l]
+        a00, a01, a02 = mat[_A, 0, 0, l], mat[_A, 0, 1, l], mat[_A, 0, 2, l]
+        a10, a20 = mat[_A, 1, 0, l], mat[_A, 2, 0, l]
+        oxv0 = vec[_OXV, 0, l]
+        # sum m (2 rho_0 + f) f, sum m f rho_1, sum m f rho_2 (J), the W entries, the N rows.
+        j1 = j2 = j3 = 0.0
+        w00 = w01 = w02 = w10 = w20 = 0.0
+        nx1 = nx2 = 0.0
+        for j in range(na):
+            qj = qa[j, l]
+            uj = ua[j, l]
+            j1 -= qj * (fv[15, j, l] + fv[0, j, l])
+            j2 -= 0.5 * qj * fv[1, j, l]
+            j3 -= 0.5 * qj * fv[2, j, l]
+            w00 -= 0.5 * uj * fv[0, j, l] + qj * (fv[16, j, l] + fv[3, j, l])
+            w01 -= 0.5 * uj * fv[1, j, l]
+            w02 -= 0.5 * uj * fv[2, j, l]
+            w10 += qj * fv[4, j, l]
+            w20 += qj * fv[5, j, l]
+            nx1 += qj * fv[8, j, l]
+            nx2 += qj * fv[7, j, l]
+            for i in range(na):
+                xq = fm[0, j, i, l]
+                j1 += 0.25 * qj * xq * qa[i, l]
+                w00 += 0.5 * qj * xq * ua[i, l]
+        mat[_J, 1, 1, l] += j1
+        mat[_J, 2, 2, l] += j1
+        M_b[4, 4, l] += j1
+        M_b[5, 5, l] += j1
+        mat[_J, 0, 1, l] -= j2
+        mat[_J, 1, 0, l] -= j2
+        M_b[3, 4, l] -= j2
+        M_b[4, 3, l] -= j2
+        mat[_J, 0, 2, l] -= j3
+        mat[_J, 2, 0, l] -= j3
+        M_b[3, 5, l] -= j3
+        M_b[5, 3, l] -= j3
+        mat[_W, 0, 0, l] += w00
+        mat[_W, 0, 1, l] += w01
+        mat[_W, 0, 2, l] += w02
+        mat[_W, 1, 0, l] -= w10
+        mat[_W, 2, 0, l] -= w20
+        vec[_NX, 1, l] -= nx1
+        vec[_NX, 2, l] += nx2
+        # The coupling rows 4 and 5, the elastic rows and the elastic block.
+        for k in range(na):
+            ak = A[k]
+            m1 = 0.5 * fv[2, k, l] - fv[11, k, l]
+            m2 = fv[10, k, l] - 0.5 * fv[1, k, l]
+            M_b[4, 6 + ak, l] += m1
+            M_b[6 + ak, 4, l] += m1
+            M_b[5, 6 + ak, l] += m2
+            M_b[6 + ak, 5, l] += m2
+            gf = 0.0
+            gc = 0.0
+            for i in range(na):
+                qi = qa[i, l]
+                gf -= 0.5 * fm[0, k, i, l] * qi
+                gc += fm[1, k, i, l] * qi
+            facc = (oxv0 * fv[17, k, l] + a00 * (fv[15, k, l] + fv[9, k, l] + gf)
+                    + a01 * fv[10, k, l] + a02 * fv[11, k, l]
+                    + 2.0 * (om1 * fv[14, k, l] - om2 * fv[13, k, l]) - gc)
+            gq[1, ak, l] += (-0.5 * (a00 * fv[0, k, l] + a10 * fv[1, k, l] + a20 * fv[2, k, l])
+                             - fv[6, k, l] - 2.0 * om2 * fv[4, k, l] + 2.0 * om1 * fv[5, k, l]
+                             - facc)
+            for i in range(na):
+                M_b[6 + ak, 6 + A[i], l] += fm[2, k, i, l] - fm[3, k, i, l] - fm[3, i, k, l]
+
+
+@njit(**_LEAF_OPTS)
+def _body(body, q, u, M_b, r_b, Z, Zu, Y, mat, vec, sc, tag, gq, fm, fv):
     """Fill ``M_b (6+n, 6+n, L)`` and ``r_b = f_grav - h_vp (6+n, L)`` of one body over its
     quasi-velocities (V, Omega, u): ``q, u (n, L)``; ``V, Om, g`` (body axes) are read from the
     ``vec`` slots ``_VB, _OMB, _GB``; ``s = int r dm`` is left in ``vec[_S]``. The
     foreshortening terms (:mod:`flexarm_env.dynamics.body`) use ``gq (3, >= n, L)``: ``G_m q``,
-    the corrections of the elastic rows, ``H_p q``."""
+    the corrections of the elastic rows, ``H_p q``; and, from a body's moments, the scratch
+    ``fm`` and ``fv`` of :func:`_foreshortening_moments`."""
     mass, c0, C1, E0, D, S_ptr, S_idx, S_val, I_rot, P, M_uu, G_m = body[:12]
     n = q.shape[0]
     L = len(tag)
@@ -432,7 +579,12 @@ def _body(body, q, u, M_b, r_b, Z, Zu, Y, mat, vec, sc, tag, gq):
     for a in range(3):
         for l in range(L):
             vec[_NX, a, l] = 0.0
-    _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag)
+    # A compile-time choice (the length of a tuple argument is a constant and the dead
+    # branch is pruned), so that a specialisation compiles only the one its arm uses.
+    if len(body) == 19:  # :func:`pack`'s 18 arrays and ``(None,)``: no moments (a full FE link)
+        _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag)
+    else:
+        _foreshortening_moments(body, q, u, M_b, mat, vec, gq, fm, fv, tag)
 
     # Velocity products (Kane) and gravity.
     _cross(vec, _OMB, _S, _OXS, tag)
@@ -574,8 +726,8 @@ def _link2_frame(q, qd, params, mat, vec, sc, tag, gq):
 def _assemble(x, tau, params, ws):
     """Fill ``ws``'s ``M (nq, nq, L)`` and ``f (nq, L)`` so that ``M qdd = f`` for a block
     ``x (nx, L)``, ``tau (2, L)``; the gravity potential energy goes to ``sc[_VG]``."""
-    (n1, n2, b1, b2, Ta, Tpsi, a0, grav, Kmat, Dmat, _tb, _l2, _ht, _hb) = params
-    (Z, Zu, Y, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ, vec, sc, bad, tag, gq) = ws
+    (n1, n2, b1, b2, Ta, Tpsi, a0, grav, Kmat, Dmat, _tb, _l2, _ht, _hb, _na) = params
+    (Z, Zu, Y, mat, Mb1, rb1, Mb2, rb2, M, f, J2, MJ, vec, sc, bad, tag, gq, fm, fv) = ws
     nq = 2 + n1 + n2
     nf = 2 + n1
     L = len(tag)
@@ -619,7 +771,7 @@ def _assemble(x, tau, params, ws):
         vec[_OMB, 2, l] = qd[0, l]
 
     # Link 1: V = 0, Omega = dtheta1 e3; quasi-velocity rows 5 and 6.. map to q rows 0 and 2..
-    _body(b1, q1, qd1, Mb1, rb1, Z, Zu, Y, mat, vec, sc, tag, gq)
+    _body(b1, q1, qd1, Mb1, rb1, Z, Zu, Y, mat, vec, sc, tag, gq, fm, fv)
     for l in range(L):
         sc[_VG, l] = -(vec[_G1, 0, l] * vec[_S, 0, l] + vec[_G1, 1, l] * vec[_S, 1, l]
                        + vec[_G1, 2, l] * vec[_S, 2, l])
@@ -720,7 +872,7 @@ def _assemble(x, tau, params, ws):
             J2[3 + r, 1, l] = 0.0
     for l in range(L):
         J2[5, 1, l] = 1.0
-    _body(b2, q2, qd2, Mb2, rb2, Z, Zu, Y, mat, vec, sc, tag, gq)
+    _body(b2, q2, qd2, Mb2, rb2, Z, Zu, Y, mat, vec, sc, tag, gq, fm, fv)
     m2 = b2[0]
     for l in range(L):
         sc[_VG, l] -= (vec[_GB, 0, l] * vec[_S, 0, l] + vec[_GB, 1, l] * vec[_S, 1, l]
@@ -993,7 +1145,7 @@ def _run(mode, states, torques, dt, substeps, a, b, params, tag):
     out = np.empty((batch, width))
     if batch == 0:
         return out
-    ws = workspace(params[0], params[1], tag)
+    ws = workspace(params[0], params[1], params[14], tag)
     x = np.empty((nx, L))
     tau = np.empty((2, L))
     k = np.empty((max(b.shape[0], 1), nx, L))
@@ -1030,7 +1182,7 @@ def _run_rosenbrock(states, torques, dt, substeps, a, gamma, b, g, params, tag):
     out = np.empty((batch, nx))
     if batch == 0:
         return out
-    ws = workspace(params[0], params[1], tag)
+    ws = workspace(params[0], params[1], params[14], tag)
     Kmat, Dmat = params[8], params[9]
     S = b.shape[0]
     x = np.empty((nx, L))
@@ -1208,10 +1360,36 @@ def _active_coordinates(inv) -> tuple:
                             | (S != 0.0).any(axis=1))
 
 
-def pack(model) -> tuple:
+def _moments(inv, use: bool | None = None) -> tuple:
+    """``(A, G, Hx, T, Q4)`` of :func:`_foreshortening_moments` for a body's mass points:
+    ``A`` the coordinates their ``H_p`` or ``S_p`` touch (``na`` of them), ``G = sum m H``,
+    ``Hx = sum m x H``, ``T[a, j, k, i] = sum m S[a, j] H[k, i]`` and ``Q4[k, i, m, j] =
+    sum m H[k, i] H[m, j]``, all over ``A``. Built where they are cheaper than the point sums
+    (``na^2 <= P``: a reduced link, not a full FE one, whose ``na^4`` would be large) or
+    where `use` says so; else ``(None,)``, and :func:`_body` sums over the points."""
+    m = np.asarray(inv.m_points, float)
+    S = np.asarray(inv.S_points, float)
+    H = np.asarray(inv.H_points, float)
+    touched = ((H != 0.0).any(axis=(0, 2)) | (H != 0.0).any(axis=(0, 1))
+               | (S != 0.0).any(axis=(0, 1))) if m.size else np.zeros(0, bool)
+    A = np.flatnonzero(touched).astype(np.int64)
+    if use is None:
+        use = m.size > 0 and A.size ** 2 <= m.size
+    if not use or A.size == 0:
+        return (None,)
+    HA = H[:, A][:, :, A]
+    c = np.ascontiguousarray
+    return (A, c(np.einsum("p,pki->ki", m, HA)),
+            c(np.einsum("p,p,pki->ki", m, np.asarray(inv.x_points, float), HA)),
+            c(np.einsum("p,paj,pki->ajki", m, S[:, :, A], HA)),
+            c(np.einsum("p,pki,pmj->kimj", m, HA, HA)))
+
+
+def pack(model, moments: bool | None = None) -> tuple:
     """The model's arrays in the layout :func:`_assemble` expects: contiguous float64,
     except ``Sab``, stored as the nonzeros of its ``(9 n, n)`` reshape in compressed-row form
-    (int64 row pointers and column indices, float64 values)."""
+    (int64 row pointers and column indices, float64 values), and each body's foreshortening
+    moments (:func:`_moments`; `moments` True or False forces them on or off, for a test)."""
     def body(inv):
         c = np.ascontiguousarray
         n = int(inv.n)
@@ -1222,9 +1400,10 @@ def pack(model) -> tuple:
                 c(inv.D, float), S_ptr, S_idx, c(S[nonzero]), c(inv.I_rot, float),
                 c(inv.P, float), c(inv.M_uu, float), c(inv.G_m, float),
                 c(inv.m_points, float), c(inv.x_points, float), c(inv.S_points, float),
-                c(inv.H_points, float)) + _active_coordinates(inv)
+                c(inv.H_points, float)) + _active_coordinates(inv) + _moments(inv, moments)
     b1, b2 = model.bodies
-    return (int(b1.n), int(b2.n), body(b1), body(b2),
+    bodies = body(b1), body(b2)
+    return (int(b1.n), int(b2.n), *bodies,
             np.ascontiguousarray(b1.tip_displacement, float),
             np.ascontiguousarray(b1.tip_rotation, float),
             np.array([model.config.links[0].length, 0.0, 0.0]),
@@ -1232,4 +1411,5 @@ def pack(model) -> tuple:
             np.ascontiguousarray(model.K, float), np.ascontiguousarray(model.D, float),
             np.ascontiguousarray(b2.tip_displacement, float),
             float(model.config.links[1].length),
-            np.ascontiguousarray(b1.H_tip, float), np.ascontiguousarray(b2.H_tip, float))
+            np.ascontiguousarray(b1.H_tip, float), np.ascontiguousarray(b2.H_tip, float),
+            max(0 if b[18] is None else b[18].size for b in bodies))
