@@ -210,6 +210,35 @@ def _quadratic_forms(G, q, u, gq, sc, half, uu, uq, tag):
             sc[uq, l] += u[k, l] * gq[0, k, l]
 
 
+@njit(inline="always", **_OPTS)
+def _add_rigid_terms(M_b, mat, vec, l, jd, j01, j02, w00, w01, w02, w10, w20, nx1, nx2):
+    """Add lane ``l``'s foreshortening increments to ``J`` (``mat[_J]``) and its copy in
+    ``M_b``'s rotation block, ``W`` (``mat[_W]``) and the N rows (``vec[_NX]``):
+    ``J[1, 1]`` and ``J[2, 2]`` gain ``jd``, ``J[0, 1]`` and ``J[0, 2]`` (both triangles) lose
+    ``j01`` and ``j02``; ``W[0, :]`` gains ``w00, w01, w02``, ``W[1, 0]`` and ``W[2, 0]`` lose
+    ``w10`` and ``w20``; ``N[1]`` loses ``nx1`` and ``N[2]`` gains ``nx2``. The one scatter of
+    :func:`_foreshortening` (per point) and :func:`_foreshortening_moments`."""
+    mat[_J, 1, 1, l] += jd
+    mat[_J, 2, 2, l] += jd
+    M_b[4, 4, l] += jd
+    M_b[5, 5, l] += jd
+    mat[_J, 0, 1, l] -= j01
+    mat[_J, 1, 0, l] -= j01
+    M_b[3, 4, l] -= j01
+    M_b[4, 3, l] -= j01
+    mat[_J, 0, 2, l] -= j02
+    mat[_J, 2, 0, l] -= j02
+    M_b[3, 5, l] -= j02
+    M_b[5, 3, l] -= j02
+    mat[_W, 0, 0, l] += w00
+    mat[_W, 0, 1, l] += w01
+    mat[_W, 0, 2, l] += w02
+    mat[_W, 1, 0, l] -= w10
+    mat[_W, 2, 0, l] -= w20
+    vec[_NX, 1, l] -= nx1
+    vec[_NX, 2, l] += nx2
+
+
 @njit(**_LEAF_OPTS)
 def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
     """The foreshortening's corrections to one body's ``M_b``, ``J`` (``mat[_J]``), ``W``
@@ -263,28 +292,10 @@ def _foreshortening(body, q, u, M_b, mat, vec, sc, gq, tag):
             r0 = rh0 + f
             rd0 = su0 - w
             # J, W and the N rows.
-            dj = mp * (2.0 * rh0 + f) * f
-            mat[_J, 1, 1, l] += dj
-            mat[_J, 2, 2, l] += dj
-            M_b[4, 4, l] += dj
-            M_b[5, 5, l] += dj
-            dj = mp * f * rh1
-            mat[_J, 0, 1, l] -= dj
-            mat[_J, 1, 0, l] -= dj
-            M_b[3, 4, l] -= dj
-            M_b[4, 3, l] -= dj
-            dj = mp * f * rh2
-            mat[_J, 0, 2, l] -= dj
-            mat[_J, 2, 0, l] -= dj
-            M_b[3, 5, l] -= dj
-            M_b[5, 3, l] -= dj
-            mat[_W, 0, 0, l] += mp * (r0 * rd0 - rh0 * su0)
-            mat[_W, 0, 1, l] += mp * f * su1
-            mat[_W, 0, 2, l] += mp * f * su2
-            mat[_W, 1, 0, l] -= mp * rh1 * w
-            mat[_W, 2, 0, l] -= mp * rh2 * w
-            vec[_NX, 1, l] -= mp * c * rh2
-            vec[_NX, 2, l] += mp * c * rh1
+            _add_rigid_terms(M_b, mat, vec, l, mp * (2.0 * rh0 + f) * f, mp * f * rh1,
+                             mp * f * rh2, mp * (r0 * rd0 - rh0 * su0), mp * f * su1,
+                             mp * f * su2, mp * rh1 * w, mp * rh2 * w, mp * c * rh2,
+                             mp * c * rh1)
             # The rate part of the point's acceleration, x row, and its change from the
             # linear model's (A rho + 2 Om x S u): A f e_x + 2 Om x (-w e_x) - c e_x.
             sc[_FACC, l] = (vec[_OXV, 0, l] + mat[_A, 0, 0, l] * r0 + mat[_A, 0, 1, l] * rh1
@@ -406,25 +417,7 @@ def _foreshortening_moments(body, q, u, M_b, mat, vec, gq, fm, fv, tag):
                 xq = fm[0, j, i, l]
                 j1 += 0.25 * qj * xq * qa[i, l]
                 w00 += 0.5 * qj * xq * ua[i, l]
-        mat[_J, 1, 1, l] += j1
-        mat[_J, 2, 2, l] += j1
-        M_b[4, 4, l] += j1
-        M_b[5, 5, l] += j1
-        mat[_J, 0, 1, l] -= j2
-        mat[_J, 1, 0, l] -= j2
-        M_b[3, 4, l] -= j2
-        M_b[4, 3, l] -= j2
-        mat[_J, 0, 2, l] -= j3
-        mat[_J, 2, 0, l] -= j3
-        M_b[3, 5, l] -= j3
-        M_b[5, 3, l] -= j3
-        mat[_W, 0, 0, l] += w00
-        mat[_W, 0, 1, l] += w01
-        mat[_W, 0, 2, l] += w02
-        mat[_W, 1, 0, l] -= w10
-        mat[_W, 2, 0, l] -= w20
-        vec[_NX, 1, l] -= nx1
-        vec[_NX, 2, l] += nx2
+        _add_rigid_terms(M_b, mat, vec, l, j1, j2, j3, w00, w01, w02, w10, w20, nx1, nx2)
         # The coupling rows 4 and 5, the elastic rows and the elastic block.
         for k in range(na):
             ak = A[k]
