@@ -34,14 +34,15 @@ profile of the compile): numba re-optimises the whole call tree below a compiled
 in LLVM at every level of separately compiled callees, and its ``inline="always"`` deep-copies
 the callee's IR once per block (quadratic in the callee's size), and a constant argument is
 typed as a literal, compiling its callee a second time. So the tree is kept three levels
-deep (:func:`_run` with the Runge-Kutta stages, the tip kinematics and the workspace inlined;
-:func:`_assemble`; :func:`_body` and its helpers), the large :func:`_assemble` is called,
+deep (:func:`_run` with the Runge-Kutta stages and the workspace inlined; :func:`_assemble`
+and :func:`_tip_motion`; :func:`_body` and its helpers), the large :func:`_assemble` is called,
 not inlined, every evaluation goes through one call site, and ``mode`` is passed as a
-run-time value. From ``gym.make`` to the first step with an empty cache: 27.3-30.0 s for the
-scalar specialisation and 32.5-34.3 s for the 8-lane one (``benchmarks/cold_start.py``,
-2-core AMD EPYC, three runs; 22.8-23.6 s and 23.9-24.9 s in alternating runs before the
-foreshortening moments, whose code numba re-optimises at every level above it; 46-47 s
-before the tree was flattened). An env uses one: a single env
+run-time value; the callees carry no Python or C wrapper (:data:`_LEAF_OPTS`). From
+``gym.make`` to the first step with an empty cache: 23.3-25.6 s for the scalar
+specialisation and 28.3-29.4 s for the 8-lane one (``benchmarks/cold_start.py``, 2-core AMD
+EPYC, three runs; 29.2-31.5 s in three more; 27.3-28.5 s and 33.4-36.1 s in alternating
+runs before the wrappers were dropped and the tip kinematics split off; 46-47 s before the
+tree was flattened). An env uses one: a single env
 the scalar one, a batched env of 3-8 arms the 8-lane one, of more arms the run-time one
 (:func:`lanes_for`).
 
@@ -136,8 +137,11 @@ def _without_refcounts() -> dict:
     return {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
 
 
-#: Options of the separately compiled callees (:func:`_assemble`, :func:`_body`, ...).
-_LEAF_OPTS = dict(_OPTS, **_without_refcounts())
+#: Options of the separately compiled callees (:func:`_assemble`, :func:`_body`, ...): no
+#: reference counts, and no Python or C wrapper (only compiled code calls them; the wrappers
+#: were a second of an empty cache's compile).
+_LEAF_OPTS = dict(_OPTS, no_cpython_wrapper=True, no_cfunc_wrapper=True,
+                  **_without_refcounts())
 
 # What _run computes per block.
 _STEP, _RHS, _ENERGIES, _TIPS = 0, 1, 2, 3
@@ -152,8 +156,8 @@ _NVEC = 24
 
 # Scalar slots of the (NSC, L) workspace ``sc``.
 (_TR, _TRW, _OMSQ, _C1, _S1, _CX, _SX, _CY, _SY, _CZ, _SZ, _C2, _S2, _D, _VG,
- _FA, _FUU, _FSU, _FHH, _FF, _FW, _FC, _FACC) = range(23)
-_NSC = 23
+ _FA, _FUU, _FSU, _FF, _FW, _FC, _FACC) = range(22)
+_NSC = 22
 
 
 @njit(inline="always", **_OPTS)
@@ -187,16 +191,17 @@ def _cross(vec, a, b, o, tag):
 
 
 @njit(**_LEAF_OPTS)
-def _quadratic_forms(G, q, u, gq, sc, half, uu, uq, tag):
-    """``gq[0, :n] = G q``, ``sc[half] = q G q / 2``, ``sc[uu] = u G u`` and ``sc[uq] = u G q``
-    for ``q, u (n, L)``: the foreshortening's forms of a body's ``G_m`` and of link 1's
-    ``H_tip``."""
+def _quadratic_forms(G, q, u, gq, sc, tag):
+    """``gq[0, :n] = G q``, ``sc[_FA] = q G q / 2``, ``sc[_FUU] = u G u`` and ``sc[_FSU] = u G
+    q`` for ``q, u (n, L)``: the foreshortening's forms of a body's ``G_m`` and of link 1's
+    ``H_tip``. The slots are fixed, not arguments: a constant argument is typed as a literal
+    and each distinct one would compile the function again."""
     n = q.shape[0]
     L = len(tag)
     for l in range(L):
-        sc[half, l] = 0.0
-        sc[uu, l] = 0.0
-        sc[uq, l] = 0.0
+        sc[_FA, l] = 0.0
+        sc[_FUU, l] = 0.0
+        sc[_FSU, l] = 0.0
     for k in range(n):
         for l in range(L):
             gq[0, k, l] = 0.0
@@ -204,10 +209,10 @@ def _quadratic_forms(G, q, u, gq, sc, half, uu, uq, tag):
             g = G[k, m]
             for l in range(L):
                 gq[0, k, l] += g * q[m, l]
-                sc[uu, l] += u[k, l] * g * u[m, l]
+                sc[_FUU, l] += u[k, l] * g * u[m, l]
         for l in range(L):
-            sc[half, l] += 0.5 * q[k, l] * gq[0, k, l]
-            sc[uq, l] += u[k, l] * gq[0, k, l]
+            sc[_FA, l] += 0.5 * q[k, l] * gq[0, k, l]
+            sc[_FSU, l] += u[k, l] * gq[0, k, l]
 
 
 @njit(inline="always", **_OPTS)
@@ -455,7 +460,7 @@ def _body(body, q, u, M_b, r_b, Z, Zu, Y, mat, vec, sc, tag, gq, fm, fv):
     n = q.shape[0]
     L = len(tag)
     # Foreshortening: G_m q, q G_m q / 2, u G_m u and u G_m q.
-    _quadratic_forms(G_m, q, u, gq, sc, _FA, _FUU, _FSU, tag)
+    _quadratic_forms(G_m, q, u, gq, sc, tag)
     for k in range(n):
         for l in range(L):
             gq[1, k, l] = 0.0
@@ -645,13 +650,14 @@ def _link2_frame(q, qd, params, mat, vec, sc, tag, gq):
     point ``a`` (``vec[_AV]``, link-1 axes, foreshortened by ``q1 H_tip q1 / 2``) and rate
     (``_ADV``), its small rotation angles (``_PV``, Rt = Rz Ry Rx) and rates (``_PDV``), their
     sines and cosines and those of theta2 (``sc``), ``Q = Rt Rz(theta2)``, link 2's axes in
-    link 1's (``mat[_Q]``), ``H_tip q1`` (``gq[0]``) and ``qd1 H_tip qd1`` (``sc[_FHH]``)."""
+    link 1's (``mat[_Q]``), ``H_tip q1`` (``gq[0]``) and ``qd1 H_tip qd1`` (``sc[_FUU]``,
+    which link 1's :func:`_body` has read and link 2's overwrites)."""
     n1 = params[0]
     Ta, Tpsi, a0, Ht = params[4], params[5], params[6], params[12]
     L = len(tag)
     q1 = q[2:2 + n1]
     qd1 = qd[2:2 + n1]
-    _quadratic_forms(Ht, q1, qd1, gq, sc, _FA, _FHH, _FSU, tag)
+    _quadratic_forms(Ht, q1, qd1, gq, sc, tag)
     for r in range(3):
         ar = a0[r]
         for l in range(L):
@@ -830,7 +836,7 @@ def _assemble(x, tau, params, ws):
         vec[_KV, 1, l] = -(oqz * v20 - oqx * v22) + q01 * ux + q11 * uy + q21 * uz
         vec[_KV, 2, l] = -(oqx * v21 - oqy * v20) + q02 * ux + q12 * uy + q22 * uz
         # ... - Q^T e_x (qd1 H_tip qd1), the foreshortening's velocity product.
-        hh = sc[_FHH, l]
+        hh = sc[_FUU, l]  # qd1 H_tip qd1 (_link2_frame)
         vec[_KV, 0, l] -= q00 * hh
         vec[_KV, 1, l] -= q01 * hh
         vec[_KV, 2, l] -= q02 * hh
@@ -1042,7 +1048,7 @@ def _tip(q, params, ws, out, o):
         out[o + 2, l] = bz
 
 
-@njit(inline="always", **_OPTS)
+@njit(**_LEAF_OPTS)
 def _tip_motion(x, params, ws, h, xs, out):
     """Tip B, its velocity (the central difference ``(tip(q + h qd) - tip(q - h qd)) / 2h``)
     and the rigid arm's tip at the same joint angles, of a block ``x (nx, L)``: ``out (9, L)``.

@@ -149,7 +149,10 @@ class QuasiStaticShape:
         return model.static_equilibrium(theta)[:, 2:]
 
     def _interpolate(self, tables: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        values = _interpolate_rows(tables, theta[:, 1], self._step, self.points)  # (B, k * n)
+        # A contiguous column always: numba types one row's strided column as contiguous and
+        # several rows' as not, and would compile a second specialisation.
+        elbow = np.ascontiguousarray(theta[:, 1])
+        values = _interpolate_rows(tables, elbow, self._step, self.points)  # (B, k * n)
         if not self._superposed:
             return values
         n = values.shape[1] // 3
