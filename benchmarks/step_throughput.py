@@ -7,7 +7,10 @@ Measures in one run, each as the median of ``--repeats`` timed runs (after a war
 - ``FlexArm2BT-v0`` (or ``--env-id``) single env, ``gymnasium.make`` (TimeLimit,
   OrderEnforcing, PassiveEnvChecker), random actions, resets included;
 - the batched :class:`~flexarm_env.envs.vector.FlexArm2BTVectorEnv` at each ``--batch`` size,
-  in arm-steps per second (batch size times batched steps per second);
+  in arm-steps per second (batch size times batched steps per second), with the threads its
+  physics runs on (a batch of ``FixedStepper.parallel_min_batch`` arms or more is split over
+  ``FixedStepper.threads``, by default the host's cores up to 4; ``--kernel-threads``
+  overrides it; Acrobot-v1 and the single env run on one);
 
 then the ratios, and where one FlexArm step's time goes: the compiled physics
 (``FixedStepper.step``), the observation/reward/termination arithmetic, the energies of
@@ -16,7 +19,11 @@ physics sets: its measured cost a substep times the fewest substeps of its schem
 the fastest mode stable, against a whole Acrobot-v1 step. Usage::
 
     python benchmarks/step_throughput.py [--repeats 5] [--steps 300] [--batch 16 256]
-        [--batch-steps 8] [--env-id FlexArm2BT-v0] [--no-energy-info] [--threads 1]
+        [--batch-steps 8] [--env-id FlexArm2BT-v0] [--no-energy-info] [--substeps N]
+        [--kernel-threads N] [--threads 1]
+
+``--substeps N`` times the FlexArm envs at ``N`` substeps a period instead of the automatic
+count (``benchmarks/substeps.py`` measures what that costs in accuracy).
 
 BLAS runs single-threaded by default (``--threads 1``): on matrices this small threads only
 add overhead. ``--threads 0`` keeps the library's default.
@@ -61,12 +68,16 @@ def _single(env_id: str, steps: int, seed: int, **kwargs):
     return env, run
 
 
-def _batched(env_id: str, num_envs: int, steps: int, seed: int, **kwargs):
+def _batched(env_id: str, num_envs: int, steps: int, seed: int, kernel_threads=None,
+             **kwargs):
     import gymnasium as gym
     import numpy as np
 
     envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
                         **kwargs)
+    stepper = envs.unwrapped.core.stepper
+    if kernel_threads is not None:
+        stepper.threads = kernel_threads
     envs.reset(seed=seed)
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1.0, 1.0, size=(steps, num_envs, 2)).astype(np.float32)
@@ -135,18 +146,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch-steps", type=int, default=8, help="batched steps a run")
     parser.add_argument("--no-energy-info", action="store_true",
                         help="time the FlexArm envs with energy_info=False")
+    parser.add_argument("--substeps", type=int, default=None,
+                        help="substeps a period of the FlexArm envs (default: automatic)")
+    parser.add_argument("--kernel-threads", type=int, default=None,
+                        help="threads the batched env's physics is split over (default: the "
+                             "env's, the host's cores up to 4)")
     parser.add_argument("--seed", type=int, default=0, help="seed of envs and actions")
     add_threads_option(parser)
     args = parser.parse_args(argv)
-    if min(args.repeats, args.steps, args.acrobot_steps, args.batch_steps, *args.batch) < 1:
-        parser.error("--repeats, --steps, --acrobot-steps, --batch-steps and --batch must be "
-                     ">= 1")
+    if min(args.repeats, args.steps, args.acrobot_steps, args.batch_steps, *args.batch,
+           1 if args.substeps is None else args.substeps,
+           1 if args.kernel_threads is None else args.kernel_threads) < 1:
+        parser.error("--repeats, --steps, --acrobot-steps, --batch-steps, --batch, "
+                     "--substeps and --kernel-threads must be >= 1")
     apply_threads(parser, args.threads)
 
     import flexarm_env  # noqa: F401  (registers the ids)
     from flexarm_env.dynamics import kernel
 
     kwargs = {"energy_info": False} if args.no_energy_info else {}
+    if args.substeps is not None:
+        kwargs["substeps"] = args.substeps
     print(f"median of {args.repeats} runs; BLAS threads: {args.threads or 'default'}; "
           f"compiled kernel: {kernel.available()}; energy_info: {not args.no_energy_info}")
 
@@ -160,11 +180,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.env_id + ' single':<40} {single_rate:12.0f} "
           f"{single_rate / acrobot_rate:11.4f} {1.0:10.2f}")
     for n in args.batch:
-        envs, batched = _batched(args.env_id, n, args.batch_steps, args.seed, **kwargs)
+        envs, batched = _batched(args.env_id, n, args.batch_steps, args.seed,
+                                 args.kernel_threads, **kwargs)
         rate = _rate(batched, args.repeats)
+        stepper = envs.unwrapped.core.stepper
+        threads = stepper.threads if n >= stepper.parallel_min_batch else 1
         envs.close()
         print(f"{f'{args.env_id} batched N={n} (arm-steps)':<40} {rate:12.0f} "
-              f"{rate / acrobot_rate:11.4f} {rate / single_rate:10.2f}")
+              f"{rate / acrobot_rate:11.4f} {rate / single_rate:10.2f}  "
+              f"physics on {threads} thread{'s' if threads > 1 else ''}")
 
     stages = len(env.unwrapped.core.stepper.scheme.b)
     print(f"\none {args.env_id} step ({substeps} {env.unwrapped.core.stepper.scheme.name} "

@@ -138,8 +138,8 @@ def _without_refcounts() -> dict:
 
 
 #: Options of the separately compiled callees (:func:`_assemble`, :func:`_body`, ...): no
-#: reference counts, and no Python or C wrapper (only compiled code calls them; the wrappers
-#: were a second of an empty cache's compile).
+#: reference counts, and no Python or C wrapper (only compiled code calls them; numba's LLVM
+#: timers put the wrappers at about 2 s of the 8-lane specialisation's cold compile).
 _LEAF_OPTS = dict(_OPTS, no_cpython_wrapper=True, no_cfunc_wrapper=True,
                   **_without_refcounts())
 
