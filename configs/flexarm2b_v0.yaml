@@ -6,8 +6,8 @@
 #
 # Numbers (computed with the project's model): link modes kept (coupled basis, Hz): link 1
 # in-plane 3.0, 19.3; link 2 in-plane 2.9, 23.8; the coupled arm with the joints held, stretched
-# out: 2.2, 6.1, 24.3, 37.2 Hz. RK4 substeps: 9 a 10 ms period (the free-joint arm's fastest
-# mode, 67.7 Hz, at omega h <= 0.5).
+# out: 2.2, 6.1, 24.3, 37.2 Hz. RK8 substeps: 2 a 10 ms period (the free-joint arm's fastest
+# mode, 67.7 Hz, at omega h <= 2.5).
 name: flexarm2b_v0
 description: >-
   FlexArm2B-v0 default arm: the FlexArm2BT-v0 arm (paper Table 3 geometry in aluminium, elbow

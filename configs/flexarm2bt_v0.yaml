@@ -13,7 +13,7 @@
 #   stretched out: 2.2, 6.1, 24.3, 30.9, 37.3, 74.3, 75.2, 140.1 Hz.
 # - static sag under gravity, joints held at theta2 = 90 deg: link-1 twist 0.012 rad, tip B
 #   6.2 mm below the plane (0.6 % of the reach); small-deformation model well within validity.
-# - RK4 substeps: 18 a 10 ms period (automatic: omega h <= 0.5 for the fastest mode, 140.1 Hz,
+# - RK8 substeps: 4 a 10 ms period (automatic: omega h <= 2.5 for the fastest mode, 140.1 Hz,
 #   link 1's torsion with link 2 straight; no elbow angle has a faster one).
 # Sources: "paper" = Table 3; "assumption" = our choice for a lab-scale arm; "derived" = computed.
 name: flexarm2bt_v0
