@@ -55,6 +55,12 @@ class FlexArm2BTVectorEnv(VectorEnv):
         The single environment's keys as arrays over the arms, each with its Gymnasium
         ``_key`` mask; the reward terms are masked out for arms that were (auto)reset.
 
+    Threads
+        A batch of ``core.stepper.parallel_min_batch`` (64) arms or more has its physics split
+        over ``core.stepper.threads`` threads (the host's cores, up to 4; the compiled kernel
+        releases the GIL), with the same result as one thread. Set ``core.stepper.threads = 1``
+        when several processes share the cores.
+
     Parameters
     ----------
     num_envs : int
