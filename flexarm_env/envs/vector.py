@@ -59,7 +59,8 @@ class FlexArm2BTVectorEnv(VectorEnv):
         A batch of ``core.stepper.parallel_min_batch`` (64) arms or more has its physics split
         over ``core.stepper.threads`` threads (the host's cores, up to 4; the compiled kernel
         releases the GIL), with the same result as one thread. Set ``core.stepper.threads = 1``
-        when several processes share the cores.
+        when several processes share the cores (the stepper is shared by every env of the same
+        arm, control period and integrator in the process).
 
     Parameters
     ----------
