@@ -1350,13 +1350,17 @@ def _compressed_rows(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ptr, np.ascontiguousarray(np.nonzero(mask)[1], np.int64)
 
 
-def _active_coordinates(inv) -> tuple:
-    """``(A_ptr, A_idx)``: for each mass point, in compressed-row form, the coordinates its
-    ``H_p`` (rows or columns) or ``S_p`` touch; the others add exact zeros to its sums."""
+def _touched(inv) -> np.ndarray:
+    """``(P, n)`` mask: the coordinates each mass point's ``H_p`` (rows or columns) or
+    ``S_p`` touch; the others add exact zeros to its sums."""
     H = np.asarray(inv.H_points, float)
     S = np.asarray(inv.S_points, float)
-    return _compressed_rows((H != 0.0).any(axis=2) | (H != 0.0).any(axis=1)
-                            | (S != 0.0).any(axis=1))
+    return (H != 0.0).any(axis=2) | (H != 0.0).any(axis=1) | (S != 0.0).any(axis=1)
+
+
+def _active_coordinates(inv) -> tuple:
+    """``(A_ptr, A_idx)``: :func:`_touched` per mass point, in compressed-row form."""
+    return _compressed_rows(_touched(inv))
 
 
 def _moments(inv, use: bool | None = None) -> tuple:
@@ -1369,9 +1373,7 @@ def _moments(inv, use: bool | None = None) -> tuple:
     m = np.asarray(inv.m_points, float)
     S = np.asarray(inv.S_points, float)
     H = np.asarray(inv.H_points, float)
-    touched = ((H != 0.0).any(axis=(0, 2)) | (H != 0.0).any(axis=(0, 1))
-               | (S != 0.0).any(axis=(0, 1))) if m.size else np.zeros(0, bool)
-    A = np.flatnonzero(touched).astype(np.int64)
+    A = np.flatnonzero(_touched(inv).any(axis=0)).astype(np.int64)
     if use is None:
         use = m.size > 0 and A.size ** 2 <= m.size
     if not use or A.size == 0:
