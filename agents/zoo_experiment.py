@@ -8,10 +8,14 @@ module only when it trains (``agents.train.FlexArmExperiment`` loads it on first
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import pickle
 import shutil
+import signal
+import threading
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import gymnasium as gym
@@ -45,7 +49,7 @@ from agents.run_folder import (
 )
 
 __all__ = ["FlexArmExperiment", "RewardTermsCallback", "SameEpisodesVecEnv",
-           "SaveBestVecNormalize"]
+           "SaveBestVecNormalize", "StopOnSignal"]
 
 #: Algorithms whose policy is a diagonal Gaussian with a state-independent ``log_std_init``:
 #: the tuner adds it to zoo's search space.
@@ -75,6 +79,46 @@ class RewardTermsCallback(BaseCallback):
             if values:
                 self.logger.record_mean(f"reward_terms/{key}", sum(values) / len(values))
         return True
+
+class StopOnSignal(BaseCallback):
+    """Ends ``model.learn`` at the next environment step after SIGINT or SIGTERM.
+
+    Inside :meth:`installed` the two signals only set :attr:`received`; the callback then
+    returns False, so SB3 leaves its loop normally (``on_training_end`` included) and the run
+    is saved. A signal raised as ``KeyboardInterrupt`` wherever it lands can break library
+    code in the middle: landing in the lock tqdm creates in SB3's log dump, it came out as an
+    ``AttributeError`` and the run was lost. A second signal raises ``KeyboardInterrupt`` at
+    once, for a loop that no longer steps.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        #: The first signal received (None: none yet).
+        self.received: int | None = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.received is not None:
+            raise KeyboardInterrupt
+        self.received = signum
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[StopOnSignal]:
+        """Route SIGINT and SIGTERM to this callback (main thread only; elsewhere signals
+        keep their handlers, which Python only runs in the main thread anyway)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        previous = {sig: signal.signal(sig, self._handle)
+                    for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield self
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+    def _on_step(self) -> bool:
+        return self.received is None
+
 
 class SaveBestVecNormalize(BaseCallback):
     """Saves the training ``VecNormalize`` beside a new best model."""
@@ -404,29 +448,37 @@ class FlexArmExperiment(ExperimentManager):
                   f"{self.n_timesteps}); nothing to do", flush=True)
             return
         started = time.perf_counter()
+        stop = StopOnSignal()
         try:
-            model.learn(self.n_timesteps - done, callback=self.callbacks,
-                        reset_num_timesteps=not resumed)
-        except KeyboardInterrupt:
+            with stop.installed():
+                model.learn(self.n_timesteps - done, callback=[*self.callbacks, stop],
+                            reset_num_timesteps=not resumed)
+        except KeyboardInterrupt:  # a second signal, or one before the handlers were in
             self.interrupted = True
             for callback in self.callbacks:
                 if isinstance(callback, ProgressBarCallback):
                     callback.on_training_end()
+        self.interrupted = self.interrupted or stop.received is not None
         wall = time.perf_counter() - started
         print(f"trained {int(model.num_timesteps) - done} timesteps in {wall:.1f} s; total "
               f"{model.num_timesteps}", flush=True)
 
     def save_trained_model(self, model: Any) -> None:
+        """Save the model, its normalisation and (if asked) its replay buffer. A first SIGINT
+        or SIGTERM meanwhile does not cut the files short (:class:`StopOnSignal`; the run ends
+        right after anyway); a second one does."""
         paths = self.paths
-        model.save(paths.model)
-        norm = model.get_vec_normalize_env()
+        with StopOnSignal().installed():
+            model.save(paths.model)
+            norm = model.get_vec_normalize_env()
+            if norm is not None:
+                norm.save(paths.vecnormalize)
+            if hasattr(model, "save_replay_buffer") and self.save_replay_buffer:
+                model.save_replay_buffer(paths.replay_buffer)
         links = [(paths.zoo_model, "model.zip")]
         if norm is not None:
-            norm.save(paths.vecnormalize)
             links.append((os.path.join(paths.zoo_params, "vecnormalize.pkl"),
                           os.path.join("..", "vecnormalize.pkl")))
-        if hasattr(model, "save_replay_buffer") and self.save_replay_buffer:
-            model.save_replay_buffer(paths.replay_buffer)
         for link, target in links:
             if not os.path.lexists(link):
                 os.symlink(target, link)

@@ -186,6 +186,36 @@ def test_train_ctrl_c_saves_and_resume_loses_nothing(tmp_path, sig):
     assert PPO.load(out / "model.zip", device="cpu").num_timesteps >= saved + 128
 
 
+
+def test_a_signal_ends_training_at_the_next_step_and_a_second_one_raises():
+    """Under :class:`~agents.zoo_experiment.StopOnSignal` a SIGINT only records itself: the
+    code it lands in runs on (one raised as KeyboardInterrupt inside tqdm's lock creation, in
+    SB3's log dump, once came out as an AttributeError and lost the run), ``learn`` returns
+    normally at the next step, a second signal raises, and the handlers are put back."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents.zoo_experiment import StopOnSignal
+
+    class SignalAtStep(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls == 10:
+                os.kill(os.getpid(), signal.SIGINT)
+            return True
+
+    model = PPO("MlpPolicy", "CartPole-v1", n_steps=64, batch_size=64, n_epochs=1,
+                device="cpu", seed=0)
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    stop = StopOnSignal()
+    with stop.installed():
+        model.learn(10_000, callback=[SignalAtStep(), stop])  # returns, does not raise
+        assert stop.received == signal.SIGINT
+        assert model.num_timesteps == 10  # stopped at the step the signal came in
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
 # ---------------------------------------------------------------------------- evaluate
 EVAL = ["--task", "suppress", "--episodes", 2, "--seed", 5]
 
