@@ -219,3 +219,27 @@ def test_full_fe_links_keep_the_point_sums():
     assert all(b[18] is None for b in kernel.pack(full)[2:4])
     linear = FlexArmModel(arm, geometric_stiffening=False)
     assert all(b[18] is None for b in kernel.pack(linear)[2:4])
+
+
+def test_every_packed_array_is_writeable_and_contiguous():
+    """numba types a read-only or strided array apart from a writeable contiguous one, so a
+    packed model holding one (a full FE link's tip maps are read-only) would compile every
+    specialisation a second time: :func:`~flexarm_env.dynamics.kernel.pack` copies them."""
+    from flexarm_env.dynamics.model import FlexArmModel
+
+    arm = gym.make("FlexArm2BT-v0").unwrapped.model.config
+    full = FlexArmModel(arm, modes=None)
+    assert not full.bodies[0].tip_displacement.flags.writeable  # what the copy is for
+    arrays = []
+
+    def collect(item):
+        if isinstance(item, tuple):
+            for part in item:
+                collect(part)
+        elif isinstance(item, np.ndarray):
+            arrays.append(item)
+
+    for model in (full, gym.make("FlexArm2BT-v0").unwrapped.model):
+        collect(kernel.pack(model))
+    assert len(arrays) > 40
+    assert all(a.flags.writeable and a.flags.c_contiguous for a in arrays)

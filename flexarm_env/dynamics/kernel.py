@@ -1387,30 +1387,27 @@ def _moments(inv, use: bool | None = None) -> tuple:
 
 
 def pack(model, moments: bool | None = None) -> tuple:
-    """The model's arrays in the layout :func:`_assemble` expects: contiguous float64,
-    except ``Sab``, stored as the nonzeros of its ``(9 n, n)`` reshape in compressed-row form
-    (int64 row pointers and column indices, float64 values), and each body's foreshortening
-    moments (:func:`_moments`; `moments` True or False forces them on or off, for a test)."""
+    """The model's arrays in the layout :func:`_assemble` expects: writeable contiguous
+    float64 (:func:`_rows`: a read-only one, as a full FE link's tip maps are, is another
+    array type and would compile every specialisation a second time), except ``Sab``, stored
+    as the nonzeros of its ``(9 n, n)`` reshape in compressed-row form (int64 row pointers and
+    column indices, float64 values), and each body's foreshortening moments
+    (:func:`_moments`; `moments` True or False forces them on or off, for a test)."""
     def body(inv):
-        c = np.ascontiguousarray
+        c = _rows
         n = int(inv.n)
         S = np.asarray(inv.Sab, float).reshape(9 * n, n)
         nonzero = S != 0.0
         S_ptr, S_idx = _compressed_rows(nonzero)
-        return (float(inv.mass), c(inv.c0, float), c(inv.C1, float), c(inv.E0, float),
-                c(inv.D, float), S_ptr, S_idx, c(S[nonzero]), c(inv.I_rot, float),
-                c(inv.P, float), c(inv.M_uu, float), c(inv.G_m, float),
-                c(inv.m_points, float), c(inv.x_points, float), c(inv.S_points, float),
-                c(inv.H_points, float)) + _active_coordinates(inv) + _moments(inv, moments)
+        return (float(inv.mass), c(inv.c0), c(inv.C1), c(inv.E0), c(inv.D), S_ptr, S_idx,
+                c(S[nonzero]), c(inv.I_rot), c(inv.P), c(inv.M_uu), c(inv.G_m),
+                c(inv.m_points), c(inv.x_points), c(inv.S_points), c(inv.H_points)
+                ) + _active_coordinates(inv) + _moments(inv, moments)
     b1, b2 = model.bodies
     bodies = body(b1), body(b2)
     return (int(b1.n), int(b2.n), *bodies,
-            np.ascontiguousarray(b1.tip_displacement, float),
-            np.ascontiguousarray(b1.tip_rotation, float),
-            np.array([model.config.links[0].length, 0.0, 0.0]),
-            np.ascontiguousarray(model.gravity, float),
-            np.ascontiguousarray(model.K, float), np.ascontiguousarray(model.D, float),
-            np.ascontiguousarray(b2.tip_displacement, float),
-            float(model.config.links[1].length),
-            np.ascontiguousarray(b1.H_tip, float), np.ascontiguousarray(b2.H_tip, float),
+            _rows(b1.tip_displacement), _rows(b1.tip_rotation),
+            np.array([model.config.links[0].length, 0.0, 0.0]), _rows(model.gravity),
+            _rows(model.K), _rows(model.D), _rows(b2.tip_displacement),
+            float(model.config.links[1].length), _rows(b1.H_tip), _rows(b2.H_tip),
             max(0 if b[18] is None else b[18].size for b in bodies))
