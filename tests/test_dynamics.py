@@ -383,24 +383,40 @@ def test_paper_cases_run_five_seconds_with_full_coupling(name):
 
 
 # ----------------------------------------------------------------------------- reduction
-@pytest.fixture(scope="module")
-def table5_full_deflections():
-    cfg = load_config(CONFIGS / "paper_table5.yaml")
-    full = FlexArmModel(cfg, modes=None)
-    traj = simulate(full, 5.0, method="DOP853", rtol=1e-9, atol=1e-11, dt_out=2e-3)
-    defl = tip_deflections(full, traj.states[:, : full.nq])
+def _table5_deflections(modes, duration, cfg=None):
+    """``(cfg, (2, T) in-plane tip deflections of links 1 and 2)`` of the Table 5 case run for
+    `duration` s with ``modes`` (None: the full FE model; a count of in-plane modes; or
+    :class:`FlexArmModel`'s ``modes``), DOP853 at rtol 1e-9."""
+    cfg = cfg or load_config(CONFIGS / "paper_table5.yaml")
+    modes = {"inplane": modes} if isinstance(modes, int) else modes
+    model = FlexArmModel(cfg, modes=modes)
+    traj = simulate(model, duration, method="DOP853", rtol=1e-9, atol=1e-11, dt_out=2e-3)
+    defl = tip_deflections(model, traj.states[:, : model.nq])
     return cfg, np.stack([defl.inplane[0], defl.inplane[1]])
 
 
-def _reduction_errors(cfg, reference, modes):
-    """Max tip-deflection error of each link over 5 s, relative to its peak, with ``modes``
-    (a count of in-plane modes, or :class:`FlexArmModel`'s ``modes``)."""
-    modes = {"inplane": modes} if isinstance(modes, int) else modes
-    model = FlexArmModel(cfg, modes=modes)
-    traj = simulate(model, 5.0, method="DOP853", rtol=1e-9, atol=1e-11, dt_out=2e-3)
-    defl = tip_deflections(model, traj.states[:, : model.nq])
-    got = np.stack([defl.inplane[0], defl.inplane[1]])
+@pytest.fixture(scope="module")
+def table5_full_deflections():
+    return _table5_deflections(None, 5.0)
+
+
+def _reduction_errors(cfg, reference, modes, duration=5.0):
+    """Max tip-deflection error of each link over `duration`, relative to its peak, with
+    ``modes`` (as :func:`_table5_deflections` takes them)."""
+    got = _table5_deflections(modes, duration, cfg)[1]
     return np.abs(got - reference).max(axis=1) / np.abs(reference).max(axis=1)
+
+
+def test_modal_reduction_tracks_the_full_model_on_table5_for_one_second():
+    """The default run's form of the two slow checks below: over 1 s (about 40 cycles of the
+    25-45 Hz free-joint modes whose phase drift makes the error) the default modes stay within
+    the 1 % of the peak deflection they are chosen for, and 3 modes a link do not. Measured:
+    0.05 % and 0.28 % (links 1 and 2) with the default 5, 0.21 % and 2.8 % with 3 (4 modes,
+    1.0 % on link 2, sit on the bound at this length and are not asserted)."""
+    cfg, reference = _table5_deflections(None, 1.0)
+    defaults = cfg.with_discretization(modes=ModalReduction())
+    assert np.all(_reduction_errors(defaults, reference, "config", 1.0) < 0.01)
+    assert _reduction_errors(cfg, reference, 3, 1.0)[1] > 0.01
 
 
 @pytest.mark.slow
