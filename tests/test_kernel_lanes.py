@@ -243,3 +243,32 @@ def test_every_packed_array_is_writeable_and_contiguous():
         collect(kernel.pack(model))
     assert len(arrays) > 40
     assert all(a.flags.writeable and a.flags.c_contiguous for a in arrays)
+
+
+def test_evaluations_reuse_a_lane_specialisation_already_run(monkeypatch):
+    """Right-hand sides, energies and tips take the lane count :func:`lanes_for` gives unless
+    that specialisation has not run in the process for the model's type while another has:
+    then they reuse it (no 25-40 s compile for microseconds of work), bit for bit the same.
+    One or two rows keep the scalar specialisation."""
+    model = gym.make("FlexArm2BT-v0").unwrapped.model
+    params = kernel.params(model)
+    kind = kernel._model_type(params)
+
+    def lanes(batch, called):
+        monkeypatch.setitem(kernel._CALLED, kind, set(called))
+        return len(kernel._evaluation_tag(batch, None, params))
+
+    assert lanes(41, ()) == lanes_for(41)  # nothing run yet: the batch's own choice
+    assert lanes(41, {1}) == 1
+    assert lanes(41, {8}) == 8
+    assert lanes(41, {0}) == lanes_for(41) == 64
+    assert lanes(5, {0}) == 5 and lanes(8, {0}) == 16  # run-time lanes, never the constant 8
+    assert lanes(2, {8}) == 1
+    assert lanes(8, {1, 8}) == 8 and lanes(256, {0, 8}) == lanes_for(256)
+    assert len(kernel._evaluation_tag(41, 8, params)) == 8  # an explicit count is kept
+    # and whichever is taken, the result is the same
+    states, _, _ = _states("FlexArm2BT-v0", "suppress", 2)
+    monkeypatch.setitem(kernel._CALLED, kind, {1})
+    reused = kernel.tip_motion_batch(states, 1e-3, params)
+    assert kernel._CALLED[kind] == {1}
+    assert np.array_equal(reused, kernel.tip_motion_batch(states, 1e-3, params, lanes=8))

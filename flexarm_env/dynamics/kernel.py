@@ -44,7 +44,11 @@ EPYC, three runs; 29.2-31.5 s in three more; 27.3-28.5 s and 33.4-36.1 s in alte
 runs before the wrappers were dropped and the tip kinematics split off; 46-47 s before the
 tree was flattened). An env uses one: a single env
 the scalar one, a batched env of 3-8 arms the 8-lane one, of more arms the run-time one
-(:func:`lanes_for`).
+(:func:`lanes_for`). A call that takes no step (right-hand sides, energies, tips) reuses a
+specialisation the process has already run rather than compile another for microseconds of
+work (:func:`_evaluation_tag`: after a scalar simulation of a reduced Table 3 arm from an
+empty cache, :func:`~flexarm_env.analysis.run.output_table` took 40.5 s, compiling, and
+takes 0.002 s now).
 
 Speed notes: every array a non-inlined compiled call binds costs an atomic reference-count
 increment and decrement, so the solve is inlined into :func:`_evaluate`, the call tree
@@ -1262,6 +1266,49 @@ def _tag(batch: int, lanes: int | None):
     return lane_tag(lanes_for(batch) if lanes is None else lanes)
 
 
+#: The lane specialisations of :func:`_run` this process has called, by packed-model type
+#: (:func:`_model_type`): ``1`` and ``8`` the compile-time ones, ``0`` the run-time one.
+_CALLED: dict[tuple[bool, bool], set[int]] = {}
+
+
+def _model_type(params) -> tuple[bool, bool]:
+    """What sets the numba type of a packed model: whether each body carries moments."""
+    return params[2][18] is None, params[3][18] is None
+
+
+def _kind(lanes: int) -> int:
+    return lanes if lanes in CONSTANT_LANES else 0
+
+
+def _call(mode, states, torques, dt, substeps, a, b, params, tag):
+    """:func:`_run`, recording the specialisation it used (:data:`_CALLED`)."""
+    out = _run(mode, states, torques, dt, substeps, a, b, params, tag)
+    _CALLED.setdefault(_model_type(params), set()).add(_kind(len(tag)))
+    return out
+
+
+def _evaluation_tag(batch: int, lanes: int | None, params):
+    """The tag of a call that takes no step (right-hand sides, energies, tips): that of
+    :func:`_tag`, unless it is a lane specialisation that has not run in this process for this
+    model type while another has, which it then takes (the same result bit for bit).
+    Compiling one costs 25-40 s, and these calls cost microseconds a row at any lane count:
+    the energies and tip kinematics of a trajectory after a scalar simulation (``flexarm
+    simulate``'s output table) or the Jacobian batch of an implicit solver would otherwise
+    compile a lane specialisation for them alone. One or two rows keep the scalar one (an
+    integrator's right-hand side, called many times)."""
+    if lanes is None:
+        lanes = lanes_for(batch)
+        called = _CALLED.get(_model_type(params), set())
+        if lanes > 1 and called and _kind(lanes) not in called:
+            if 8 in called:
+                lanes = 8
+            elif 0 in called:  # any run-time count; 8 would be the compile-time one
+                lanes = min(batch, 64) if min(batch, 64) not in CONSTANT_LANES else 16
+            else:
+                lanes = 1
+    return lane_tag(lanes)
+
+
 def _rows(a) -> np.ndarray:
     """`a` as a writeable C-contiguous float64 array: one array type, so that no second
     specialisation compiles for a read-only or strided input."""
@@ -1279,8 +1326,8 @@ def rk_period(states, torques, dt, substeps, a, b, params, lanes=None):
     if a.shape != (b.size, b.size) or b.ndim != 1 or b.size < 1:
         raise ValueError(f"a Runge-Kutta tableau needs a (S, S) and b (S,), got {a.shape} "
                          f"and {b.shape}")
-    return _run(_STEP, _rows(states), _rows(torques), float(dt), int(substeps), a, b, params,
-                _tag(states.shape[0], lanes))
+    return _call(_STEP, _rows(states), _rows(torques), float(dt), int(substeps), a, b, params,
+                 _tag(states.shape[0], lanes))
 
 
 def rosenbrock_period(states, torques, dt, substeps, method, params, lanes=None):
@@ -1302,21 +1349,21 @@ _NO_STEP = (np.zeros((1, 1)), np.zeros(1))
 
 def rhs_batch(states, torques, params, lanes=None):
     """State derivatives of every row of ``states (B, nx)``."""
-    return _run(_RHS, _rows(states), _rows(torques), 0.0, 1, *_NO_STEP, params,
-                _tag(states.shape[0], lanes))
+    return _call(_RHS, _rows(states), _rows(torques), 0.0, 1, *_NO_STEP, params,
+                 _evaluation_tag(states.shape[0], lanes, params))
 
 
 def energies_batch(states, params, lanes=None):
     """Kinetic, elastic and gravity energy of every row of ``states (B, nx)``: ``(B, 3)``."""
-    return _run(_ENERGIES, _rows(states), np.zeros((states.shape[0], 2)), 0.0, 1, *_NO_STEP,
-                params, _tag(states.shape[0], lanes))
+    return _call(_ENERGIES, _rows(states), np.zeros((states.shape[0], 2)), 0.0, 1, *_NO_STEP,
+                 params, _evaluation_tag(states.shape[0], lanes, params))
 
 
 def tip_motion_batch(states, h, params, lanes=None):
     """Tip B, its velocity (central difference of step ``h`` along ``qd``) and the rigid-arm
     tip of every row of ``states (B, nx)``: ``(B, 9)``."""
-    return _run(_TIPS, _rows(states), np.zeros((states.shape[0], 2)), float(h), 1, *_NO_STEP,
-                params, _tag(states.shape[0], lanes))
+    return _call(_TIPS, _rows(states), np.zeros((states.shape[0], 2)), float(h), 1, *_NO_STEP,
+                 params, _evaluation_tag(states.shape[0], lanes, params))
 
 
 _PARAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
