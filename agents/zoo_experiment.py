@@ -80,6 +80,7 @@ class RewardTermsCallback(BaseCallback):
                 self.logger.record_mean(f"reward_terms/{key}", sum(values) / len(values))
         return True
 
+
 class StopOnSignal(BaseCallback):
     """Ends ``model.learn`` at the next environment step after SIGINT or SIGTERM.
 
