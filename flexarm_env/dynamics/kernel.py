@@ -1271,9 +1271,13 @@ def _tag(batch: int, lanes: int | None):
 _CALLED: dict[tuple[bool, bool], set[int]] = {}
 
 
+#: Index in a packed body (:func:`pack`) of its moments' first entry, None without them.
+_MOMENTS = 18
+
+
 def _model_type(params) -> tuple[bool, bool]:
     """What sets the numba type of a packed model: whether each body carries moments."""
-    return params[2][18] is None, params[3][18] is None
+    return params[2][_MOMENTS] is None, params[3][_MOMENTS] is None
 
 
 def _kind(lanes: int) -> int:
@@ -1457,4 +1461,4 @@ def pack(model, moments: bool | None = None) -> tuple:
             np.array([model.config.links[0].length, 0.0, 0.0]), _rows(model.gravity),
             _rows(model.K), _rows(model.D), _rows(b2.tip_displacement),
             float(model.config.links[1].length), _rows(b1.H_tip), _rows(b2.H_tip),
-            max(0 if b[18] is None else b[18].size for b in bodies))
+            max(0 if b[_MOMENTS] is None else b[_MOMENTS].size for b in bodies))
