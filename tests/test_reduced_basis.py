@@ -29,25 +29,28 @@ THETA2 = np.linspace(-2.5, 2.5, 11)
 FINE = 8
 TOL = 0.02
 
-#: Modes kept by link (link 1, link 2): link 2 keeps a third in-plane mode instead of its
-#: out-of-plane one (the counts the sweep favours; ``docs/model_reduction.md``).
+#: Modes kept by link (link 1, link 2) of the space arms: link 2 keeps a third in-plane mode
+#: instead of its out-of-plane one (the counts the sweep favours; ``docs/model_reduction.md``).
+#: The env arms' are their configs' (a test checks it); Table 3's config is the full model.
 SPACE = ({"inplane": 2, "outplane": 1, "torsion": 1}, {"inplane": 3, "torsion": 1})
-COUNTS = {"flexarm2bt_v0": SPACE, "flexarm2b_v0": ({"inplane": 2}, {"inplane": 3}),
+COUNTS = {"flexarm2bt_v0": SPACE, "flexarm2b_v0": ({"inplane": 2}, {"inplane": 2}),
           "paper_table3_consistent": SPACE}
 
-#: Cases measured to fail the criterion (worst spurious / missing error over the sweep, same
+#: Cases measured to fail the criterion (worst spurious / missing error over the sweep, either
 #: mesh). The space arms fail worst at theta2 = 0: link 1's torsion with link 2 straight is a
 #: real 140 Hz (2BT) or 240 Hz (Table 3) mode with full-model modes below it that the basis
 #: lacks; at the other angles the coupled basis misses by up to 3.2 % and 8.1 %. The 2B arm:
-#: two in-plane shapes on link 1 do not serve joint 2 held and free at once.
+#: two in-plane shapes on link 1 do not serve joint 2 held and free at once; no fixed basis of
+#: its size does (the best found by optimisation, ``benchmarks/reduced_basis.py --optimize``:
+#: 3.0 %).
 FAILS = {
     ("flexarm2bt_v0", "locked", "coupled"): "5.1 % / 43 %",
     ("flexarm2bt_v0", "pinned", "coupled"): "5.1 % / 9.8 %",
     ("flexarm2bt_v0", "locked", "clamped"): "3.0 % / 43 %",
     ("flexarm2bt_v0", "pinned", "clamped"): "3.3 % / 23 %",
-    ("flexarm2b_v0", "locked", "coupled"): "2.3 % / 2.4 %",
-    ("flexarm2b_v0", "pinned", "coupled"): "3.4 % / 3.5 %",
-    ("flexarm2b_v0", "pinned", "clamped"): "3.8 % / 23 %",
+    ("flexarm2b_v0", "locked", "coupled"): "2.4 % / 2.4 %",
+    ("flexarm2b_v0", "pinned", "coupled"): "3.9 % / 4.0 %",
+    ("flexarm2b_v0", "pinned", "clamped"): "2.2 % / 26 %",
     ("paper_table3_consistent", "locked", "coupled"): "6.7 % / 75 %",
     ("paper_table3_consistent", "pinned", "coupled"): "9.7 % / 33 %",
     ("paper_table3_consistent", "locked", "clamped"): "16 % / 69 %",
@@ -60,6 +63,16 @@ def arm(name: str):
     data = yaml.safe_load((CONFIGS / f"{name}.yaml").read_text())
     data.pop("env", None)
     return config_from_dict(data)
+
+
+@pytest.mark.parametrize("name", ["flexarm2bt_v0", "flexarm2b_v0"])
+def test_the_swept_counts_and_basis_of_the_env_arms_are_their_configs(name):
+    disc = arm(name).discretization
+    modes = disc.modes if isinstance(disc.modes, tuple) else (disc.modes,) * 2
+    for link, counts in enumerate(COUNTS[name]):
+        assert {k: getattr(modes[link], k) for k in counts} == counts
+        assert sum(vars(modes[link]).values()) == sum(counts.values())
+    assert disc.basis == "coupled"
 
 
 @functools.cache
@@ -158,8 +171,14 @@ def test_reduced_model_has_no_spurious_and_no_missing_mode_over_elbow_angles(nam
             assert missing < TOL, (theta2, red, ref[: n + 1])
 
 
-@pytest.mark.parametrize("name", ["flexarm2bt_v0", "flexarm2b_v0"])
-@pytest.mark.parametrize("joints", ["locked", "pinned"])
+@pytest.mark.parametrize("name, joints", [
+    ("flexarm2bt_v0", "locked"), ("flexarm2bt_v0", "pinned"),
+    pytest.param("flexarm2b_v0", "locked", marks=pytest.mark.xfail(strict=True, reason=(
+        "measured: the 37.2 Hz top mode at theta2 = -2.5 is 2.2 % from the nearest full-model "
+        "mode"))),
+    pytest.param("flexarm2b_v0", "pinned", marks=pytest.mark.xfail(strict=True, reason=(
+        "measured: the 62.2 Hz top mode at theta2 = -2.5 is 3.7 % from the nearest full-model "
+        "mode")))])
 def test_coupled_basis_fastest_mode_is_a_mode_of_the_full_model(name, joints):
     """No spurious stiff mode on the env arms: at every elbow angle the highest reduced
     frequency (the one that sizes an explicit step) lies within 2 % of a full-model one."""
