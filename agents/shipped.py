@@ -9,6 +9,7 @@ names each one: its algorithm, env id, task, folder and how it was made.
 
     python -m agents.shipped list
     python -m agents.shipped add NAME --run DIR --algo ppo --task reach --made-by "..."
+    python -m agents.shipped add NAME --replace --run DIR ...   # retrained: same folder
     python -m agents.shipped evaluate --out results/shipped   # the tables of docs/results.md
 
 ``evaluate`` runs, for each task, the model-based baselines and every shipped agent of that
@@ -98,11 +99,14 @@ def save_without_optimizer_state(zip_path: str, algo: str, dest: str) -> None:
 
 
 def add_agent(name: str, run: str | os.PathLike[str], algo: str, task: str, made_by: str,
-              env_id: str = "FlexArm2BT-v0", model: str | None = None) -> ShippedAgent:
+              env_id: str = "FlexArm2BT-v0", model: str | None = None,
+              replace: bool = False) -> ShippedAgent:
     """Copy a run folder's model (``best_model.zip`` if there is one, else ``model.zip``, or
     `model`; saved again without its optimizer state, :func:`save_without_optimizer_state`),
-    its normalisation and zoo's saved settings into a new experiment folder and index it.
-    Raises ``ValueError`` for a taken name, a missing file or a model over
+    its normalisation and zoo's saved settings into a new experiment folder and index it;
+    with `replace`, into the folder of the shipped agent `name` (same algorithm and env id),
+    whose files it replaces once the new model has been written. Raises ``ValueError`` for a
+    taken name (an unknown one with `replace`), a missing file or a model over
     :data:`MAX_BYTES`."""
     import yaml
 
@@ -110,15 +114,25 @@ def add_agent(name: str, run: str | os.PathLike[str], algo: str, task: str, made
     from agents.run_folder import RunPaths
 
     agents = shipped_agents()
-    if name in agents:
+    if replace:
+        old = agents.get(name)
+        if old is None:
+            raise ValueError(f"no shipped agent is named {name!r} (shipped: "
+                             f"{', '.join(agents) or 'none'})")
+        if (old.algo, old.env_id) != (algo, env_id):
+            raise ValueError(f"{name!r} is {old.algo} on {old.env_id}; its replacement must "
+                             f"be too, got {algo} on {env_id}")
+        folder = old.folder
+    elif name in agents:
         raise ValueError(f"a shipped agent is already named {name!r}")
+    else:
+        exp = 1 + sum(a.algo == algo and a.env_id == env_id for a in agents.values())
+        folder = f"{algo}/{env_id}_{exp}"
     try:
         zip_path, norm_path = resolve_model(PolicySpec(algo, str(model or run), name))
     except UserError as exc:
         raise ValueError(str(exc)) from None
     paths = RunPaths(str(run), env_id)
-    exp = 1 + sum(a.algo == algo and a.env_id == env_id for a in agents.values())
-    folder = f"{algo}/{env_id}_{exp}"
     target = SHIPPED_DIR / folder
     SHIPPED_DIR.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=SHIPPED_DIR) as scratch:
@@ -128,6 +142,8 @@ def add_agent(name: str, run: str | os.PathLike[str], algo: str, task: str, made
         if size > MAX_BYTES:
             raise ValueError(f"{zip_path} is {size} bytes without its optimizer state, over "
                              f"{MAX_BYTES}")
+        if replace:
+            shutil.rmtree(target)
         (target / env_id).mkdir(parents=True, exist_ok=False)
         shutil.move(stripped, target / f"{env_id}.zip")
     if norm_path is not None:
@@ -176,6 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
     add.add_argument("--task", required=True, choices=("reach", "suppress"))
     add.add_argument("--env", default="FlexArm2BT-v0")
     add.add_argument("--made-by", required=True, help="how it was trained (one line)")
+    add.add_argument("--replace", action="store_true",
+                     help="replace the shipped agent NAME (its folder and index entry)")
     ev = sub.add_parser("evaluate", help="baselines and shipped agents on the evaluation "
                                          "episodes of docs/results.md")
     ev.add_argument("--out", default="results/shipped")
@@ -194,7 +212,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "add":
         try:
             agent = add_agent(args.name, args.run, args.algo, args.task, args.made_by,
-                              args.env, args.model)
+                              args.env, args.model, replace=args.replace)
         except (ValueError, FileExistsError) as exc:
             print(f"python -m agents.shipped: error: {exc}")
             return 2

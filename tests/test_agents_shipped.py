@@ -18,13 +18,13 @@ from agents.evaluate import evaluate, parse_policy
 AGENTS = shipped.shipped_agents()
 
 
-def _run_folder(path, residual=None):
+def _run_folder(path, residual=None, seed=0):
     """A tiny agents.train-like run folder: a PPO model, zoo's config.yml, config.yaml."""
     import yaml
     from stable_baselines3 import PPO
 
     model = PPO("MlpPolicy", gym.make("FlexArm2BT-v0", max_episode_steps=20), n_steps=64,
-                batch_size=64, n_epochs=1, device="cpu", seed=0)
+                batch_size=64, n_epochs=1, device="cpu", seed=seed)
     model.learn(64)  # Adam has moments to save
     (path / "FlexArm2BT-v0").mkdir(parents=True)
     model.save(path / "model.zip")
@@ -161,9 +161,24 @@ def test_add_copies_a_run_into_zoo_layout_and_indexes_it(tmp_path, monkeypatch):
         shipped.add_agent("tiny-reach", run, "ppo", "reach", "a test")
     with pytest.raises(ValueError, match="neither best_model.zip nor model.zip"):
         shipped.add_agent("nothing", tmp_path, "ppo", "reach", "a test")
+    # a retrained agent replaces one in place: same folder, new files and index entry
+    other = _run_folder(tmp_path / "other", residual="lqr", seed=1)
+    before = agent.model.read_bytes()
+    replaced = shipped.add_agent("tiny-reach", other, "ppo", "reach", "retrained",
+                                 replace=True)
+    assert (replaced.folder, replaced.made_by) == (agent.folder, "retrained")
+    assert replaced.model.read_bytes() != before
+    assert shipped.shipped_agents()["tiny-reach-2"] == second
+    with pytest.raises(ValueError, match="no shipped agent is named 'nobody'"):
+        shipped.add_agent("nobody", run, "ppo", "reach", "a test", replace=True)
+    with pytest.raises(ValueError, match="its replacement must be too"):
+        shipped.add_agent("tiny-reach", run, "sac", "reach", "a test", replace=True)
     monkeypatch.setattr(shipped, "MAX_BYTES", 10)
     with pytest.raises(ValueError, match="over 10"):
         shipped.add_agent("too-big", run, "ppo", "reach", "a test")
+    with pytest.raises(ValueError, match="over 10"):  # the shipped files stay as they were
+        shipped.add_agent("tiny-reach", run, "ppo", "reach", "a test", replace=True)
+    assert replaced.model.is_file() and shipped.shipped_agents()["tiny-reach"] == replaced
 
 
 def test_an_unknown_name_lists_the_shipped_agents():

@@ -3,16 +3,18 @@ distilled-reach:
   env_id: FlexArm2BT-v0
   folder: ppo/FlexArm2BT-v0_1
   made_by: DAgger from full-state MPC (python -m agents.distill --task reach --iterations
-    8 --arms 32 --seed 50000), 4 stacked normalised observations, 256-256 ReLU; 2026-12-17
-    dynamics
+    8 --arms 32 --seed 50000), 4 stacked normalised observations, 256-256 ReLU; trained
+    on the dynamics of commit 119276d (RK8, geometric stiffening; the pinned env rollout
+    unchanged since d61a372), 2026-12-25
   task: reach
 distilled-suppress:
   algo: ppo
   env_id: FlexArm2BT-v0
   folder: ppo/FlexArm2BT-v0_2
   made_by: DAgger from full-state MPC (python -m agents.distill --task suppress --iterations
-    8 --arms 32 --seed 50000), 4 stacked normalised observations, 256-256 ReLU; 2026-12-17
-    dynamics
+    8 --arms 32 --seed 50000), 4 stacked normalised observations, 256-256 ReLU; trained
+    on the dynamics of commit 119276d (RK8, geometric stiffening; the pinned env rollout
+    unchanged since d61a372), 2026-12-25
   task: suppress
 residual-fade-reach:
   algo: ppo
@@ -22,8 +24,9 @@ residual-fade-reach:
     --algo ppo --residual lqr --residual-scale 1.0 --residual-fade 0.3 --seed 4 --timesteps
     150000, learning_rate lin_1e-4, target_kl 0.02, n_epochs 5, gamma 0.995, log_std_init
     -2.0), checkpoint at 125k steps, the best of five seeds' checkpoints on validation
-    seeds 5000-5049 (agents.select_checkpoint); trained on commit f9ca3f9 dynamics
-    (unchanged since 7ea05e8), 2026-12-17
+    seeds 5000-5049 (agents.select_checkpoint); trained on the dynamics of commit
+    119276d (RK8, geometric stiffening; the pinned env rollout unchanged since d61a372),
+    2026-12-25
   task: reach
 residual-reach:
   algo: ppo
@@ -33,9 +36,10 @@ residual-reach:
     --task reach --residual lqr --iterations 8 --arms 32 --seed 70000), then PPO from
     it (python -m agents.train --algo ppo --residual lqr --init-from DIR --seed 3
     --timesteps 150000, learning_rate lin_3e-5, target_kl 0.01, n_epochs 5, gamma
-    0.995), checkpoint at 150k steps, the best of five seeds'' chosen checkpoints
+    0.995), checkpoint at 125k steps, the best of five seeds'' chosen checkpoints
     on validation seeds 5000-5049; 4 stacked normalised observations, 256-256 ReLU;
-    trained on the dynamics of commit 440e67c (unchanged since 7ea05e8), 2026-12-18'
+    trained on the dynamics of commit 119276d (RK8, geometric stiffening; the pinned
+    env rollout unchanged since d61a372), 2026-12-25'
   task: reach
 residual-suppress:
   algo: ppo
@@ -51,9 +55,10 @@ sac-reach:
   env_id: FlexArm2BT-v0
   folder: sac/FlexArm2BT-v0_1
   made_by: SAC from scratch (python -m agents.train --algo sac --env-kwargs task=reach
-    --timesteps 50000 --seed 3, configs/sac.yaml untuned), final model, the best of
-    three seeds on validation seeds 5000-5049 (agents.seeds); 0 % success; trained
-    on the RK4 dynamics of commit d460580, 2026-12-18
+    --timesteps 50000 --seed 3, configs/sac.yaml untuned), final model; seed 3 was
+    the best of three seeds on validation seeds 5000-5049 (agents.seeds) on the RK4
+    dynamics, retrained alone; trained on the dynamics of commit 119276d (RK8, geometric
+    stiffening; the pinned env rollout unchanged since d61a372), 634 s, 2026-12-25
   task: reach
 sac-suppress:
   algo: sac
@@ -69,9 +74,11 @@ tqc-reach:
   env_id: FlexArm2BT-v0
   folder: tqc/FlexArm2BT-v0_1
   made_by: TQC from scratch (python -m agents.train --algo tqc --env-kwargs task=reach
-    --timesteps 25000 --seed 1, configs/tqc.yaml untuned), checkpoint at 25k steps,
-    the best of three seeds on validation seeds 5000-5049 (agents.seeds); 0 % success;
-    trained on the RK4 dynamics of commit d460580, 2026-12-18
+    --timesteps 25000 --seed 1, configs/tqc.yaml untuned), final model (25k steps);
+    seed 1 was the best of three seeds on validation seeds 5000-5049 (agents.seeds)
+    on the RK4 dynamics, retrained alone; trained on the dynamics of commit 119276d
+    (RK8, geometric stiffening; the pinned env rollout unchanged since d61a372), 628
+    s, 2026-12-25
   task: reach
 tqc-suppress:
   algo: tqc

@@ -10,7 +10,9 @@ eval_episodes: 8
 checkpoint_freq: 25000
 save_replay_buffer: true
 hyperparams_file: /work/main/configs/ppo.yaml
-env_kwargs: {}
+init_from: null
+env_kwargs:
+  task: reach
 n_envs: 8
 n_timesteps: 150000
 hyperparams:
@@ -40,7 +42,7 @@ versions:
   torch: 2.13.0+cpu
 commands:
 - python -m agents.train --algo ppo --residual lqr --residual-scale 1.0 --residual-fade
-  0.3 --seed 4 --timesteps 150000 --out runs/fade-s4 --force --torch-threads 1 --no-progress
-  --checkpoint-freq 25000 --eval-freq 0 --hyperparams learning_rate=lin_1e-4 target_kl=0.02
-  n_epochs=5 gamma=0.995 'policy_kwargs=dict(log_std_init=-2.0, activation_fn=nn.Tanh,
-  net_arch=dict(pi=[64, 64], vf=[64, 64]))'
+  0.3 --env-kwargs task=reach --seed 4 --timesteps 150000 --eval-freq 0 --checkpoint-freq
+  25000 --hyperparams learning_rate=lin_1e-4 target_kl=0.02 n_epochs=5 gamma=0.995
+  'policy_kwargs=dict(log_std_init=-2.0, activation_fn=nn.Tanh, net_arch=dict(pi=[64,
+  64], vf=[64, 64]))' --out runs/retrain/fade-4 --no-progress

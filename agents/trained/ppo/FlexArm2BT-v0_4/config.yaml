@@ -10,7 +10,7 @@ eval_episodes: 8
 checkpoint_freq: 25000
 save_replay_buffer: true
 hyperparams_file: /work/main/configs/ppo.yaml
-init_from: /work/main/runs/distill_res_reach_70000
+init_from: /work/main/runs/retrain/distill_res_reach_70000
 env_kwargs:
   task: reach
 n_envs: 8
@@ -42,7 +42,7 @@ versions:
   gymnasium: 1.4.0
   torch: 2.13.0+cpu
 commands:
-- python -m agents.train --algo ppo --residual lqr --init-from runs/distill_res_reach_70000
-  --env-kwargs task=reach --timesteps 150000 --seed 3 --out runs/ftres-70000 --force
-  --no-progress --eval-freq 0 --checkpoint-freq 25000 --hyperparams learning_rate=lin_3e-5
-  target_kl=0.01 n_epochs=5 gamma=0.995
+- python -m agents.train --algo ppo --residual lqr --init-from runs/retrain/distill_res_reach_70000
+  --env-kwargs task=reach --timesteps 150000 --seed 3 --eval-freq 0 --checkpoint-freq
+  25000 --hyperparams learning_rate=lin_3e-5 target_kl=0.01 n_epochs=5 gamma=0.995
+  --out runs/retrain/ftres-70000 --no-progress

@@ -7,8 +7,8 @@ residual_scale: 1.0
 residual_fade: null
 eval_freq: 0
 eval_episodes: 8
-checkpoint_freq: 25000
-save_replay_buffer: false
+checkpoint_freq: 12500
+save_replay_buffer: true
 hyperparams_file: /work/main/configs/sac.yaml
 init_from: null
 env_kwargs:
@@ -40,5 +40,4 @@ versions:
   torch: 2.13.0+cpu
 commands:
 - python -m agents.train --algo sac --env-kwargs task=reach --timesteps 50000 --seed
-  3 --out runs/scratch-sac-reach-s3 --force --no-progress --eval-freq 0 --checkpoint-freq
-  25000 --no-save-replay-buffer
+  3 --eval-freq 0 --checkpoint-freq 12500 --out runs/retrain/sac-reach-s3 --no-progress

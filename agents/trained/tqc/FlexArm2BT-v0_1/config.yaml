@@ -7,14 +7,14 @@ residual_scale: 1.0
 residual_fade: null
 eval_freq: 0
 eval_episodes: 8
-checkpoint_freq: 25000
-save_replay_buffer: false
+checkpoint_freq: 12500
+save_replay_buffer: true
 hyperparams_file: /work/main/configs/tqc.yaml
 init_from: null
 env_kwargs:
   task: reach
 n_envs: 4
-n_timesteps: 100000
+n_timesteps: 25000
 hyperparams:
   batch_size: 256
   buffer_size: 200000
@@ -40,6 +40,5 @@ versions:
   gymnasium: 1.4.0
   torch: 2.13.0+cpu
 commands:
-- python -m agents.train --algo tqc --env-kwargs task=reach --timesteps 100000 --seed
-  1 --out runs/scratch-tqc-reach-s1 --force --no-progress --eval-freq 0 --checkpoint-freq
-  25000 --no-save-replay-buffer
+- python -m agents.train --algo tqc --env-kwargs task=reach --timesteps 25000 --seed
+  1 --eval-freq 0 --checkpoint-freq 12500 --out runs/retrain/tqc-reach-s1 --no-progress

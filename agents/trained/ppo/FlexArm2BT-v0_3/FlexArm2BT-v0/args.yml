@@ -8,13 +8,13 @@
   - - env
     - FlexArm2BT-v0
   - - env_kwargs
-    - {}
+    - task: reach
   - - eval_episodes
     - 8
   - - eval_freq
     - 0
   - - force
-    - true
+    - false
   - - hyperparams
     - - learning_rate=lin_1e-4
       - target_kl=0.02
@@ -23,6 +23,8 @@
       - policy_kwargs=dict(log_std_init=-2.0, activation_fn=nn.Tanh, net_arch=dict(pi=[64,
         64], vf=[64, 64]))
   - - hyperparams_file
+    - null
+  - - init_from
     - null
   - - max_total_trials
     - null
@@ -45,7 +47,7 @@
   - - optimize_hyperparameters
     - false
   - - out
-    - runs/fade-s4
+    - runs/retrain/fade-4
   - - pruner
     - median
   - - residual

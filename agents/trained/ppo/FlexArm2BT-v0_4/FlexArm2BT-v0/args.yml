@@ -14,7 +14,7 @@
   - - eval_freq
     - 0
   - - force
-    - true
+    - false
   - - hyperparams
     - - learning_rate=lin_3e-5
       - target_kl=0.01
@@ -23,7 +23,7 @@
   - - hyperparams_file
     - null
   - - init_from
-    - runs/distill_res_reach_70000
+    - runs/retrain/distill_res_reach_70000
   - - max_total_trials
     - null
   - - n_envs
@@ -45,7 +45,7 @@
   - - optimize_hyperparameters
     - false
   - - out
-    - runs/ftres-70000
+    - runs/retrain/ftres-70000
   - - pruner
     - median
   - - residual

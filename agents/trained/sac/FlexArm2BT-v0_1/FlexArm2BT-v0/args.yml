@@ -2,7 +2,7 @@
 - - - algo
     - sac
   - - checkpoint_freq
-    - 25000
+    - 12500
   - - device
     - cpu
   - - env
@@ -14,7 +14,7 @@
   - - eval_freq
     - 0
   - - force
-    - true
+    - false
   - - hyperparams
     - null
   - - hyperparams_file
@@ -42,7 +42,7 @@
   - - optimize_hyperparameters
     - false
   - - out
-    - runs/scratch-sac-reach-s3
+    - runs/retrain/sac-reach-s3
   - - pruner
     - median
   - - residual
@@ -56,7 +56,7 @@
   - - sampler
     - tpe
   - - save_replay_buffer
-    - false
+    - true
   - - seed
     - 3
   - - storage

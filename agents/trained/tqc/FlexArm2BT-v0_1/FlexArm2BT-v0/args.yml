@@ -2,7 +2,7 @@
 - - - algo
     - tqc
   - - checkpoint_freq
-    - 25000
+    - 12500
   - - device
     - cpu
   - - env
@@ -14,7 +14,7 @@
   - - eval_freq
     - 0
   - - force
-    - true
+    - false
   - - hyperparams
     - null
   - - hyperparams_file
@@ -42,7 +42,7 @@
   - - optimize_hyperparameters
     - false
   - - out
-    - runs/scratch-tqc-reach-s1
+    - runs/retrain/tqc-reach-s1
   - - pruner
     - median
   - - residual
@@ -56,7 +56,7 @@
   - - sampler
     - tpe
   - - save_replay_buffer
-    - false
+    - true
   - - seed
     - 1
   - - storage
@@ -64,7 +64,7 @@
   - - study_name
     - null
   - - timesteps
-    - 100000
+    - 25000
   - - torch_threads
     - 1
   - - trial_id
