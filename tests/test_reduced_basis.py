@@ -42,7 +42,7 @@ COUNTS = {"flexarm2bt_v0": SPACE, "flexarm2b_v0": ({"inplane": 2}, {"inplane": 2
 #: lacks; at the other angles the coupled basis misses by up to 3.2 % and 8.1 %. The 2B arm:
 #: two in-plane shapes on link 1 do not serve joint 2 held and free at once; no fixed basis of
 #: its size does (the best found by optimising every entry of both links' bases: 3.0 %,
-#: ``docs/model_reduction.md``).
+#: ``benchmarks/basis_optimum.py``).
 FAILS = {
     ("flexarm2bt_v0", "locked", "coupled"): "5.1 % / 43 %",
     ("flexarm2bt_v0", "pinned", "coupled"): "5.1 % / 9.8 %",

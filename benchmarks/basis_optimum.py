@@ -1,0 +1,114 @@
+"""The best fixed reduced basis of a given size on the elbow-angle sweep, by optimisation.
+
+Starts from a config's reduced basis (its own counts, or ``--modes``/``--modes2``) and lets
+every entry of each link's basis columns vary (each column keeps its deformation kind), then
+minimises, with L-BFGS on a p-norm (p = 20, 60, 200 in turn), the sweep's relative frequency
+errors of ``benchmarks/reduced_basis.py``: every reduced frequency against the nearest and the
+``n`` lowest of the full FE model at each elbow angle of ``--angles`` over [-2.5, 2.5], joint 1
+held and joint 2 held or free, on the config's mesh and on ``--fine`` elements a link. The
+reduced frequencies are the Ritz values of the projected stiffness and rest mass matrix, which
+are the reduced model's own (``rest_frequencies``). Prints the start's and the optimum's worst
+error; a local optimum, so an upper bound on what a fixed basis of that size can reach::
+
+    python benchmarks/basis_optimum.py [--config configs/flexarm2b_v0.yaml] [--modes 2]
+        [--modes2 3] [--basis coupled] [--angles 11] [--fine 8]
+
+Measured (2026-12-25, ``docs/model_reduction.md``): FlexArm2B-v0 at its 2 / 2 modes 4.03 %
+-> 2.99 %, at 2 / 3 3.55 % -> 2.84 %, at 3 / 3 95.6 % -> 27.9 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+import yaml
+from reduced_basis import _counts, sweep_errors
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default=str(CONFIGS / "flexarm2b_v0.yaml"))
+    parser.add_argument("--basis", default="coupled", choices=("clamped", "coupled"))
+    parser.add_argument("--modes", type=_counts, default=None, help="link 1 (or both) counts")
+    parser.add_argument("--modes2", type=_counts, default=None, help="link 2 counts")
+    parser.add_argument("--angles", type=int, default=11, help="elbow angles over [-2.5, 2.5]")
+    parser.add_argument("--fine", type=int, default=8, help="elements a link of the finer mesh")
+    args = parser.parse_args(argv)
+
+    from flexarm_env.config import config_from_dict
+    from flexarm_env.dynamics.model import FlexArmModel
+    from flexarm_env.dynamics.reduction import arm_mass_at_rest, rest_frequencies
+    from flexarm_env.fem.modal import arm_modes
+
+    data = yaml.safe_load(Path(args.config).read_text())
+    data.pop("env", None)
+    cfg = config_from_dict(data)
+    if args.modes is None and cfg.discretization.modes is None:
+        parser.error(f"{args.config} is the full model: give --modes")
+    modes = ("config" if args.modes is None
+             else args.modes if args.modes2 is None else (args.modes, args.modes2))
+    model = FlexArmModel(cfg, modes=modes, basis=args.basis)
+    full = FlexArmModel(cfg, modes=None)
+    bodies = model.full_bodies
+    n = model.nq - 2
+    # (link, rows of a kind, the basis columns of that kind): the entries that vary.
+    blocks = []
+    for link in range(len(model.bases)):
+        kinds = np.array(bodies[link].dof_kinds)
+        for kind in sorted(set(model.mode_kinds[link])):
+            cols = [j for j, k in enumerate(model.mode_kinds[link]) if k == kind]
+            blocks.append((link, np.flatnonzero(kinds == kind), cols))
+    cases = []
+    for theta2 in np.linspace(-2.5, 2.5, args.angles):
+        for free in (False, True):
+            res = arm_modes(cfg, "free" if free else "locked", theta2,
+                            elements_per_link=args.fine, count=n + 5)
+            refs = (rest_frequencies(full, theta2, free), res.frequencies_hz[~res.rigid])
+            cases.append((free, arm_mass_at_rest(bodies, theta2, free), refs))
+    stiffness = {free: scipy.linalg.block_diag(np.zeros((int(free), int(free))), bodies[0].K,
+                                               bodies[1].K) for free in (False, True)}
+
+    def unpack(x):
+        bases, offset = [np.zeros_like(b) for b in model.bases], 0
+        for link, rows, cols in blocks:
+            size = rows.size * len(cols)
+            bases[link][np.ix_(rows, cols)] = x[offset:offset + size].reshape(rows.size, -1)
+            offset += size
+        return bases
+
+    def errors(x):
+        b1, b2 = unpack(x)
+        out = []
+        for free, mass, refs in cases:
+            T = scipy.linalg.block_diag(np.eye(int(free)), b1, b2)
+            lam = scipy.linalg.eigh(T.T @ stiffness[free] @ T, T.T @ mass @ T, eigvals_only=True)
+            red = np.sqrt(np.clip(lam, 0.0, None))[int(free):] / (2.0 * np.pi)
+            for ref in refs:
+                out.append(np.abs(red / ref[:red.size] - 1.0))
+                out.append(np.array([sweep_errors(red, ref)[0]]))
+        return np.concatenate(out)
+
+    x = np.concatenate([model.bases[link][np.ix_(rows, cols)].ravel()
+                        for link, rows, cols in blocks])
+    print(f"{cfg.name}: basis {args.basis}, {n} elastic coordinates "
+          f"({model.mode_kinds[0]} / {model.mode_kinds[1]}), {x.size} entries varied")
+    print(f"start: worst error {100 * errors(x).max():.2f} %")
+    start = time.perf_counter()
+    for p in (20, 60, 200):
+        res = scipy.optimize.minimize(lambda z, p=p: np.sum(errors(z) ** p) ** (1.0 / p), x,
+                                      method="L-BFGS-B", options={"maxiter": 300})
+        x = res.x
+        print(f"p = {p}: worst error {100 * errors(x).max():.2f} % ({res.nit} iterations, "
+              f"{time.perf_counter() - start:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
