@@ -26,36 +26,20 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 import scipy.optimize
-import yaml
-from reduced_basis import _counts, sweep_errors
+from reduced_basis import add_sweep_arguments, sweep_errors, sweep_models
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default=str(CONFIGS / "flexarm2b_v0.yaml"))
-    parser.add_argument("--basis", default="coupled", choices=("clamped", "coupled"))
-    parser.add_argument("--modes", type=_counts, default=None, help="link 1 (or both) counts")
-    parser.add_argument("--modes2", type=_counts, default=None, help="link 2 counts")
-    parser.add_argument("--angles", type=int, default=11, help="elbow angles over [-2.5, 2.5]")
-    parser.add_argument("--fine", type=int, default=8, help="elements a link of the finer mesh")
+    add_sweep_arguments(parser, CONFIGS / "flexarm2b_v0.yaml")
     args = parser.parse_args(argv)
 
-    from flexarm_env.config import config_from_dict
-    from flexarm_env.dynamics.model import FlexArmModel
     from flexarm_env.dynamics.reduction import arm_mass_at_rest, rest_frequencies
     from flexarm_env.fem.modal import arm_modes
 
-    data = yaml.safe_load(Path(args.config).read_text())
-    data.pop("env", None)
-    cfg = config_from_dict(data)
-    if args.modes is None and cfg.discretization.modes is None:
-        parser.error(f"{args.config} is the full model: give --modes")
-    modes = ("config" if args.modes is None
-             else args.modes if args.modes2 is None else (args.modes, args.modes2))
-    model = FlexArmModel(cfg, modes=modes, basis=args.basis)
-    full = FlexArmModel(cfg, modes=None)
+    cfg, model, full = sweep_models(args, parser)
     bodies = model.full_bodies
     n = model.nq - 2
     # (link, rows of a kind, the basis columns of that kind): the entries that vary.

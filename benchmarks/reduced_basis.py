@@ -47,26 +47,20 @@ def sweep_errors(reduced: np.ndarray, full: np.ndarray) -> tuple[float, float]:
     return spurious, missing
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default=str(CONFIGS / "flexarm2bt_v0.yaml"))
+def add_sweep_arguments(parser: argparse.ArgumentParser, config: Path) -> None:
+    """The arm, basis, mode counts and sweep of this benchmark and ``basis_optimum.py``."""
+    parser.add_argument("--config", default=str(config))
     parser.add_argument("--basis", default="coupled", choices=("clamped", "coupled"))
     parser.add_argument("--modes", type=_counts, default=None, help="link 1 (or both) counts")
     parser.add_argument("--modes2", type=_counts, default=None, help="link 2 counts")
     parser.add_argument("--angles", type=int, default=11, help="elbow angles over [-2.5, 2.5]")
     parser.add_argument("--fine", type=int, default=8, help="elements a link of the finer mesh")
-    parser.add_argument("--dt", type=float, default=0.01, help="control period [s]")
-    args = parser.parse_args(argv)
 
+
+def sweep_models(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """``(config, reduced model, full FE model)`` of :func:`add_sweep_arguments`' values."""
     from flexarm_env.config import config_from_dict
     from flexarm_env.dynamics.model import FlexArmModel
-    from flexarm_env.dynamics.reduction import rest_frequencies
-    from flexarm_env.envs.physics import (
-        QuasiStaticShape,
-        auto_substeps,
-        max_frequency_over_elbow_angles,
-    )
-    from flexarm_env.fem.modal import arm_modes
 
     data = yaml.safe_load(Path(args.config).read_text())
     data.pop("env", None)
@@ -77,8 +71,24 @@ def main(argv: list[str] | None = None) -> int:
         modes = "config"
     else:
         modes = args.modes if args.modes2 is None else (args.modes, args.modes2)
-    model = FlexArmModel(cfg, modes=modes, basis=args.basis)
-    full = FlexArmModel(cfg, modes=None)
+    return cfg, FlexArmModel(cfg, modes=modes, basis=args.basis), FlexArmModel(cfg, modes=None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_sweep_arguments(parser, CONFIGS / "flexarm2bt_v0.yaml")
+    parser.add_argument("--dt", type=float, default=0.01, help="control period [s]")
+    args = parser.parse_args(argv)
+
+    from flexarm_env.dynamics.reduction import rest_frequencies
+    from flexarm_env.envs.physics import (
+        QuasiStaticShape,
+        auto_substeps,
+        max_frequency_over_elbow_angles,
+    )
+    from flexarm_env.fem.modal import arm_modes
+
+    cfg, model, full = sweep_models(args, parser)
     n = model.nq - 2
     print(f"{cfg.name}: basis {args.basis}, {n} elastic coordinates, link modes "
           f"{model.mode_kinds[0]} / {model.mode_kinds[1]}")
