@@ -20,7 +20,13 @@ import yaml
 from flexarm_env.config import config_from_dict
 from flexarm_env.dynamics import kernel
 from flexarm_env.dynamics.model import FlexArmModel
-from flexarm_env.dynamics.reduction import BASES, arm_mass_at_rest, rest_frequencies
+from flexarm_env.dynamics.reduction import (
+    BASES,
+    arm_mass_at_rest,
+    family_frequencies,
+    family_split_bound,
+    rest_frequencies,
+)
 from flexarm_env.fem.modal import arm_modes
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -39,7 +45,9 @@ COUNTS = {"flexarm2bt_v0": SPACE, "flexarm2b_v0": ({"inplane": 2}, {"inplane": 2
 #: Cases measured to fail the criterion (worst spurious / missing error over the sweep, either
 #: mesh). The space arms fail worst at theta2 = 0: link 1's torsion with link 2 straight is a
 #: real 140 Hz (2BT) or 240 Hz (Table 3) mode with full-model modes below it that the basis
-#: lacks; at the other angles the coupled basis misses by up to 3.2 % and 8.1 %. The 2B arm:
+#: lacks; at the other angles the coupled basis misses by up to 3.2 % and 8.1 %. At 8
+#: coordinates no basis of either space arm can pass, by its family counts alone
+#: (:func:`test_no_basis_of_these_sizes_can_meet_the_criterion`). The 2B arm:
 #: two in-plane shapes on link 1 do not serve joint 2 held and free at once; no fixed basis of
 #: its size does (the best found by optimising every entry of both links' bases: 3.0 %,
 #: ``benchmarks/basis_optimum.py``).
@@ -187,6 +195,93 @@ def test_coupled_basis_fastest_mode_is_a_mode_of_the_full_model(name, joints):
         top = rest_frequencies(model, theta2, joints == "pinned")[-1]
         ref = full_frequencies(name, theta2, joints)
         assert np.min(np.abs(ref / top - 1.0)) < TOL, (theta2, top)
+
+
+# ----------------------------------------------------------------------------- family counts
+def _split(model) -> int:
+    """The number of in-plane shapes of a reduced model's basis."""
+    kinds = [*model.mode_kinds[0], *model.mode_kinds[1]]
+    return sum(k in ("axial", "inplane") for k in kinds)
+
+
+@pytest.mark.parametrize("name", ARMS)
+@pytest.mark.parametrize("modes", ["full", "coupled", "clamped"])
+def test_the_rest_modes_split_into_in_plane_and_out_of_plane_families(name, modes):
+    """The families' frequencies together are the model's (:func:`rest_frequencies`), and a
+    reduced basis has as many in each as it has shapes of that family, at every angle."""
+    model = full_model(name) if modes == "full" else reduced_model(name, modes)
+    for theta2 in THETA2[::2]:
+        for free in (False, True):
+            fam = family_frequencies(model, theta2, free)
+            both = np.sort(np.concatenate([fam["inplane"], fam["outofplane"]]))
+            np.testing.assert_allclose(both, rest_frequencies(model, theta2, free), rtol=1e-9,
+                                       atol=1e-9)
+            if modes != "full":
+                assert fam["inplane"].size == _split(model)
+
+
+def test_family_frequencies_refuse_a_model_whose_families_mix():
+    class Tilted:
+        nq, mode_kinds = 4, (("inplane",), ("outplane",))
+        K = np.diag([0.0, 0.0, 1.0, 2.0])
+
+        def mass_matrix(self, q):
+            M = np.eye(4)
+            M[2, 3] = M[3, 2] = 0.1
+            return M
+
+    with pytest.raises(ValueError, match="couples the in-plane and out-of-plane"):
+        family_frequencies(Tilted(), 0.0)
+
+
+@pytest.mark.parametrize("name", ARMS)
+@pytest.mark.parametrize("basis", BASES)
+def test_the_family_bound_is_below_every_bases_missing_error(name, basis):
+    """:func:`family_split_bound` is a lower bound: each basis's measured "missing" error at
+    each angle and joint condition is at least the bound for its split there."""
+    model = reduced_model(name, basis)
+    n, a = model.nq - 2, _split(model)
+    full = full_model(name)
+    for theta2 in THETA2:
+        for joints in ("locked", "pinned"):
+            free = joints == "pinned"
+            bound = family_split_bound([family_frequencies(full, theta2, free)], n, a)
+            _, missing = sweep_errors(rest_frequencies(model, theta2, free),
+                                      full_frequencies(name, theta2, joints))
+            assert missing >= bound - 1e-12, (theta2, joints, missing, bound)
+
+
+@functools.cache
+def family_spectra(name: str) -> tuple:
+    full = full_model(name)
+    return tuple(family_frequencies(full, theta2, free) for theta2 in THETA2
+                 for free in (False, True))
+
+
+def least_missing_error(name: str, n: int) -> float:
+    return min(family_split_bound(family_spectra(name), n, a) for a in range(n + 1))
+
+
+@pytest.mark.parametrize("name, n, least", [
+    ("flexarm2bt_v0", 8, 0.307), ("flexarm2bt_v0", 9, 0.084), ("flexarm2bt_v0", 10, 0.267),
+    ("flexarm2bt_v0", 11, 0.063), ("paper_table3_consistent", 8, 0.400),
+    ("paper_table3_consistent", 10, 0.108)])
+def test_no_basis_of_these_sizes_can_meet_the_criterion(name, n, least):
+    """The family counts alone rule out 8-11 coordinates on the 2BT arm (and 8 and 10 on the
+    Table 3 arm), whatever the shapes, fixed or dependent on the elbow angle: the least error
+    over every split is far above 2 % (figures of ``docs/model_reduction.md``, to 0.05
+    points)."""
+    got = least_missing_error(name, n)
+    assert got > TOL
+    assert got == pytest.approx(least, abs=5e-4)
+
+
+@pytest.mark.parametrize("name, n", [("flexarm2bt_v0", 4), ("flexarm2bt_v0", 7),
+                                     ("flexarm2bt_v0", 12), ("paper_table3_consistent", 11)])
+def test_the_sizes_the_family_counts_allow(name, n):
+    """At these sizes one split has the families' lowest modes as the arm's lowest at every
+    angle and joint condition (bound 0), so the counts do not rule the criterion out."""
+    assert least_missing_error(name, n) == pytest.approx(0.0, abs=1e-12)
 
 
 # ----------------------------------------------------------------------------- the basis

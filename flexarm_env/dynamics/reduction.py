@@ -19,8 +19,9 @@ from flexarm_env.fem.modal import LABELS, solve_modes
 if TYPE_CHECKING:
     from flexarm_env.dynamics.model import FlexArmModel
 
-__all__ = ["BASES", "COUPLED_ANGLES", "arm_mass_at_rest", "coupled_basis", "link_mode_counts",
-           "loaded_link1_mass", "modal_basis", "rest_frequencies"]
+__all__ = ["BASES", "COUPLED_ANGLES", "FAMILIES", "arm_mass_at_rest", "coupled_basis",
+           "family_frequencies", "family_split_bound", "link_mode_counts", "loaded_link1_mass",
+           "modal_basis", "rest_frequencies"]
 
 #: Reduced bases of :class:`~flexarm_env.dynamics.model.FlexArmModel` (its ``basis`` keyword).
 BASES = ("clamped", "coupled")
@@ -238,3 +239,69 @@ def rest_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = Fal
                             model.mass_matrix(q)[np.ix_(keep, keep)], eigvals_only=True)
     freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
     return freqs[1:] if joint2_free else freqs
+
+
+#: The two families of deformation that do not mix while the arm lies in its plane: in-plane
+#: (axial, in-plane bending and the elbow joint) and out-of-plane (out-of-plane bending and
+#: torsion; link 1's twist tilts link 2 out of the plane, so link 2's out-of-plane modes and
+#: link 1's torsion are one family).
+FAMILIES = {"inplane": ("joint", "axial", "inplane"), "outofplane": ("outplane", "torsion")}
+
+
+def family_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = False
+                       ) -> dict[str, np.ndarray]:
+    """:func:`rest_frequencies` of ``model``, split by :data:`FAMILIES`: ``{family: Hz}``.
+
+    At rest in its plane the arm's ``K`` and ``M`` have no entries between the families (checked
+    here: a ``ValueError`` otherwise), so every mode lies in one of them and a basis built of
+    shapes of one kind each has a fixed number of frequencies in each, whatever the elbow angle.
+    """
+    q = np.zeros(model.nq)
+    q[1] = theta2
+    keep = np.arange(1 if joint2_free else 2, model.nq)
+    kinds = np.array(["joint", "joint", *model.mode_kinds[0], *model.mode_kinds[1]])[keep]
+    M = model.mass_matrix(q)[np.ix_(keep, keep)]
+    K = model.K[np.ix_(keep, keep)]
+    rows = {f: np.flatnonzero(np.isin(kinds, members)) for f, members in FAMILIES.items()}
+    a, b = rows["inplane"], rows["outofplane"]
+    for name, X in (("mass", M), ("stiffness", K)):
+        cross = np.abs(X[np.ix_(a, b)]).max(initial=0.0)
+        if cross > 1e-10 * np.abs(X).max():
+            raise ValueError(f"the {name} matrix couples the in-plane and out-of-plane "
+                             f"coordinates at theta2 = {theta2} (largest entry {cross:.3g}): "
+                             "the arm is not planar at rest")
+    out = {}
+    for family, idx in rows.items():
+        if idx.size == 0:
+            out[family] = np.zeros(0)
+            continue
+        lam = scipy.linalg.eigh(K[np.ix_(idx, idx)], M[np.ix_(idx, idx)], eigvals_only=True)
+        freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
+        out[family] = freqs[1:] if joint2_free and family == "inplane" else freqs
+    return out
+
+
+def family_split_bound(spectra, n: int, inplane: int) -> float:
+    """The least "missing" error (:func:`rest_frequencies`' criterion: the ``n`` reduced
+    frequencies against the full model's ``n`` lowest, relative) that any basis with
+    ``inplane`` in-plane and ``n - inplane`` out-of-plane shapes can reach, at every one of
+    ``spectra`` (:func:`family_frequencies` of the full model, e.g. one per elbow angle and
+    joint condition); ``inf`` where a family has fewer modes than asked.
+
+    A Ritz basis's ``k``-th frequency in a family is at least the family's ``k``-th
+    (Courant-Fischer), so its ``n`` sorted frequencies are at least the sorted union ``mu`` of
+    the ``inplane`` lowest in-plane and ``n - inplane`` lowest out-of-plane ones, and ``mu_k``
+    is at least the ``k``-th lowest overall ``lam_k``: the error is at least ``max_k mu_k /
+    lam_k - 1``. The bound holds for an elbow-angle-dependent basis too: its counts by family
+    cannot change with the angle without a shape that mixes the families."""
+    outplane = n - inplane
+    worst = 0.0
+    for s in spectra:
+        fi, fo = s["inplane"], s["outofplane"]
+        if inplane > fi.size or outplane > fo.size or min(inplane, outplane) < 0:
+            return float("inf")
+        mu = np.sort(np.concatenate([fi[:inplane], fo[:outplane]]))
+        lam = np.sort(np.concatenate([fi, fo]))[:n]
+        if n:
+            worst = max(worst, float(np.max(mu / lam - 1.0)))
+    return worst
