@@ -134,9 +134,10 @@ def _breakdown(env, repeats: int) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
-        epilog="Targets: the single env at least as fast as Acrobot-v1 (a classic-control env "
-               "an RL user compares with); the batched env at N = 256 at least 3x the single "
-               "env's arm-steps per second.")
+        epilog="The project's targets (not met; README, Speed): the single env at least 0.3x "
+               "Acrobot-v1 (a classic-control env an RL user compares with), the batched env "
+               "at N = 256 at least 2x Acrobot-v1 in arm-steps per second; the PPO line "
+               "(python -m agents.throughput) at least 0.8x SB3 PPO on CartPole-v1.")
     parser.add_argument("--env-id", default="FlexArm2BT-v0", help="FlexArm id to time")
     parser.add_argument("--repeats", type=int, default=5, help="timed runs each (median)")
     parser.add_argument("--steps", type=int, default=300, help="single-env steps a run")
