@@ -11,10 +11,14 @@ are the reduced model's own (``rest_frequencies``). Prints the start's and the o
 error; a local optimum, so an upper bound on what a fixed basis of that size can reach::
 
     python benchmarks/basis_optimum.py [--config configs/flexarm2b_v0.yaml] [--modes 2]
-        [--modes2 3] [--basis coupled] [--angles 11] [--fine 8]
+        [--modes2 3] [--basis coupled] [--angles 11 | --theta2 0.5 ...] [--fine 8]
+
+``--theta2`` optimises at the given elbow angles alone: at one angle, the best that a basis
+depending on the elbow angle could reach there.
 
 Measured (2026-12-25, ``docs/model_reduction.md``): FlexArm2B-v0 at its 2 / 2 modes 4.03 %
--> 2.99 %, at 2 / 3 3.55 % -> 2.84 %, at 3 / 3 95.6 % -> 27.9 %.
+-> 2.99 %, at 2 / 3 3.55 % -> 2.84 %, at 3 / 3 95.6 % -> 27.9 %; at 2 / 2 with ``--theta2``
+alone 2.78-2.98 % over theta2 = 0, 0.5, ..., 2.5.
 """
 
 from __future__ import annotations
@@ -34,6 +38,9 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_sweep_arguments(parser, CONFIGS / "flexarm2b_v0.yaml")
+    parser.add_argument("--theta2", type=float, action="append", default=None,
+                        help="optimise at this elbow angle [rad] instead of the --angles sweep "
+                             "(repeatable): the best basis for those angles alone")
     args = parser.parse_args(argv)
 
     from flexarm_env.dynamics.reduction import arm_mass_at_rest, rest_frequencies
@@ -50,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
             cols = [j for j, k in enumerate(model.mode_kinds[link]) if k == kind]
             blocks.append((link, np.flatnonzero(kinds == kind), cols))
     cases = []
-    for theta2 in np.linspace(-2.5, 2.5, args.angles):
+    angles = np.linspace(-2.5, 2.5, args.angles) if args.theta2 is None else args.theta2
+    for theta2 in angles:
         for free in (False, True):
             res = arm_modes(cfg, "free" if free else "locked", theta2,
                             elements_per_link=args.fine, count=n + 5)
@@ -82,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     x = np.concatenate([model.bases[link][np.ix_(rows, cols)].ravel()
                         for link, rows, cols in blocks])
     print(f"{cfg.name}: basis {args.basis}, {n} elastic coordinates "
-          f"({model.mode_kinds[0]} / {model.mode_kinds[1]}), {x.size} entries varied")
+          f"({model.mode_kinds[0]} / {model.mode_kinds[1]}), {x.size} entries varied, "
+          f"{len(angles)} elbow angles")
     print(f"start: worst error {100 * errors(x).max():.2f} %")
     start = time.perf_counter()
     for p in (20, 60, 200):

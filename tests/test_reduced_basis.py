@@ -50,7 +50,7 @@ COUNTS = {"flexarm2bt_v0": SPACE, "flexarm2b_v0": ({"inplane": 2}, {"inplane": 2
 #: (:func:`test_no_basis_of_these_sizes_can_meet_the_criterion`). The 2B arm:
 #: two in-plane shapes on link 1 do not serve joint 2 held and free at once; no fixed basis of
 #: its size does (the best found by optimising every entry of both links' bases: 3.0 %,
-#: ``benchmarks/basis_optimum.py``).
+#: ``benchmarks/basis_optimum.py``), nor one optimised at a single elbow angle (2.8-3.0 %).
 FAILS = {
     ("flexarm2bt_v0", "locked", "coupled"): "5.1 % / 43 %",
     ("flexarm2bt_v0", "pinned", "coupled"): "5.1 % / 9.8 %",
