@@ -48,7 +48,13 @@ third-order, L-stable ROS34PW2 is no candidate for this basis, whose fastest mod
 RK8 resolves at 4 steps: at the same 24 right-hand sides a period (RK8 at 2, ROS34PW2 at
 6) its worst errors are 7-11 times RK8's (19 and 38 % against 1.7 and 5.2 %), and it damps
 the resolved 20-140 Hz modes (a quarter of the energy lost in 5 s at 6 steps). It pays
-where a basis has stiff modes that need not be resolved (:data:`ROS34PW2`).
+where a basis has stiff modes that need not be resolved (:data:`ROS34PW2`). Nor do explicit
+steps whose stability polynomial is designed for oscillations pay
+(``benchmarks/stabilised_rk.py``, 2026-12-25): a 12-stage polynomial, fourth order and
+within 1.8e-8 of ``exp(i omega h)`` a step up to 50 Hz at 2 steps a period and stable past
+the 140 Hz mode, realised in Jameson's form (second order on a nonlinear problem), errs by
+1.1e-3 and 0.12 rad on the joints of the two episodes at RK8 at 2's 24 right-hand sides (RK8:
+4.8e-7 and 4.4e-4 rad): the coupling is nonlinear and the nonlinear order sets the error.
 
 Its stability interval on the imaginary axis is 5.96 against RK4's 2.83, and its
 amplification factor is below 1 on all of it, so unresolved fast modes lose energy slowly
