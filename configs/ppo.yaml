@@ -6,7 +6,8 @@
 # VecNormalize options), policy_kwargs (a Python expression string, nn is torch.nn);
 # "lin_<x>" is a linear schedule from x to 0; every other key is a keyword of PPO.
 # Evaluation and checkpoint frequencies are command-line flags, not hyperparameters.
-# Starting point (not tuned): zoo's settings for small continuous-control tasks (Pendulum,
+# Starting point (not tuned: no Optuna study of docs/tuning.md gave a setting that was
+# adopted): zoo's settings for small continuous-control tasks (Pendulum,
 # Reacher), 8 envs and 2048-transition rollouts.
 FlexArm2BT-v0: &ppo
   n_envs: 8
