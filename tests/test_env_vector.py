@@ -235,6 +235,26 @@ def test_sb3_adapter_follows_the_vecenv_api():
     venv.close()
 
 
+def test_sb3_adapter_infos_are_each_arms_rows_and_do_not_alias():
+    from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+    venv = FlexArmSB3VecEnv(num_envs=3, max_episode_steps=50)
+    venv.seed(3)
+    venv.reset()
+    _, _, _, infos = venv.step(np.full((3, 2), 0.5, dtype=np.float32))
+    states = venv.venv.get_state()
+    for i, info in enumerate(infos):
+        np.testing.assert_array_equal(info["state"], states[i])
+        assert isinstance(info["tip_error"], float) and isinstance(info["is_success"], bool)
+    before = [info["tip_position"].copy() for info in infos]
+    infos[0]["tip_position"][:] = np.nan
+    infos[0]["state"][:] = np.nan
+    for i in (1, 2):
+        np.testing.assert_array_equal(infos[i]["tip_position"], before[i])
+    assert np.isfinite(venv.venv.get_state()).all()
+    venv.close()
+
+
 def test_sb3_ppo_trains_on_the_batched_env():
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize

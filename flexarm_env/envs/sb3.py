@@ -113,14 +113,21 @@ class FlexArmSB3VecEnv(VecEnv):
         if ended.any():
             sources.append((info["final_info"], np.flatnonzero(ended)))
         for source, rows in sources:
+            rows = rows.tolist()
             for key, values in source.items():
-                if key.startswith("_") or key in ("final_obs", "final_info"):
+                if key[0] == "_" or key in ("final_obs", "final_info"):
                     continue
-                mask = source.get(f"_{key}")
-                scalars = values.tolist() if values.ndim == 1 else None
-                for i in rows:
-                    if mask is None or mask[i]:
-                        out[i][key] = scalars[i] if scalars is not None else values[i].copy()
+                # Python scalars for 1-d entries; otherwise each arm its own row of one copy
+                # (rows do not overlap, so no arm's array aliases another's).
+                per_arm = values.tolist() if values.ndim == 1 else list(values.copy())
+                mask = source.get("_" + key)
+                if mask is None:
+                    for i in rows:
+                        out[i][key] = per_arm[i]
+                else:
+                    for i in rows:
+                        if mask[i]:
+                            out[i][key] = per_arm[i]
         return out
 
     def close(self) -> None:
