@@ -50,11 +50,14 @@ RK8 resolves at 4 steps: at the same 24 right-hand sides a period (RK8 at 2, ROS
 the resolved 20-140 Hz modes (a quarter of the energy lost in 5 s at 6 steps). It pays
 where a basis has stiff modes that need not be resolved (:data:`ROS34PW2`). Nor do explicit
 steps whose stability polynomial is designed for oscillations pay
-(``benchmarks/stabilised_rk.py``, 2026-12-25): a 12-stage polynomial, fourth order and
+(``benchmarks/fewer_rhs.py``, 2026-12-25): a 12-stage polynomial, fourth order and
 within 1.8e-8 of ``exp(i omega h)`` a step up to 50 Hz at 2 steps a period and stable past
 the 140 Hz mode, realised in Jameson's form (second order on a nonlinear problem), errs by
 1.1e-3 and 0.12 rad on the joints of the two episodes at RK8 at 2's 24 right-hand sides (RK8:
 4.8e-7 and 4.4e-4 rad): the coupling is nonlinear and the nonlinear order sets the error.
+Nor does Lawson's integrating factor on RK8's tableau (the linear elastic part propagated
+exactly): at 1 step a period it diverges on ``reach``, and at 2 it errs by 5.5e-5 and 3.2e-4
+rad, no better than plain RK8 at 2.
 
 Its stability interval on the imaginary axis is 5.96 against RK4's 2.83, and its
 amplification factor is below 1 on all of it, so unresolved fast modes lose energy slowly
