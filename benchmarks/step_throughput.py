@@ -16,11 +16,14 @@ then the ratios, and where one FlexArm step's time goes: the compiled physics
 (``FixedStepper.step``), the observation/reward/termination arithmetic, the energies of
 ``info`` (``energy_info``), the rest of ``info`` and the wrappers; and the floor that the
 physics sets: its measured cost a substep times the fewest substeps of its scheme that keep
-the fastest mode stable, against a whole Acrobot-v1 step. Usage::
+the fastest mode stable, against a whole Acrobot-v1 step. Last, the PPO line: PPO at the
+configs' settings through the batched env against SB3 PPO on ``CartPole-v1`` at the same
+``n_envs``, ``n_steps``, batch size, epochs and network (``agents.throughput``; skip it with
+``--ppo-timesteps 0``). Usage::
 
     python benchmarks/step_throughput.py [--repeats 5] [--steps 300] [--batch 16 256]
         [--batch-steps 8] [--env-id FlexArm2BT-v0] [--no-energy-info] [--substeps N]
-        [--kernel-threads N] [--threads 1]
+        [--kernel-threads N] [--threads 1] [--ppo-timesteps 8192]
 
 ``--substeps N`` times the FlexArm envs at ``N`` substeps a period instead of the automatic
 count (``benchmarks/substeps.py`` measures what that costs in accuracy).
@@ -153,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="threads the batched env's physics is split over (default: the "
                              "env's, the host's cores up to 4)")
     parser.add_argument("--seed", type=int, default=0, help="seed of envs and actions")
+    parser.add_argument("--ppo-timesteps", type=int, default=8192,
+                        help="timesteps of each PPO run of the PPO line (0: no PPO line)")
     add_threads_option(parser)
     args = parser.parse_args(argv)
     if min(args.repeats, args.steps, args.acrobot_steps, args.batch_steps, *args.batch,
@@ -160,6 +165,8 @@ def main(argv: list[str] | None = None) -> int:
            1 if args.kernel_threads is None else args.kernel_threads) < 1:
         parser.error("--repeats, --steps, --acrobot-steps, --batch-steps, --batch, "
                      "--substeps and --kernel-threads must be >= 1")
+    if args.ppo_timesteps < 0:
+        parser.error("--ppo-timesteps must be >= 0")
     apply_threads(parser, args.threads)
 
     import flexarm_env  # noqa: F401  (registers the ids)
@@ -199,7 +206,42 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {name:<32} {micros:10.1f}")
     _print_floor(env, parts, acrobot_rate)
     env.close()
+    if args.ppo_timesteps:
+        _print_ppo_line(args.env_id, args.ppo_timesteps, args.repeats)
     return 0
+
+
+def _print_ppo_line(env_id: str, timesteps: int, repeats: int) -> None:
+    """PPO at the configs' settings through the batched env against SB3 PPO on CartPole-v1
+    at the same ``n_envs``, ``n_steps``, batch size, epochs and network
+    (``agents.throughput``), alternating, medians of `repeats`; and the ceiling of that ratio
+    were the env free (the batched run's rate over its share of time outside the env)."""
+    import os
+
+    import yaml
+
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    import torch
+
+    from agents.throughput import measure, measure_cartpole
+    from agents.train import config_file
+
+    torch.set_num_threads(1)
+    with open(config_file("ppo"), encoding="utf-8") as stream:
+        n_envs = int(yaml.safe_load(stream)[env_id]["n_envs"])
+    measure("native", n_envs, 2048, env_id=env_id)  # warm-up: imports, caches
+    native, cartpole = [], []
+    for _ in range(repeats):
+        native.append(measure("native", n_envs, timesteps, env_id=env_id))
+        cartpole.append(measure_cartpole(n_envs, timesteps))
+    rate = statistics.median(r["steps_per_second"] for r in native)
+    share = statistics.median(r["env_time_share"] for r in native)
+    reference = statistics.median(r["steps_per_second"] for r in cartpole)
+    print(f"\nPPO line ({n_envs} envs, configs/ppo.yaml, {timesteps} timesteps a run, torch on "
+          f"one thread): batched {env_id} {rate:.0f} steps/s ({100 * share:.0f} % in the env), "
+          f"SB3 PPO on CartPole-v1 at the same settings {reference:.0f} steps/s: "
+          f"{rate / reference:.2f}x; with the env free it would be at most "
+          f"{rate / (1.0 - share) / reference:.2f}x")
 
 
 def _print_floor(env, parts: dict[str, float], acrobot_rate: float) -> None:
