@@ -1,6 +1,7 @@
 """Environment steps per second: Acrobot-v1, FlexArm single env, FlexArm batched env.
 
-Measures in one run, each as the median of ``--repeats`` timed runs (after a warm-up):
+Measures in one run, each as the median of ``--repeats`` timed runs (after a warm-up), the
+envs' runs interleaved (a round runs each once; the ratios are medians of each round's):
 
 - Gymnasium's ``Acrobot-v1`` (a rigid two-link arm in pure Python), ``gymnasium.make`` with
   its default wrappers, random actions, resets included;
@@ -42,14 +43,24 @@ import time
 from _blas import add_threads_option, apply_threads
 
 
-def _rate(run, repeats: int) -> float:
-    """Median of `repeats` calls of ``run() -> (count, seconds)``, as count per second."""
-    run()  # warm-up: imports, compilation, caches
-    rates = []
+def _interleaved(runs: dict, repeats: int) -> dict[str, list[float]]:
+    """Rates (count per second) of each ``run() -> (count, seconds)`` of `runs` over `repeats`
+    rounds, each round running every one once in turn (after one warm-up call each: imports,
+    compilation, caches), so that a slow stretch of a shared machine falls on all of a round's
+    runs rather than on one env's."""
+    for run in runs.values():
+        run()
+    rates: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(repeats):
-        count, seconds = run()
-        rates.append(count / seconds)
-    return statistics.median(rates)
+        for name, run in runs.items():
+            count, seconds = run()
+            rates[name].append(count / seconds)
+    return rates
+
+
+def _ratio(rates: dict[str, list[float]], name: str, reference: str) -> float:
+    """Median over rounds of ``name``'s rate over ``reference``'s in the same round."""
+    return statistics.median(a / b for a, b in zip(rates[name], rates[reference], strict=True))
 
 
 def _single(env_id: str, steps: int, seed: int, **kwargs):
@@ -178,25 +189,30 @@ def main(argv: list[str] | None = None) -> int:
     print(f"median of {args.repeats} runs; BLAS threads: {args.threads or 'default'}; "
           f"compiled kernel: {kernel.available()}; energy_info: {not args.no_energy_info}")
 
-    _, acrobot = _single("Acrobot-v1", args.acrobot_steps, args.seed)
-    acrobot_rate = _rate(acrobot, args.repeats)
-    env, single = _single(args.env_id, args.steps, args.seed, **kwargs)
-    single_rate = _rate(single, args.repeats)
+    runs = {}
+    _, runs["Acrobot-v1"] = _single("Acrobot-v1", args.acrobot_steps, args.seed)
+    single_name = args.env_id + " single"
+    env, runs[single_name] = _single(args.env_id, args.steps, args.seed, **kwargs)
     substeps = env.unwrapped.core.stepper.substeps
-    print(f"{'environment':<40} {'steps/s':>12} {'vs Acrobot':>11} {'vs single':>10}")
-    print(f"{'Acrobot-v1':<40} {acrobot_rate:12.0f} {1.0:11.3f} {'':>10}")
-    print(f"{args.env_id + ' single':<40} {single_rate:12.0f} "
-          f"{single_rate / acrobot_rate:11.4f} {1.0:10.2f}")
+    batched = {}
     for n in args.batch:
-        envs, batched = _batched(args.env_id, n, args.batch_steps, args.seed,
-                                 args.kernel_threads, **kwargs)
-        rate = _rate(batched, args.repeats)
-        stepper = envs.unwrapped.core.stepper
-        threads = stepper.threads if n >= stepper.parallel_min_batch else 1
-        envs.close()
-        print(f"{f'{args.env_id} batched N={n} (arm-steps)':<40} {rate:12.0f} "
-              f"{rate / acrobot_rate:11.4f} {rate / single_rate:10.2f}  "
-              f"physics on {threads} thread{'s' if threads > 1 else ''}")
+        name = f"{args.env_id} batched N={n} (arm-steps)"
+        batched[name], runs[name] = _batched(args.env_id, n, args.batch_steps, args.seed,
+                                             args.kernel_threads, **kwargs)
+    rates = _interleaved(runs, args.repeats)
+    print(f"{'environment':<40} {'steps/s':>12} {'vs Acrobot':>11} {'vs single':>10}  "
+          "(ratios: medians of each round's)")
+    for name in runs:
+        line = (f"{name:<40} {statistics.median(rates[name]):12.0f} "
+                f"{_ratio(rates, name, 'Acrobot-v1'):11.4f} "
+                f"{'' if name == 'Acrobot-v1' else f'{_ratio(rates, name, single_name):.2f}':>10}")
+        if name in batched:
+            stepper = batched[name].unwrapped.core.stepper
+            n = batched[name].num_envs
+            threads = stepper.threads if n >= stepper.parallel_min_batch else 1
+            batched[name].close()
+            line += f"  physics on {threads} thread{'s' if threads > 1 else ''}"
+        print(line)
 
     stages = len(env.unwrapped.core.stepper.scheme.b)
     print(f"\none {args.env_id} step ({substeps} {env.unwrapped.core.stepper.scheme.name} "
@@ -204,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     parts = _breakdown(env, args.repeats)
     for name, micros in parts.items():
         print(f"  {name:<32} {micros:10.1f}")
-    _print_floor(env, parts, acrobot_rate)
+    _print_floor(env, parts, statistics.median(rates["Acrobot-v1"]))
     env.close()
     if args.ppo_timesteps:
         _print_ppo_line(args.env_id, args.ppo_timesteps, args.repeats)
