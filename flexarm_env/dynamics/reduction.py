@@ -232,13 +232,24 @@ def rest_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = Fal
     mode left out): the generalised eigenproblem of ``K`` and :meth:`FlexArmModel.mass_matrix`
     over those coordinates, i.e. the locked-joint linearisation of the model there.
     """
+    keep, K, M = _rest_matrices(model, theta2, joint2_free)
+    freqs = _frequencies_hz(K, M)
+    return freqs[1:] if joint2_free else freqs
+
+
+def _rest_matrices(model: FlexArmModel, theta2: float, joint2_free: bool):
+    """``(kept coordinates, K, M)`` of the undeformed arm at rest at ``theta2``, joint 1 held
+    and joint 2 held or free."""
     q = np.zeros(model.nq)
     q[1] = theta2
     keep = np.arange(1 if joint2_free else 2, model.nq)
-    lam = scipy.linalg.eigh(model.K[np.ix_(keep, keep)],
-                            model.mass_matrix(q)[np.ix_(keep, keep)], eigvals_only=True)
-    freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
-    return freqs[1:] if joint2_free else freqs
+    return keep, model.K[np.ix_(keep, keep)], model.mass_matrix(q)[np.ix_(keep, keep)]
+
+
+def _frequencies_hz(K: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """Natural frequencies [Hz], ascending, of the generalised eigenproblem ``K, M``."""
+    lam = scipy.linalg.eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
 
 
 #: The two families of deformation that do not mix while the arm lies in its plane: in-plane
@@ -256,12 +267,8 @@ def family_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = F
     here: a ``ValueError`` otherwise), so every mode lies in one of them and a basis built of
     shapes of one kind each has a fixed number of frequencies in each, whatever the elbow angle.
     """
-    q = np.zeros(model.nq)
-    q[1] = theta2
-    keep = np.arange(1 if joint2_free else 2, model.nq)
+    keep, K, M = _rest_matrices(model, theta2, joint2_free)
     kinds = np.array(["joint", "joint", *model.mode_kinds[0], *model.mode_kinds[1]])[keep]
-    M = model.mass_matrix(q)[np.ix_(keep, keep)]
-    K = model.K[np.ix_(keep, keep)]
     rows = {f: np.flatnonzero(np.isin(kinds, members)) for f, members in FAMILIES.items()}
     a, b = rows["inplane"], rows["outofplane"]
     for name, X in (("mass", M), ("stiffness", K)):
@@ -275,8 +282,7 @@ def family_frequencies(model: FlexArmModel, theta2: float, joint2_free: bool = F
         if idx.size == 0:
             out[family] = np.zeros(0)
             continue
-        lam = scipy.linalg.eigh(K[np.ix_(idx, idx)], M[np.ix_(idx, idx)], eigvals_only=True)
-        freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
+        freqs = _frequencies_hz(K[np.ix_(idx, idx)], M[np.ix_(idx, idx)])
         out[family] = freqs[1:] if joint2_free and family == "inplane" else freqs
     return out
 
