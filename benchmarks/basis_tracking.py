@@ -88,24 +88,44 @@ def linear_elastic_jacobian(model, x: np.ndarray) -> np.ndarray:
 def lawson_rk4_period(model, rhs, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
     """One period of Lawson's integrating-factor RK4 on ``rhs(y)``:
     :func:`linear_elastic_jacobian` at the period's start propagated exactly (``expm``), the
-    rest of the right-hand side by RK4."""
-    import scipy.linalg
+    rest of the right-hand side by RK4 (:func:`lawson_step`)."""
+    from flexarm_env.dynamics.integrate import RK4
 
     h = dt / substeps
-    L = linear_elastic_jacobian(model, x)
-    half = scipy.linalg.expm(0.5 * h * L)
-    full = half @ half
-
-    def rest(y):
-        return rhs(y) - L @ y
-
+    W = linear_elastic_jacobian(model, x)
     for _ in range(substeps):
-        k1 = rest(x)
-        k2 = rest(half @ (x + 0.5 * h * k1))
-        k3 = rest(half @ x + 0.5 * h * k2)
-        k4 = rest(full @ x + h * (half @ k3))
-        x = full @ x + h / 6.0 * (full @ k1 + 2.0 * half @ (k2 + k3) + k4)
+        x = lawson_step(rhs, W, x, h, RK4)
     return x
+
+
+def lawson_step(rhs, W: np.ndarray, x: np.ndarray, h: float, tableau) -> np.ndarray:
+    """One step ``h`` of Lawson's integrating-factor method on the explicit Runge-Kutta
+    `tableau` (:class:`~flexarm_env.dynamics.integrate.Tableau`): ``Y_i = E(c_i) y + h sum_j
+    a_ij E(c_i - c_j) N(Y_j)``, ``y_new = E(1) y + h sum_j b_j E(1 - c_j) N(Y_j)``, with
+    ``E(t) = expm(t h W)`` and ``N(y) = rhs(y) - W y``."""
+    import scipy.linalg
+
+    a, b, c = tableau.a, tableau.b, tableau.c
+    cache: dict[float, np.ndarray] = {}
+
+    def E(t):
+        key = round(float(t), 14)
+        if key not in cache:
+            cache[key] = scipy.linalg.expm(key * h * W)
+        return cache[key]
+
+    N = []
+    for i in range(b.size):
+        y = E(c[i]) @ x
+        for j in range(i):
+            if a[i, j] != 0.0:
+                y = y + h * a[i, j] * (E(c[i] - c[j]) @ N[j])
+        N.append(rhs(y) - W @ y)
+    x_new = E(1.0) @ x
+    for j in range(b.size):
+        if b[j] != 0.0:
+            x_new = x_new + h * b[j] * (E(1.0 - c[j]) @ N[j])
+    return x_new
 
 
 def stiff_coordinates(model, cutoff_hz: float) -> np.ndarray:

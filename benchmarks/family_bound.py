@@ -44,19 +44,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.angles < 1 or args.max_coordinates < 1:
         parser.error("--angles and --max-coordinates must be at least 1")
 
-    import yaml
-
-    from flexarm_env.config import config_from_dict
     from flexarm_env.dynamics.model import FlexArmModel
     from flexarm_env.dynamics.reduction import family_frequencies, family_split_bound
+    from flexarm_env.envs.settings import load_env_config
 
     path = Path(args.config)
     if not path.is_file():
         parser.error(f"no config file {path}")
-    data = yaml.safe_load(path.read_text())
-    data.pop("env", None)
     start = time.perf_counter()
-    full = FlexArmModel(config_from_dict(data), modes=None)
+    full = FlexArmModel(load_env_config(path)[0], modes=None)
     spectra = [family_frequencies(full, theta2, free)
                for theta2 in np.linspace(-2.5, 2.5, args.angles) for free in (False, True)]
     sizes = {f: min(s[f].size for s in spectra) for f in ("inplane", "outofplane")}

@@ -180,41 +180,13 @@ def _lawson(text: str) -> tuple[str, int]:
 def lawson_period(model, rhs, x: np.ndarray, dt: float, substeps: int, tableau) -> np.ndarray:
     """One period of Lawson's integrating-factor method on `tableau` (an explicit
     :class:`~flexarm_env.dynamics.integrate.Tableau`) in `substeps` steps, ``W`` the linear
-    elastic part at each step's start (:func:`_lawson_step`)."""
-    from basis_tracking import linear_elastic_jacobian
+    elastic part at each step's start (``basis_tracking.lawson_step``)."""
+    from basis_tracking import lawson_step, linear_elastic_jacobian
 
     h = dt / substeps
     for _ in range(substeps):
-        x = _lawson_step(rhs, linear_elastic_jacobian(model, x), x, h, tableau)
+        x = lawson_step(rhs, linear_elastic_jacobian(model, x), x, h, tableau)
     return x
-
-
-def _lawson_step(rhs, W: np.ndarray, x: np.ndarray, h: float, tableau) -> np.ndarray:
-    """``Y_i = E(c_i) y + h sum_j a_ij E(c_i - c_j) N(Y_j)``, ``y_new = E(1) y + h sum_j b_j
-    E(1 - c_j) N(Y_j)``, ``E(t) = expm(t h W)``, ``N(y) = rhs(y) - W y``."""
-    import scipy.linalg
-
-    a, b, c = tableau.a, tableau.b, tableau.c
-    cache: dict[float, np.ndarray] = {}
-
-    def E(t):
-        key = round(float(t), 14)
-        if key not in cache:
-            cache[key] = scipy.linalg.expm(key * h * W)
-        return cache[key]
-
-    N = []
-    for i in range(b.size):
-        y = E(c[i]) @ x
-        for j in range(i):
-            if a[i, j] != 0.0:
-                y = y + h * a[i, j] * (E(c[i] - c[j]) @ N[j])
-        N.append(rhs(y) - W @ y)
-    x_new = E(1.0) @ x
-    for j in range(b.size):
-        if b[j] != 0.0:
-            x_new = x_new + h * b[j] * (E(1.0 - c[j]) @ N[j])
-    return x_new
 
 
 def lawson_runs(env_id: str, runs: list[tuple[str, int]]) -> int:

@@ -27,7 +27,6 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 KINDS = ("inplane", "outplane", "torsion")
@@ -59,12 +58,10 @@ def add_sweep_arguments(parser: argparse.ArgumentParser, config: Path) -> None:
 
 def sweep_models(args: argparse.Namespace, parser: argparse.ArgumentParser):
     """``(config, reduced model, full FE model)`` of :func:`add_sweep_arguments`' values."""
-    from flexarm_env.config import config_from_dict
     from flexarm_env.dynamics.model import FlexArmModel
+    from flexarm_env.envs.settings import load_env_config
 
-    data = yaml.safe_load(Path(args.config).read_text())
-    data.pop("env", None)
-    cfg = config_from_dict(data)
+    cfg = load_env_config(Path(args.config))[0]
     if args.modes is None:
         if cfg.discretization.modes is None:
             parser.error(f"{args.config} is the full model: give --modes")

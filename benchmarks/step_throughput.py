@@ -232,12 +232,8 @@ def _print_ppo_line(env_id: str, timesteps: int, repeats: int) -> None:
     at the same ``n_envs``, ``n_steps``, batch size, epochs and network
     (``agents.throughput``), alternating, medians of `repeats`; and the ceiling of that ratio
     were the env free (the batched run's rate over its share of time outside the env)."""
-    import os
-
-    import yaml
-
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     import torch
+    import yaml
 
     from agents.throughput import measure, measure_cartpole
     from agents.train import config_file
